@@ -1,0 +1,30 @@
+#pragma once
+// Shared pieces of the `hhadp` command line: exit codes, common options, the
+// registry each subcommand file adds itself to.
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace hhadp::cli {
+
+// Documented exit codes (README, `hhadp --help`).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitRuntime = 1;
+inline constexpr int kExitInput = 2;
+
+struct GlobalOptions {
+  bool quiet = false;
+  std::string log_level = "info";
+  bool dry_run = false;
+};
+
+// A subcommand: `setup` adds it to the app and returns the function to run.
+using RunFn = std::function<int()>;
+using SetupFn = std::function<RunFn(CLI::App& app, GlobalOptions& global)>;
+
+// Each cmd_*.cpp defines one of these.
+RunFn SetupSimulate(CLI::App& app, GlobalOptions& g);
+RunFn SetupSteep(CLI::App& app, GlobalOptions& g);
+
+}  // namespace hhadp::cli

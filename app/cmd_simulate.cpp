@@ -1,0 +1,77 @@
+// `hhadp simulate`: one trip of a schedule or a rule on the group or full model.
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "app/cli.h"
+#include "common/error.h"
+#include "common/group_model.h"
+#include "common/scenario.h"
+#include "common/simulator.h"
+#include "trainer/rule_policies.h"
+
+namespace hhadp::cli {
+
+RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
+  struct Opts {
+    std::string scenario, schedule, rule, model = "group", out, substeps_out;
+    std::uint64_t seed = 0;
+    bool seed_set = false;
+    RulePolicyOptions rule_options;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand("simulate", "Simulate one trip under a schedule or a rule");
+  sub->footer(
+      "Examples:\n"
+      "  hhadp simulate --scenario scenarios/case1.toml --schedule sched.csv --out traj.csv\n"
+      "  hhadp simulate --scenario scenarios/case2.toml --rule lcs --model full --seed 7");
+  sub->add_option("--scenario", o->scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
+  auto* sched = sub->add_option("--schedule", o->schedule,
+                                "Notch schedule CSV (time_s,notch_kPa[_gN]...)")
+                    ->check(CLI::ExistingFile);
+  auto* rule = sub->add_option("--rule", o->rule, "Rule strategy instead of a schedule")
+                   ->check(CLI::IsMember({"lcs", "ics"}));
+  sched->excludes(rule);
+  sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
+  sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
+  sub->add_option("--out", o->out, "Write the per-epoch trajectory CSV here");
+  sub->add_option("--substeps-out", o->substeps_out, "Write the per-sub-step trace CSV here (group model)");
+  sub->add_flag("--dry-run", g.dry_run, "Print the resolved scenario and exit");
+  return [o, sub, &g]() -> int {
+    if (o->schedule.empty() && o->rule.empty())
+      throw InputError("simulate: give --schedule FILE or --rule lcs|ics");
+    Scenario sc = LoadScenario(o->scenario);
+    if (sub->count("--seed")) sc.trip.seed = o->seed;
+    if (g.dry_run) {
+      std::cout << ScenarioToToml(sc);
+      return kExitOk;
+    }
+    const GroupModel model(sc);
+    std::unique_ptr<Policy> policy;
+    if (!o->schedule.empty())
+      policy = std::make_unique<SchedulePolicy>(LoadScheduleCsv(o->schedule, sc), "schedule");
+    else
+      policy = std::make_unique<RulePolicy>(o->rule == "lcs" ? RuleKind::kLcs : RuleKind::kIcs,
+                                            o->rule_options);
+    TripOptions topt;
+    topt.seed = sc.trip.seed;
+    topt.keep_substeps = !o->substeps_out.empty();
+    if (o->model == "full") throw InputError("simulate: --model full is not built yet");
+    const TripSummary s = RunTrip(model, *policy, topt);
+    if (!o->out.empty()) WriteTrajectoryCsv(o->out, s, sc);
+    if (!o->substeps_out.empty()) WriteSubstepCsv(o->substeps_out, s, sc.train.groups());
+    std::cout << fmt::format("scenario               {} ({})\n", sc.name, sc.hash.substr(0, 12));
+    std::cout << FormatSummary(s);
+    // An illegal schedule is an input error: name the first broken rule and epoch.
+    if (!o->schedule.empty()) {
+      for (const auto& v : s.violations)
+        if (v.rule != Rule::kSpeedLimit && v.rule != Rule::kArrival)
+          throw InputError(fmt::format("{}: illegal schedule at epoch {} (t = {} s): {}: {}",
+                                       o->schedule, v.epoch, v.epoch * sc.trip.decision_step_s,
+                                       RuleName(v.rule), v.detail));
+    }
+    return kExitOk;
+  };
+}
+
+}  // namespace hhadp::cli

@@ -1,0 +1,14 @@
+add_library(hhadp_common STATIC
+  track.cpp
+  scenario.cpp
+  group_model.cpp
+  brake_rules.cpp
+  policy.cpp
+  simulator.cpp
+  steep.cpp
+)
+add_library(hhadp::common ALIAS hhadp_common)
+target_include_directories(hhadp_common PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_link_libraries(hhadp_common
+  PUBLIC Eigen3::Eigen fmt::fmt
+  PRIVATE hhadp_flags tomlplusplus::tomlplusplus hhadp_cholmod OpenSSL::Crypto)

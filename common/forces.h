@@ -1,0 +1,53 @@
+#pragma once
+// External forces on one mass point (a group or a vehicle), MODEL.md §3, SI units.
+// Shared by the group model, the full model and the reference integrator so that
+// they differ only in how they integrate.
+#include <algorithm>
+
+#include "common/scenario.h"
+#include "common/track.h"
+#include "common/units.h"
+
+namespace hhadp {
+
+// Per-mass constants of the force law.
+struct MassProperties {
+  double mass_kg = 0.0;
+  double braked_mass_kg = 0.0;   // mass under air brake (wagons; locomotives if enabled)
+  double rheostatic_N = 0.0;     // maximum rheostatic brake of the locomotives in this mass
+  double head_offset_m = 0.0;    // distance from the train's head to this mass's head
+  double length_m = 0.0;         // track length the mass occupies
+};
+
+// Davis running resistance M^R = m (c0 + c1 v + c2 v^2), Eq (3). v ≥ 0 assumed (descent).
+inline double DavisForce_N(const TrainParams& p, double mass_kg, double speed_mps) {
+  const double v = std::max(0.0, speed_mps);
+  return mass_kg * (p.davis_c0_N_per_kg + v * (p.davis_c1_Ns_per_m_kg + v * p.davis_c2_Ns2_per_m2_kg));
+}
+
+// Grade and curve resistance over the span [tail, head], Eq (4)–(5): m g (grade/1000 + 700/R/1000).
+inline double LineForce_N(const Track& track, double mass_kg, double tail_m, double head_m) {
+  const double specific = track.mean_grade_permille(tail_m, head_m) +
+                          track.mean_curve_resistance_N_per_kN(tail_m, head_m);
+  return mass_kg * kGravity_mps2 * specific * 1e-3;
+}
+
+// Air brake B = φ_h(v)·ϑ_h·β·m·g with β the service coefficient currently developed.
+inline double AirBrakeForce_N(const BrakeParams& b, double braked_mass_kg, double speed_mps,
+                              double developed_coefficient) {
+  return b.friction_coefficient(speed_mps) * b.braking_ratio * developed_coefficient *
+         braked_mass_kg * kGravity_mps2;
+}
+
+// Net external force (positive forward) on a mass, Eq (1)/(7) without coupler terms.
+inline double ExternalForce_N(const TrainParams& p, const BrakeParams& b, const Track& track,
+                              const MassProperties& m, double speed_mps, double tail_m,
+                              double head_m, double developed_coefficient,
+                              double disturbance_mps2) {
+  return -m.rheostatic_N - DavisForce_N(p, m.mass_kg, speed_mps) -
+         LineForce_N(track, m.mass_kg, tail_m, head_m) -
+         AirBrakeForce_N(b, m.braked_mass_kg, speed_mps, developed_coefficient) +
+         m.mass_kg * disturbance_mps2;
+}
+
+}  // namespace hhadp

@@ -1,0 +1,300 @@
+#include "common/group_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "common/error.h"
+
+namespace hhadp {
+
+GroupModel::GroupModel(const Scenario& scenario)
+    : scenario_(scenario), track_(scenario.track) {
+  const auto& tp = scenario_.train;
+  const auto& bp = scenario_.brake;
+  n_ = tp.groups();
+  if (n_ > kMaxGroups)
+    throw InputError("train.locomotives: the group model supports at most 8 groups");
+  dim_ = 2 * n_;
+  dt_ = scenario_.trip.decision_step_s;
+  h_max_ = dt_ / scenario_.sim.group_substeps;
+  for (double kPa : bp.notches_kPa) notch_coefficient_.push_back(bp.service_coefficient(kPa));
+
+  // Mass points (MODEL.md §2): group g = locomotive g followed by its wagons.
+  const double group_len = tp.group_length_m();
+  for (int g = 0; g < n_; ++g) {
+    auto& m = mass_[g];
+    m.mass_kg = tp.group_mass_kg();
+    m.braked_mass_kg = tp.wagons_per_group * tp.wagon_mass_kg +
+                       (bp.locomotive_air_brake ? tp.locomotive_mass_kg : 0.0);
+    m.rheostatic_N = tp.rheostatic_brake_max_N;
+    m.length_m = group_len;
+    m.head_offset_m = g * (group_len + tp.coupler_gap_m);
+    // Pipe delay from the locomotive to the middle of the group's wagons, plus the
+    // radio link for remote groups (MODEL.md §3).
+    const double to_middle_m =
+        tp.locomotive_length_m + 0.5 * tp.wagons_per_group * (tp.wagon_length_m + tp.coupler_gap_m);
+    delay_s_[g] =
+        bp.ecp ? 0.0 : to_middle_m / bp.pipe_propagation_speed_mps + (g > 0 ? bp.radio_delay_s : 0.0);
+  }
+
+  // Continuous-time linear part, Eq (18): z = [l_1..l_{n-1}, v_1..v_n, s].
+  const double k = tp.coupler_stiffness_N_per_m;
+  const double d = tp.coupler_damping_Ns_per_m;
+  A_ = MatZZ::Zero(dim_, dim_);
+  B_ = MatZN::Zero(dim_, n_);
+  const int v0 = n_ - 1;
+  for (int i = 0; i < n_ - 1; ++i) {
+    A_(i, v0 + i) = 1.0;  // dl_i/dt = v_i − v_{i+1}
+    A_(i, v0 + i + 1) = -1.0;
+    // f_i = k l_i + d (v_i − v_{i+1}) pulls i back and i+1 forward.
+    const double mi = mass_[i].mass_kg;
+    const double mj = mass_[i + 1].mass_kg;
+    A_(v0 + i, i) -= k / mi;
+    A_(v0 + i, v0 + i) -= d / mi;
+    A_(v0 + i, v0 + i + 1) += d / mi;
+    A_(v0 + i + 1, i) += k / mj;
+    A_(v0 + i + 1, v0 + i) += d / mj;
+    A_(v0 + i + 1, v0 + i + 1) -= d / mj;
+  }
+  A_(dim_ - 1, v0) = 1.0;  // ds/dt = v_1
+  for (int g = 0; g < n_; ++g) B_(v0 + g, g) = 1.0 / mass_[g].mass_kg;
+
+  uniform_ = Discretize(h_max_);
+  // Segment lengths that brake activations create: commands are issued at epoch
+  // starts, so activations fall at (delay mod Δt) inside an epoch.
+  std::vector<double> breaks = {0.0, dt_};
+  for (int g = 0; g < n_; ++g) breaks.push_back(std::fmod(delay_s_[g], dt_));
+  for (double a : breaks)
+    for (double b : breaks) {
+      if (b - a <= 1e-9) continue;
+      const double pieces = std::ceil((b - a) / h_max_ - 1e-9);
+      const double h = (b - a) / pieces;
+      cache_.emplace(std::llround(h * 1e9), Discretize(h));
+    }
+  const Discretization whole = Discretize(dt_);
+  disturbance_map_ = whole.gamma0;
+  for (int g = 0; g < n_; ++g) disturbance_map_.col(g) *= mass_[g].mass_kg;
+}
+
+GroupModel::Discretization GroupModel::Discretize(double h_s) const {
+  // Augmented exponential: d/dt [z; u; r] = [[Ā, B̄, 0]; [0, 0, I]; [0, 0, 0]] [z; u; r]
+  // gives z(h) = Φ z0 + Γ0 u0 + Γr r with r = (u1 − u0)/h, so Γ1 = Γr / h.
+  const int m = dim_ + 2 * n_;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(m, m);
+  M.topLeftCorner(dim_, dim_) = A_;
+  M.block(0, dim_, dim_, n_) = B_;
+  M.block(dim_, dim_ + n_, n_, n_) = Eigen::MatrixXd::Identity(n_, n_);
+  const Eigen::MatrixXd E = (M * h_s).exp();
+  Discretization d;
+  d.h_s = h_s;
+  d.phi = E.topLeftCorner(dim_, dim_);
+  d.gamma0 = E.block(0, dim_, dim_, n_);
+  d.gamma1 = E.block(0, dim_ + n_, dim_, n_) / h_s;
+  return d;
+}
+
+const GroupModel::Discretization& GroupModel::DiscretizationFor(double h_s,
+                                                                Discretization& scratch) const {
+  if (std::abs(h_s - uniform_.h_s) < 1e-9) return uniform_;
+  const auto it = cache_.find(std::llround(h_s * 1e9));
+  if (it != cache_.end()) return it->second;
+  scratch = Discretize(h_s);  // a command off the epoch grid: rare, exact but slower
+  return scratch;
+}
+
+GroupState GroupModel::InitialState() const {
+  GroupState s;
+  s.time_s = 0.0;
+  s.distance_m = 0.0;
+  for (int g = 0; g < n_; ++g) s.speed_mps[g] = kmh_to_mps(scenario_.trip.initial_speed_kmh);
+  if (scenario_.sim.initial_equilibrium && n_ > 1) {
+    // Couplers stretched so that every group has the same acceleration (quasi-static).
+    VecZ z = Pack(s);
+    std::array<double, kMaxGroups> level{};
+    VecN u(n_);
+    Inputs(z, level, VecN::Zero(n_), u);
+    double total_m = 0.0;
+    for (int g = 0; g < n_; ++g) total_m += mass_[g].mass_kg;
+    const double a = u.sum() / total_m;
+    double f = 0.0;
+    for (int i = 0; i < n_ - 1; ++i) {
+      f += u(i) - mass_[i].mass_kg * a;  // force the coupler must carry
+      s.elongation_m[i] = f / scenario_.train.coupler_stiffness_N_per_m;
+    }
+  }
+  return s;
+}
+
+VecZ GroupModel::Pack(const GroupState& s) const {
+  VecZ z(dim_);
+  for (int i = 0; i < n_ - 1; ++i) z(i) = s.elongation_m[i];
+  for (int g = 0; g < n_; ++g) z(n_ - 1 + g) = s.speed_mps[g];
+  z(dim_ - 1) = s.distance_m;
+  return z;
+}
+
+void GroupModel::Unpack(const VecZ& z, GroupState& s) const {
+  for (int i = 0; i < n_ - 1; ++i) s.elongation_m[i] = z(i);
+  for (int g = 0; g < n_; ++g) s.speed_mps[g] = z(n_ - 1 + g);
+  s.distance_m = z(dim_ - 1);
+}
+
+void GroupModel::Span(const GroupState& s, int g, double& tail_m, double& head_m) const {
+  // Group g's head trails the lead's head by its offset plus the coupler elongations ahead.
+  double stretch = 0.0;
+  for (int i = 0; i < g; ++i) stretch += s.elongation_m[i];
+  head_m = scenario_.train.train_length_m() + s.distance_m - mass_[g].head_offset_m - stretch;
+  tail_m = head_m - mass_[g].length_m;
+}
+
+double GroupModel::SpeedLimit_mps(const GroupState& s, int g) const {
+  double tail, head;
+  Span(s, g, tail, head);
+  return track_.min_speed_limit_mps(tail, head);
+}
+
+void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level, const VecN& w,
+                        VecN& u) const {
+  const auto& tp = scenario_.train;
+  const auto& bp = scenario_.brake;
+  const double lead_head = tp.train_length_m() + z(dim_ - 1);
+  double stretch = 0.0;
+  for (int g = 0; g < n_; ++g) {
+    const auto& m = mass_[g];
+    if (g > 0) stretch += z(g - 1);
+    const double head = lead_head - m.head_offset_m - stretch;
+    u(g) = ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head,
+                           level[g], w(g));
+  }
+}
+
+double GroupModel::CouplerForce_N(const GroupState& s, int i) const {
+  const auto& tp = scenario_.train;
+  return tp.coupler_stiffness_N_per_m * s.elongation_m[i] +
+         tp.coupler_damping_Ns_per_m * (s.speed_mps[i] - s.speed_mps[i + 1]);
+}
+
+double GroupModel::Cost_N2(const VecZ& z, double& peak_N) const {
+  if (n_ < 2) return 0.0;
+  const double k = scenario_.train.coupler_stiffness_N_per_m;
+  const double d = scenario_.train.coupler_damping_Ns_per_m;
+  double sum = 0.0;
+  for (int i = 0; i < n_ - 1; ++i) {
+    const double f = k * z(i) + d * (z(n_ - 1 + i) - z(n_ + i));
+    sum += f * f;
+    peak_N = std::max(peak_N, std::abs(f));
+  }
+  return sum / (n_ - 1);
+}
+
+GroupForces GroupModel::Forces(const GroupState& s) const {
+  GroupForces f;
+  const auto& bp = scenario_.brake;
+  for (int g = 0; g < n_; ++g) {
+    const auto& m = mass_[g];
+    f.air_brake_N[g] =
+        AirBrakeForce_N(bp, m.braked_mass_kg, s.speed_mps[g], s.brake[g].level);
+    f.rheostatic_N[g] = m.rheostatic_N;
+  }
+  for (int i = 0; i < n_ - 1; ++i) f.coupler_N[i] = CouplerForce_N(s, i);
+  return f;
+}
+
+StepOutcome GroupModel::Step(const GroupState& state, const NotchAction& action, const VecN& w,
+                             GroupState& next, std::vector<SubstepSample>* trace) const {
+  return Integrate(state, action, w, next, trace);
+}
+
+StepOutcome GroupModel::Predict(const GroupState& state, const NotchAction& action,
+                                GroupState& next) const {
+  return Integrate(state, action, VecN::Zero(n_), next, nullptr);
+}
+
+void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
+  VecZ z = Pack(predicted);
+  z.noalias() += disturbance_map_ * w;
+  Unpack(z, predicted);
+}
+
+StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action,
+                                  const VecN& w, GroupState& next,
+                                  std::vector<SubstepSample>* trace) const {
+  const auto& bp = scenario_.brake;
+  next = state;
+  const double t0 = state.time_s;
+  const double t_end = t0 + dt_;
+  // Commands take effect after each group's delay (MODEL.md §3).
+  for (int g = 0; g < n_; ++g) {
+    const auto gi = static_cast<size_t>(g);
+    if (action.notch[gi] != state.commanded_notch[gi]) {
+      next.brake[gi].command(t0, delay_s_[gi], notch_coefficient_[action.notch[gi]]);
+      next.commanded_notch[gi] = action.notch[gi];
+    }
+  }
+  const double apply_factor = std::exp(-uniform_.h_s / bp.apply_time_constant_s);
+  const double release_factor = std::exp(-uniform_.h_s / bp.release_time_constant_s);
+
+  StepOutcome out;
+  out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
+  VecZ z = Pack(next);
+  VecZ z_est(dim_);
+  VecN u0(n_), u1(n_);
+  std::array<double, kMaxGroups> level0{}, level1{};
+  Discretization scratch;
+  double cur = t0;
+  while (cur < t_end - 1e-9) {
+    double seg_end = t_end;
+    for (int g = 0; g < n_; ++g) {
+      auto& ch = next.brake[g];
+      ch.activate_due(cur);
+      seg_end = std::min(seg_end, ch.next_activation_s());
+    }
+    const double seg = seg_end - cur;
+    const int pieces = std::max(1, static_cast<int>(std::ceil(seg / h_max_ - 1e-9)));
+    const Discretization& D = DiscretizationFor(seg / pieces, scratch);
+    const bool uniform = &D == &uniform_;
+    for (int p = 0; p < pieces; ++p) {
+      for (int g = 0; g < n_; ++g) {
+        const auto& ch = next.brake[g];
+        level0[g] = ch.level;
+        level1[g] =
+            uniform ? ch.level_after_factor(apply_factor, release_factor)
+                    : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
+      }
+      Inputs(z, level0, w, u0);
+      // Predictor: exact response with the inputs held; corrector: first-order hold
+      // with the inputs re-evaluated at the predicted end of the sub-step.
+      z_est.noalias() = D.phi * z;
+      z_est.noalias() += D.gamma0 * u0;
+      Inputs(z_est, level1, w, u1);
+      z = z_est;
+      z.noalias() += D.gamma1 * (u1 - u0);
+      for (int g = 0; g < n_; ++g) next.brake[g].level = level1[g];
+
+      double peak = out.peak_coupler_force_N;
+      out.cost_N2 += Cost_N2(z, peak) * (D.h_s / dt_);
+      out.peak_coupler_force_N = peak;
+      next.time_s = cur + (p + 1) * D.h_s;
+      Unpack(z, next);
+      for (int g = 0; g < n_; ++g) {
+        const double v = next.speed_mps[g];
+        out.max_speed_mps = std::max(out.max_speed_mps, v);
+        out.min_speed_margin_mps = std::min(out.min_speed_margin_mps, SpeedLimit_mps(next, g) - v);
+        if (v <= 0.0) out.stalled = true;
+      }
+      if (trace) {
+        SubstepSample smp{next.time_s, next.distance_m, next.speed_mps, {}};
+        for (int i = 0; i < n_ - 1; ++i) smp.coupler_N[i] = CouplerForce_N(next, i);
+        trace->push_back(smp);
+      }
+    }
+    cur = seg_end;
+  }
+  next.time_s = t_end;
+  return out;
+}
+
+}  // namespace hhadp

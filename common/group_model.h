@@ -1,0 +1,149 @@
+#pragma once
+// The 4-subgroup train model used for learning (MODEL.md §2, §4; paper Eq 18–19).
+// Linear coupler/velocity dynamics are discretized exactly (zero-order hold of the
+// state, first-order hold of the inputs); resistance, grade, curve and brake forces
+// enter as inputs that vary linearly over each sub-step, with sub-step boundaries at
+// every brake activation. The model is immutable; Step() is a pure function of
+// (model, state, action, disturbance), so many paths run side by side.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/brake_channel.h"
+#include "common/forces.h"
+#include "common/scenario.h"
+#include "common/track.h"
+
+namespace hhadp {
+
+inline constexpr int kMaxGroups = 8;
+inline constexpr int kMaxDim = 2 * kMaxGroups;  // n-1 elongations, n speeds, 1 distance
+
+using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxGroups, 1>;
+using VecZ = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDim, 1>;
+using MatZZ = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, kMaxDim>;
+using MatZN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, kMaxGroups>;
+
+// One notch index per group (index into BrakeParams::notches_kPa; 0 = release).
+struct NotchAction {
+  std::array<std::uint8_t, kMaxGroups> notch{};
+  bool operator==(const NotchAction&) const = default;
+};
+
+// Physical state of the group model.
+struct GroupState {
+  double time_s = 0.0;
+  double distance_m = 0.0;  // travelled by the lead group's head since t = 0
+  std::array<double, kMaxGroups> speed_mps{};
+  std::array<double, kMaxGroups - 1> elongation_m{};  // coupler behind group i (+ = tension)
+  std::array<BrakeChannel, kMaxGroups> brake{};
+  std::array<std::uint8_t, kMaxGroups> commanded_notch{};  // last notch commanded per group
+};
+
+// What one decision step produced (MODEL.md §6 cost: mean over sub-steps of Σ f²/(n−1)).
+struct StepOutcome {
+  double cost_N2 = 0.0;               // C_t
+  double peak_coupler_force_N = 0.0;  // max |f| over sub-step ends
+  double min_speed_margin_mps = 0.0;  // min over groups and sub-steps of (limit − v)
+  double max_speed_mps = 0.0;
+  bool stalled = false;  // some group's speed fell to 0
+};
+
+// Per-group forces at a state (for CSV output and checks).
+struct GroupForces {
+  std::array<double, kMaxGroups> air_brake_N{};
+  std::array<double, kMaxGroups> rheostatic_N{};
+  std::array<double, kMaxGroups - 1> coupler_N{};
+};
+
+// Deterministic prediction of one step with w = 0 and the exact linear map from
+// the per-group disturbance w (m/s², constant over the epoch) to the next state:
+// z_next(w) = z_next(0) + disturbance_map · w (up to the second-order effect of w on
+// the nonlinear forces inside the step).
+struct StepPrediction {
+  GroupState next;
+  StepOutcome outcome;
+};
+
+// Sub-step sample for traces (--substeps output).
+struct SubstepSample {
+  double time_s;
+  double distance_m;
+  std::array<double, kMaxGroups> speed_mps;
+  std::array<double, kMaxGroups - 1> coupler_N;
+};
+
+class GroupModel {
+ public:
+  explicit GroupModel(const Scenario& scenario);
+
+  int groups() const { return n_; }
+  int dim() const { return dim_; }
+  const Scenario& scenario() const { return scenario_; }
+  const Track& track() const { return track_; }
+  const MassProperties& mass(int g) const { return mass_[static_cast<size_t>(g)]; }
+  double brake_delay_s(int g) const { return delay_s_[static_cast<size_t>(g)]; }
+  double decision_step_s() const { return dt_; }
+
+  GroupState InitialState() const;
+
+  // One decision step (Eq 19): apply `action` at state.time_s, integrate Δt with the
+  // disturbance w (per group, m/s²). `trace` (optional) receives every sub-step end.
+  StepOutcome Step(const GroupState& state, const NotchAction& action, const VecN& w,
+                   GroupState& next, std::vector<SubstepSample>* trace = nullptr) const;
+  // Eq (22): the post-decision state is the w = 0 step.
+  StepOutcome Predict(const GroupState& state, const NotchAction& action, GroupState& next) const;
+  // Eq (23) made explicit: add the disturbance's effect to a prediction.
+  void ApplyDisturbance(const VecN& w, GroupState& predicted) const;
+  const MatZN& disturbance_map() const { return disturbance_map_; }
+
+  // Forces acting at a state (coupler forces from elongations and speeds).
+  GroupForces Forces(const GroupState& state) const;
+  double CouplerForce_N(const GroupState& s, int i) const;
+  // Track span [tail, head] occupied by group g at a state.
+  void Span(const GroupState& s, int g, double& tail_m, double& head_m) const;
+  // Lowest speed limit over group g's span.
+  double SpeedLimit_mps(const GroupState& s, int g) const;
+  // Max of the continuous-time matrix Ā's oscillation (for tests): ω, ζ of the
+  // mode of two equal groups joined by one coupler.
+  const MatZZ& continuous_A() const { return A_; }
+
+ private:
+  struct Discretization {
+    MatZZ phi;      // e^{Ā h}
+    MatZN gamma0;   // ∫ e^{Āτ} dτ B̄            (input held at its start value)
+    MatZN gamma1;   // (1/h)∫ e^{Ā(h−τ)} τ dτ B̄  (input ramp to its end value)
+    double h_s = 0.0;
+  };
+  Discretization Discretize(double h_s) const;
+  const Discretization& DiscretizationFor(double h_s, Discretization& scratch) const;
+
+  VecZ Pack(const GroupState& s) const;
+  void Unpack(const VecZ& z, GroupState& s) const;
+  // Input forces (N, per group) at a packed state and brake levels.
+  void Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level, const VecN& w,
+              VecN& u) const;
+  double Cost_N2(const VecZ& z, double& peak_N) const;
+  StepOutcome Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
+                        GroupState& next, std::vector<SubstepSample>* trace) const;
+
+  Scenario scenario_;
+  Track track_;
+  int n_ = 0;
+  int dim_ = 0;
+  double dt_ = 2.0;
+  double h_max_ = 0.5;
+  std::array<MassProperties, kMaxGroups> mass_{};
+  std::array<double, kMaxGroups> delay_s_{};
+  std::vector<double> notch_coefficient_;  // β_c per notch index
+  MatZZ A_;
+  MatZN B_;
+  Discretization uniform_;               // h = Δt / substeps
+  std::map<long long, Discretization> cache_;  // by segment length in ns (brake activations)
+  MatZN disturbance_map_;                // Γ0(Δt) · diag(m)
+};
+
+}  // namespace hhadp

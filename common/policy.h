@@ -1,0 +1,58 @@
+#pragma once
+// A driving policy: maps the decision context to one notch per group (STYLE.md:
+// small interface, many implementations — ADP table, Q table, LCS, ICS, schedule).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/brake_rules.h"
+#include "common/group_model.h"
+
+namespace hhadp {
+
+struct DecisionContext {
+  const GroupModel& model;         // the group-level model (look-ahead, limits)
+  const BrakeRules& rules;
+  const GroupState& state;         // group-level view of the train now
+  const RuleState& rule_state;
+  int epoch = 0;
+  const std::vector<NotchAction>& allowed;  // legal joint actions now (never empty)
+};
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual std::string name() const = 0;
+  // Called before each trip.
+  virtual void Reset() {}
+  // Chosen action; must be one of ctx.allowed unless the policy wants the
+  // simulator to report the rule it breaks (fixed schedules).
+  virtual NotchAction Decide(const DecisionContext& ctx) = 0;
+  // Decisions that fell back to a default rule (a state outside a table).
+  virtual long fallbacks() const { return 0; }
+};
+
+// A fixed notch schedule: one action per epoch (the last one repeats).
+class SchedulePolicy : public Policy {
+ public:
+  explicit SchedulePolicy(std::vector<NotchAction> per_epoch, std::string label = "schedule")
+      : per_epoch_(std::move(per_epoch)), label_(std::move(label)) {}
+  std::string name() const override { return label_; }
+  NotchAction Decide(const DecisionContext& ctx) override {
+    if (per_epoch_.empty()) return NotchAction{};
+    const size_t i = std::min(per_epoch_.size() - 1, static_cast<size_t>(ctx.epoch));
+    return per_epoch_[i];
+  }
+
+ private:
+  std::vector<NotchAction> per_epoch_;
+  std::string label_;
+};
+
+// Reads a schedule CSV: header `epoch,notch_g1,...,notch_gN` with the notch given
+// as pressure reduction in kPa (0 = release); or `time_s,...` rows that hold until
+// the next row. Throws InputError naming the file, line and column on bad input
+// (unknown notch, wrong column count, unsorted rows).
+std::vector<NotchAction> LoadScheduleCsv(const std::string& path, const Scenario& scenario);
+
+}  // namespace hhadp

@@ -1,0 +1,506 @@
+#include "common/scenario.h"
+
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "common/error.h"
+#include "common/units.h"
+
+namespace hhadp {
+
+double TrainParams::group_length_m() const {
+  return locomotive_length_m + wagons_per_group * wagon_length_m + wagons_per_group * coupler_gap_m;
+}
+
+double TrainParams::train_length_m() const {
+  return locomotives * group_length_m() + (locomotives - 1) * coupler_gap_m;
+}
+
+double BrakeParams::service_coefficient(double reduction_kPa) const {
+  if (reduction_kPa <= 0.0) return 0.0;
+  const auto& x = service_reductions_kPa;
+  const auto& y = service_coefficients;
+  if (reduction_kPa <= x.front()) return y.front();
+  if (reduction_kPa >= x.back()) return y.back();
+  const auto it = std::upper_bound(x.begin(), x.end(), reduction_kPa);
+  const size_t k = static_cast<size_t>(it - x.begin());
+  const double s = (reduction_kPa - x[k - 1]) / (x[k] - x[k - 1]);
+  return y[k - 1] + s * (y[k] - y[k - 1]);
+}
+
+double BrakeParams::friction_coefficient(double speed_mps) const {
+  const double v_kmh = std::max(0.0, mps_to_kmh(speed_mps));
+  return friction_a * (v_kmh + friction_b_kmh) / (friction_c * v_kmh + friction_d_kmh);
+}
+
+int Scenario::epochs() const {
+  return static_cast<int>(std::floor(trip.trip_time_s / trip.decision_step_s + 1e-9));
+}
+
+namespace {
+
+// ---- validation helpers: "<where>: <key> = <value>: <why>" ----
+[[noreturn]] void Bad(const std::string& where, const std::string& key, double value,
+                      const std::string& why) {
+  throw InputError(fmt::format("{}: {} = {}: {}", where, key, value, why));
+}
+void Positive(const std::string& w, const std::string& key, double v) {
+  if (!(v > 0.0) || !std::isfinite(v)) Bad(w, key, v, "must be a finite number > 0");
+}
+void NonNegative(const std::string& w, const std::string& key, double v) {
+  if (!(v >= 0.0) || !std::isfinite(v)) Bad(w, key, v, "must be a finite number >= 0");
+}
+
+}  // namespace
+
+void Scenario::Validate(const std::string& w) const {
+  const auto& t = train;
+  if (t.locomotives < 1 || t.locomotives > 16)
+    Bad(w, "train.locomotives", t.locomotives, "must be between 1 and 16");
+  if (t.wagons_per_group < 0 || t.wagons_per_group > 1000)
+    Bad(w, "train.wagons_per_group", t.wagons_per_group, "must be between 0 and 1000");
+  Positive(w, "train.locomotive_mass_kg", t.locomotive_mass_kg);
+  Positive(w, "train.wagon_mass_kg", t.wagon_mass_kg);
+  Positive(w, "train.locomotive_length_m", t.locomotive_length_m);
+  Positive(w, "train.wagon_length_m", t.wagon_length_m);
+  NonNegative(w, "train.coupler_gap_m", t.coupler_gap_m);
+  Positive(w, "train.coupler_stiffness_N_per_m", t.coupler_stiffness_N_per_m);
+  NonNegative(w, "train.coupler_damping_Ns_per_m", t.coupler_damping_Ns_per_m);
+  NonNegative(w, "train.davis_c0_N_per_kg", t.davis_c0_N_per_kg);
+  NonNegative(w, "train.davis_c1_Ns_per_m_kg", t.davis_c1_Ns_per_m_kg);
+  NonNegative(w, "train.davis_c2_Ns2_per_m2_kg", t.davis_c2_Ns2_per_m2_kg);
+  NonNegative(w, "train.rheostatic_brake_max_N", t.rheostatic_brake_max_N);
+
+  const auto& b = brake;
+  if (b.service_reductions_kPa.empty() ||
+      b.service_reductions_kPa.size() != b.service_coefficients.size())
+    Bad(w, "brake.service_coefficients (length)", static_cast<double>(b.service_coefficients.size()),
+        fmt::format("must be non-empty and as long as brake.service_reductions_kPa ({})",
+                    b.service_reductions_kPa.size()));
+  for (size_t i = 0; i < b.service_reductions_kPa.size(); ++i) {
+    Positive(w, fmt::format("brake.service_reductions_kPa[{}]", i), b.service_reductions_kPa[i]);
+    if (i > 0 && b.service_reductions_kPa[i] <= b.service_reductions_kPa[i - 1])
+      Bad(w, fmt::format("brake.service_reductions_kPa[{}]", i), b.service_reductions_kPa[i],
+          "must be strictly increasing");
+    const double c = b.service_coefficients[i];
+    if (!(c > 0.0 && c <= 1.0)) Bad(w, fmt::format("brake.service_coefficients[{}]", i), c,
+                                    "must be in (0, 1]");
+  }
+  if (b.notches_kPa.size() < 2) Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
+                                    "needs release (0) and at least one brake notch");
+  if (b.notches_kPa.size() > 8) Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
+                                    "at most 8 notches are supported");
+  if (b.notches_kPa[0] != 0.0) Bad(w, "brake.notches_kPa[0]", b.notches_kPa[0], "must be 0 (release)");
+  for (size_t i = 1; i < b.notches_kPa.size(); ++i) {
+    const double n = b.notches_kPa[i];
+    const std::string key = fmt::format("brake.notches_kPa[{}]", i);
+    if (n <= b.notches_kPa[i - 1]) Bad(w, key, n, "notches must be strictly increasing");
+    const auto& tab = b.service_reductions_kPa;
+    if (std::find(tab.begin(), tab.end(), n) == tab.end())
+      Bad(w, key, n,
+          fmt::format("unknown notch: no service coefficient for this reduction (table has {})",
+                      fmt::join(tab, ", ")));
+  }
+  Positive(w, "brake.braking_ratio", b.braking_ratio);
+  Positive(w, "brake.friction_a", b.friction_a);
+  NonNegative(w, "brake.friction_b_kmh", b.friction_b_kmh);
+  NonNegative(w, "brake.friction_c", b.friction_c);
+  Positive(w, "brake.friction_d_kmh", b.friction_d_kmh);
+  Positive(w, "brake.pipe_pressure_kPa", b.pipe_pressure_kPa);
+  Positive(w, "brake.pipe_propagation_speed_mps", b.pipe_propagation_speed_mps);
+  NonNegative(w, "brake.radio_delay_s", b.radio_delay_s);
+  Positive(w, "brake.apply_time_constant_s", b.apply_time_constant_s);
+  Positive(w, "brake.release_time_constant_s", b.release_time_constant_s);
+
+  NonNegative(w, "rules.air_filled_time_s", rules.air_filled_time_s);
+  NonNegative(w, "rules.min_hold_s", rules.min_hold_s);
+  NonNegative(w, "rules.min_release_speed_kmh", rules.min_release_speed_kmh);
+
+  Positive(w, "case.route_length_m", trip.route_length_m);
+  Positive(w, "case.trip_time_s", trip.trip_time_s);
+  Positive(w, "case.decision_step_s", trip.decision_step_s);
+  NonNegative(w, "case.initial_speed_kmh", trip.initial_speed_kmh);
+  NonNegative(w, "case.disturbance_max_mps2", trip.disturbance_max_mps2);
+  NonNegative(w, "case.violation_penalty_N2", trip.violation_penalty_N2);
+  if (trip.trip_time_s < trip.decision_step_s)
+    Bad(w, "case.trip_time_s", trip.trip_time_s, "must be at least one decision step");
+
+  if (sim.group_substeps < 1 || sim.group_substeps > 64)
+    Bad(w, "simulation.group_substeps", sim.group_substeps, "must be between 1 and 64");
+  Positive(w, "simulation.full_model_step_s", sim.full_model_step_s);
+  if (sim.full_model_step_s > trip.decision_step_s)
+    Bad(w, "simulation.full_model_step_s", sim.full_model_step_s,
+        "must not exceed case.decision_step_s");
+  const double ratio = trip.decision_step_s / sim.full_model_step_s;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio)
+    Bad(w, "simulation.full_model_step_s", sim.full_model_step_s,
+        "must divide case.decision_step_s into a whole number of steps");
+
+  const double cover_m = trip.route_length_m + train.train_length_m();
+  ValidateTrackTable(track.grade_permille, w + ": track.grade", true, cover_m, false);
+  ValidateTrackTable(track.speed_limit_mps, w + ": track.speed_limit", true, cover_m, true);
+  ValidateTrackTable(track.curve_radius_m, w + ": track.curve", false, 0.0, true);
+  for (size_t i = 0; i < track.grade_permille.size(); ++i)
+    if (std::abs(track.grade_permille[i].value) > 100.0)
+      Bad(w, fmt::format("track.grade[{}].grade_permille", i), track.grade_permille[i].value,
+          "must be within ±100 ‰");
+
+  // Speed limit must admit the initial speed everywhere the train stands at t = 0.
+  const Track tr(track);
+  const double v0_limit = tr.min_speed_limit_mps(0.0, train.train_length_m());
+  if (kmh_to_mps(trip.initial_speed_kmh) > v0_limit + 1e-9)
+    Bad(w, "case.initial_speed_kmh", trip.initial_speed_kmh,
+        fmt::format("exceeds the speed limit {} km/h where the train stands at t = 0",
+                    mps_to_kmh(v0_limit)));
+  // T too short: even at the speed limit everywhere (head of train), the route takes longer.
+  const double head0_m = train.train_length_m();
+  double min_time_s = 0.0;
+  for (const auto& s : track.speed_limit_mps) {
+    const double a = std::max(s.from_m, head0_m);
+    const double e = std::min(s.to_m, head0_m + trip.route_length_m);
+    if (e > a) min_time_s += (e - a) / s.value;
+  }
+  if (trip.trip_time_s < min_time_s)
+    Bad(w, "case.trip_time_s", trip.trip_time_s,
+        fmt::format("too short: the route takes at least {:.1f} s even at the speed limit",
+                    min_time_s));
+}
+
+namespace {
+
+// Reads one TOML table strictly: every key must be known and of the right type.
+class StrictTable {
+ public:
+  StrictTable(const toml::table* table, std::string path, std::string where)
+      : table_(table), path_(std::move(path)), where_(std::move(where)) {}
+
+  std::string key_path(std::string_view key) const {
+    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+  }
+
+  const toml::node* node(std::string_view key) {
+    seen_.insert(std::string(key));
+    return table_ ? table_->get(key) : nullptr;
+  }
+
+  [[noreturn]] void type_error(std::string_view key, const toml::node& n, const char* want) {
+    std::ostringstream os;
+    n.visit([&os](const auto& v) { os << v; });
+    throw InputError(
+        fmt::format("{}: {} = {}: expected {}", where_, key_path(key), os.str(), want));
+  }
+
+  void number(std::string_view key, double& out, bool required = false) {
+    const toml::node* n = node(key);
+    if (!n) return missing(key, required);
+    if (auto v = n->value_exact<double>()) out = *v;
+    else if (auto i = n->value_exact<int64_t>()) out = static_cast<double>(*i);
+    else type_error(key, *n, "a number");
+  }
+  void integer(std::string_view key, int& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    auto i = n->value_exact<int64_t>();
+    if (!i) type_error(key, *n, "an integer");
+    if (*i < INT32_MIN || *i > INT32_MAX) type_error(key, *n, "a 32-bit integer");
+    out = static_cast<int>(*i);
+  }
+  void uinteger(std::string_view key, std::uint64_t& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    auto i = n->value_exact<int64_t>();
+    if (!i || *i < 0) type_error(key, *n, "a non-negative integer");
+    out = static_cast<std::uint64_t>(*i);
+  }
+  void boolean(std::string_view key, bool& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    auto b = n->value_exact<bool>();
+    if (!b) type_error(key, *n, "true or false");
+    out = *b;
+  }
+  void string(std::string_view key, std::string& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    auto s = n->value_exact<std::string>();
+    if (!s) type_error(key, *n, "a string");
+    out = *s;
+  }
+  void numbers(std::string_view key, std::vector<double>& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    const toml::array* arr = n->as_array();
+    if (!arr) type_error(key, *n, "an array of numbers");
+    out.clear();
+    for (const auto& e : *arr) {
+      if (auto v = e.value_exact<double>()) out.push_back(*v);
+      else if (auto i = e.value_exact<int64_t>()) out.push_back(static_cast<double>(*i));
+      else type_error(key, *n, "an array of numbers");
+    }
+  }
+  StrictTable sub(std::string_view key, bool required = false) {
+    const toml::node* n = node(key);
+    if (!n) {
+      missing(key, required);
+      return StrictTable(nullptr, key_path(key), where_);
+    }
+    if (!n->is_table()) type_error(key, *n, "a table");
+    return StrictTable(n->as_table(), key_path(key), where_);
+  }
+  // Array of tables, each a section {from_m, to_m, <value_key>}.
+  std::vector<TrackSection> sections(std::string_view key, std::string_view value_key,
+                                     double value_scale, bool required) {
+    std::vector<TrackSection> out;
+    const toml::node* n = node(key);
+    if (!n) {
+      missing(key, required);
+      return out;
+    }
+    const toml::array* arr = n->as_array();
+    if (!arr) type_error(key, *n, "an array of tables");
+    for (size_t i = 0; i < arr->size(); ++i) {
+      const toml::node& e = *arr->get(i);
+      const std::string item = fmt::format("{}[{}]", key_path(key), i);
+      if (!e.is_table())
+        throw InputError(fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", where_, item,
+                                     value_key));
+      StrictTable row(e.as_table(), item, where_);
+      TrackSection s;
+      row.number("from_m", s.from_m, true);
+      row.number("to_m", s.to_m, true);
+      row.number(value_key, s.value, true);
+      s.value *= value_scale;
+      row.finish();
+      out.push_back(s);
+    }
+    return out;
+  }
+
+  void finish() const {
+    if (!table_) return;
+    for (const auto& [k, v] : *table_) {
+      if (!seen_.count(std::string(k.str())))
+        throw InputError(fmt::format("{}: unknown key '{}'", where_, key_path(k.str())));
+    }
+  }
+
+ private:
+  void missing(std::string_view key, bool required) const {
+    if (required)
+      throw InputError(fmt::format("{}: missing required key '{}'", where_, key_path(key)));
+  }
+
+  const toml::table* table_;
+  std::string path_;
+  std::string where_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace
+
+Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, where);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", where,
+                                 e.source().begin.line, e.source().begin.column,
+                                 e.description()));
+  }
+  Scenario s;
+  StrictTable top(&root, "", where);
+  {
+    auto t = top.sub("scenario");
+    t.string("name", s.name);
+    std::string description;
+    t.string("description", description);
+    t.finish();
+  }
+  {
+    auto t = top.sub("train");
+    auto& p = s.train;
+    t.integer("locomotives", p.locomotives);
+    t.integer("wagons_per_group", p.wagons_per_group);
+    t.number("locomotive_mass_kg", p.locomotive_mass_kg);
+    t.number("wagon_mass_kg", p.wagon_mass_kg);
+    t.number("locomotive_length_m", p.locomotive_length_m);
+    t.number("wagon_length_m", p.wagon_length_m);
+    t.number("coupler_gap_m", p.coupler_gap_m);
+    t.number("coupler_stiffness_N_per_m", p.coupler_stiffness_N_per_m);
+    t.number("coupler_damping_Ns_per_m", p.coupler_damping_Ns_per_m);
+    t.number("davis_c0_N_per_kg", p.davis_c0_N_per_kg);
+    t.number("davis_c1_Ns_per_m_kg", p.davis_c1_Ns_per_m_kg);
+    t.number("davis_c2_Ns2_per_m2_kg", p.davis_c2_Ns2_per_m2_kg);
+    t.number("rheostatic_brake_max_N", p.rheostatic_brake_max_N);
+    t.finish();
+  }
+  {
+    auto t = top.sub("brake");
+    auto& p = s.brake;
+    t.numbers("notches_kPa", p.notches_kPa);
+    t.numbers("service_reductions_kPa", p.service_reductions_kPa);
+    t.numbers("service_coefficients", p.service_coefficients);
+    t.number("braking_ratio", p.braking_ratio);
+    t.number("friction_a", p.friction_a);
+    t.number("friction_b_kmh", p.friction_b_kmh);
+    t.number("friction_c", p.friction_c);
+    t.number("friction_d_kmh", p.friction_d_kmh);
+    t.number("pipe_pressure_kPa", p.pipe_pressure_kPa);
+    t.number("pipe_propagation_speed_mps", p.pipe_propagation_speed_mps);
+    t.number("radio_delay_s", p.radio_delay_s);
+    t.number("apply_time_constant_s", p.apply_time_constant_s);
+    t.number("release_time_constant_s", p.release_time_constant_s);
+    t.boolean("ecp", p.ecp);
+    t.boolean("locomotive_air_brake", p.locomotive_air_brake);
+    t.finish();
+  }
+  {
+    auto t = top.sub("rules");
+    auto& p = s.rules;
+    t.number("air_filled_time_s", p.air_filled_time_s);
+    t.number("min_hold_s", p.min_hold_s);
+    t.boolean("graduated_release", p.graduated_release);
+    t.number("min_release_speed_kmh", p.min_release_speed_kmh);
+    t.boolean("same_notch_all_groups", p.same_notch_all_groups);
+    t.finish();
+  }
+  {
+    auto t = top.sub("case", true);
+    auto& p = s.trip;
+    t.number("route_length_m", p.route_length_m, true);
+    t.number("initial_speed_kmh", p.initial_speed_kmh, true);
+    t.number("trip_time_s", p.trip_time_s, true);
+    t.number("decision_step_s", p.decision_step_s);
+    t.number("disturbance_max_mps2", p.disturbance_max_mps2);
+    t.uinteger("seed", p.seed);
+    t.number("violation_penalty_N2", p.violation_penalty_N2);
+    t.finish();
+  }
+  {
+    auto t = top.sub("simulation");
+    auto& p = s.sim;
+    t.integer("group_substeps", p.group_substeps);
+    t.number("full_model_step_s", p.full_model_step_s);
+    t.boolean("initial_equilibrium", p.initial_equilibrium);
+    t.finish();
+  }
+  {
+    auto t = top.sub("track", true);
+    s.track.grade_permille = t.sections("grade", "grade_permille", 1.0, true);
+    s.track.speed_limit_mps = t.sections("speed_limit", "speed_limit_kmh", 1.0 / kKmhPerMps, true);
+    s.track.curve_radius_m = t.sections("curve", "radius_m", 1.0, false);
+    t.finish();
+  }
+  top.finish();
+  s.Validate(where);
+  s.hash = ScenarioHash(s);
+  return s;
+}
+
+Scenario LoadScenario(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open scenario file", path));
+  std::ostringstream text;
+  text << in.rdbuf();
+  Scenario s = ParseScenario(text.str(), path);
+  s.source_path = path;
+  if (s.name.empty()) {
+    const auto slash = path.find_last_of('/');
+    std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+    s.name = base.substr(0, base.find_last_of('.'));
+  }
+  return s;
+}
+
+namespace {
+
+std::string Num(double v) { return fmt::format("{}", v); }  // shortest round-trip form
+
+std::string NumList(const std::vector<double>& v) {
+  std::vector<std::string> parts;
+  for (double x : v) parts.push_back(Num(x));
+  return fmt::format("[{}]", fmt::join(parts, ", "));
+}
+
+std::string Sections(const char* name, const std::vector<TrackSection>& table,
+                     const char* value_key, double scale) {
+  std::string out;
+  for (const auto& s : table)
+    out += fmt::format("[[track.{}]]\nfrom_m = {}\nto_m = {}\n{} = {}\n\n", name, Num(s.from_m),
+                       Num(s.to_m), value_key, Num(s.value * scale));
+  return out;
+}
+
+}  // namespace
+
+std::string ScenarioToToml(const Scenario& s) {
+  const auto& t = s.train;
+  const auto& b = s.brake;
+  const auto& r = s.rules;
+  const auto& c = s.trip;
+  auto B = [](bool x) { return x ? "true" : "false"; };
+  std::string out;
+  out += fmt::format("[scenario]\nname = \"{}\"\n\n", s.name);
+  out += fmt::format(
+      "[train]\nlocomotives = {}\nwagons_per_group = {}\nlocomotive_mass_kg = {}\nwagon_mass_kg = "
+      "{}\nlocomotive_length_m = {}\nwagon_length_m = {}\ncoupler_gap_m = {}\n"
+      "coupler_stiffness_N_per_m = {}\ncoupler_damping_Ns_per_m = {}\ndavis_c0_N_per_kg = {}\n"
+      "davis_c1_Ns_per_m_kg = {}\ndavis_c2_Ns2_per_m2_kg = {}\nrheostatic_brake_max_N = {}\n\n",
+      t.locomotives, t.wagons_per_group, Num(t.locomotive_mass_kg), Num(t.wagon_mass_kg),
+      Num(t.locomotive_length_m), Num(t.wagon_length_m), Num(t.coupler_gap_m),
+      Num(t.coupler_stiffness_N_per_m), Num(t.coupler_damping_Ns_per_m), Num(t.davis_c0_N_per_kg),
+      Num(t.davis_c1_Ns_per_m_kg), Num(t.davis_c2_Ns2_per_m2_kg), Num(t.rheostatic_brake_max_N));
+  out += fmt::format(
+      "[brake]\nnotches_kPa = {}\nservice_reductions_kPa = {}\nservice_coefficients = {}\n"
+      "braking_ratio = {}\nfriction_a = {}\nfriction_b_kmh = {}\nfriction_c = {}\n"
+      "friction_d_kmh = {}\npipe_pressure_kPa = {}\npipe_propagation_speed_mps = {}\n"
+      "radio_delay_s = {}\napply_time_constant_s = {}\nrelease_time_constant_s = {}\necp = {}\n"
+      "locomotive_air_brake = {}\n\n",
+      NumList(b.notches_kPa), NumList(b.service_reductions_kPa), NumList(b.service_coefficients),
+      Num(b.braking_ratio), Num(b.friction_a), Num(b.friction_b_kmh), Num(b.friction_c),
+      Num(b.friction_d_kmh), Num(b.pipe_pressure_kPa), Num(b.pipe_propagation_speed_mps),
+      Num(b.radio_delay_s), Num(b.apply_time_constant_s), Num(b.release_time_constant_s), B(b.ecp),
+      B(b.locomotive_air_brake));
+  out += fmt::format(
+      "[rules]\nair_filled_time_s = {}\nmin_hold_s = {}\ngraduated_release = {}\n"
+      "min_release_speed_kmh = {}\nsame_notch_all_groups = {}\n\n",
+      Num(r.air_filled_time_s), Num(r.min_hold_s), B(r.graduated_release),
+      Num(r.min_release_speed_kmh), B(r.same_notch_all_groups));
+  out += fmt::format(
+      "[case]\nroute_length_m = {}\ninitial_speed_kmh = {}\ntrip_time_s = {}\ndecision_step_s = "
+      "{}\ndisturbance_max_mps2 = {}\nseed = {}\nviolation_penalty_N2 = {}\n\n",
+      Num(c.route_length_m), Num(c.initial_speed_kmh), Num(c.trip_time_s), Num(c.decision_step_s),
+      Num(c.disturbance_max_mps2), c.seed, Num(c.violation_penalty_N2));
+  out += fmt::format(
+      "[simulation]\ngroup_substeps = {}\nfull_model_step_s = {}\ninitial_equilibrium = {}\n\n",
+      s.sim.group_substeps, Num(s.sim.full_model_step_s), B(s.sim.initial_equilibrium));
+  out += Sections("grade", s.track.grade_permille, "grade_permille", 1.0);
+  out += Sections("speed_limit", s.track.speed_limit_mps, "speed_limit_kmh", kKmhPerMps);
+  out += Sections("curve", s.track.curve_radius_m, "radius_m", 1.0);
+  return out;
+}
+
+std::string ScenarioHash(const Scenario& scenario) {
+  // The seed is a run setting, not part of what a learned table depends on.
+  Scenario copy = scenario;
+  copy.trip.seed = 0;
+  copy.name.clear();
+  const std::string text = ScenarioToToml(copy);
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  EVP_Digest(text.data(), text.size(), digest, &len, EVP_sha256(), nullptr);
+  std::string hex;
+  for (unsigned int i = 0; i < len; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
+}
+
+}  // namespace hhadp

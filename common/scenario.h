@@ -1,0 +1,119 @@
+#pragma once
+// Scenario: train, brakes, rules, track and case settings (MODEL.md §2–§6).
+// Plain structs with the defaults of MODEL.md; a TOML file overrides any field.
+// Validation lives in Validate()/LoadScenario and throws InputError naming the key.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/track.h"
+
+namespace hhadp {
+
+// MODEL.md §2 and Table 1 of the paper (with the 100 t loaded wagon, §1).
+struct TrainParams {
+  int locomotives = 4;  // one per group, at the front of its group
+  int wagons_per_group = 54;
+  double locomotive_mass_kg = 184e3;
+  double wagon_mass_kg = 100e3;
+  double locomotive_length_m = 20.0;
+  double wagon_length_m = 12.0;
+  double coupler_gap_m = 1.0;
+  double coupler_stiffness_N_per_m = 1e8;
+  double coupler_damping_Ns_per_m = 1e6;
+  // Davis M^R = m (c0 + c1 v + c2 v^2), v in m/s (Eq 3).
+  double davis_c0_N_per_kg = 7.6658e-3;
+  double davis_c1_Ns_per_m_kg = 1.08e-4;
+  double davis_c2_Ns2_per_m2_kg = 2.06e-5;
+  double rheostatic_brake_max_N = 323e3;  // per locomotive, held at maximum on the descent
+
+  int groups() const { return locomotives; }
+  int vehicles() const { return locomotives * (1 + wagons_per_group); }
+  double group_mass_kg() const { return locomotive_mass_kg + wagons_per_group * wagon_mass_kg; }
+  double total_mass_kg() const { return locomotives * group_mass_kg(); }
+  double group_length_m() const;  // vehicles of one group plus the gaps inside it
+  double train_length_m() const;  // all vehicles and all coupler gaps
+};
+
+// MODEL.md §3, air brake B = φ_h(v)·ϑ_h·β_c(Δp)·m·g and its timing.
+struct BrakeParams {
+  // Notches available to the driver, as pipe-pressure reductions; 0 = release.
+  std::vector<double> notches_kPa = {0.0, 50.0, 70.0};
+  // β_c: service coefficient by reduction (kPa) at 600 kPa pipe pressure.
+  std::vector<double> service_reductions_kPa = {50, 60, 70, 80, 90, 100};
+  std::vector<double> service_coefficients = {0.19, 0.26, 0.32, 0.37, 0.42, 0.46};
+  double braking_ratio = 0.28;  // ϑ_h, converted braking ratio of a loaded C80
+  // φ_h(v) = a (v_kmh + b) / (c v_kmh + d): composite shoe friction coefficient.
+  double friction_a = 0.322;
+  double friction_b_kmh = 150.0;
+  double friction_c = 2.0;
+  double friction_d_kmh = 150.0;
+  double pipe_pressure_kPa = 600.0;
+  double pipe_propagation_speed_mps = 250.0;
+  double radio_delay_s = 1.5;  // extra wait of each remote group (distributed power link)
+  double apply_time_constant_s = 6.0;
+  double release_time_constant_s = 15.0;
+  bool ecp = false;                   // electronically controlled: every delay 0
+  bool locomotive_air_brake = false;  // independent brake bailed off by default
+
+  // β_c for a notch; 0 for release. Linear between table entries.
+  double service_coefficient(double reduction_kPa) const;
+  // φ_h(v) of MODEL.md §3.
+  double friction_coefficient(double speed_mps) const;
+  int release_notch() const { return 0; }  // notches_kPa[0] is release (validated)
+};
+
+// Air-brake rules of MODEL.md §6 (paper Eq 12–15).
+struct RuleParams {
+  double air_filled_time_s = 130.0;   // σ, Eq (13)
+  double min_hold_s = 60.0;           // τ, Eq (14)
+  bool graduated_release = false;     // Eq (15) forbids it when false
+  double min_release_speed_kmh = 35.0;
+  bool same_notch_all_groups = false;  // Case 1 may tie all groups to one notch
+};
+
+struct CaseParams {
+  double route_length_m = 0.0;
+  double initial_speed_kmh = 0.0;
+  double trip_time_s = 0.0;
+  double decision_step_s = 2.0;
+  double disturbance_max_mps2 = 0.0;  // w ~ U[0, w_max] per group per epoch
+  std::uint64_t seed = 1;
+  // Penalty cost (N²) per epoch for a forced rule break (speed limit, lateness):
+  // only used when no feasible action avoids it (MODEL.md §6).
+  double violation_penalty_N2 = 1e12;
+};
+
+struct SimulationParams {
+  int group_substeps = 4;            // sub-steps of the group model per decision step
+  double full_model_step_s = 0.05;   // implicit step of the 220-vehicle model
+  bool initial_equilibrium = false;  // false: couplers unstressed at t = 0, as the paper
+};
+
+struct Scenario {
+  std::string name;
+  std::string source_path;  // empty when built in code
+  std::string hash;         // SHA-256-like digest of the resolved scenario (hex)
+  TrainParams train;
+  BrakeParams brake;
+  RuleParams rules;
+  CaseParams trip;
+  SimulationParams sim;
+  TrackTables track;
+
+  int epochs() const;  // N = T / Δt
+  // Throws InputError "<where>: <key> = <value>: <why>" on the first bad field.
+  void Validate(const std::string& where) const;
+};
+
+// Reads and validates a TOML scenario. Throws InputError with file, key and value.
+Scenario LoadScenario(const std::string& path);
+// Parses TOML text (`where` names it in errors).
+Scenario ParseScenario(const std::string& toml_text, const std::string& where);
+// The resolved scenario as TOML (every field, defaults included): what --dry-run prints
+// and what the hash is computed over.
+std::string ScenarioToToml(const Scenario& scenario);
+// Hex digest of ScenarioToToml (stable across runs and machines).
+std::string ScenarioHash(const Scenario& scenario);
+
+}  // namespace hhadp

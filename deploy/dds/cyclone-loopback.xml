@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Cyclone DDS config for everything on one host (CYCLONEDDS_URI=file://<this file>
+  or TransportOptions::cyclone_config_uri). Loopback only, no multicast (lo has
+  no MULTICAST flag); unicast discovery to 127.0.0.1 on the ports of participant
+  indices 0..31, the same well-known ports Fast DDS uses, so this matches
+  deploy/dds/fastdds-loopback.xml for mixed-vendor runs.
+-->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain id="any">
+    <General>
+      <Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
+      <AllowMulticast>false</AllowMulticast>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>
+      <Peers><Peer address="127.0.0.1"/></Peers>
+    </Discovery>
+    <Internal>
+      <SocketReceiveBufferSize min="4MB"/>
+      <SocketSendBufferSize min="1MB"/>
+    </Internal>
+  </Domain>
+</CycloneDDS>

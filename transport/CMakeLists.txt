@@ -1,0 +1,1 @@
+# owned by the transport work; placeholder until it lands

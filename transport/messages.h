@@ -1,0 +1,97 @@
+#pragma once
+// Vendor-neutral messages of the distributed trainer. The wire format itself is
+// defined once in idl/hhadp.idl; each transport converts these plain structs to
+// and from its generated types. Units are in the field names.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hhadp::wire {
+
+inline constexpr std::uint32_t kSchemaVersion = 1;
+
+// Coordinator -> all (transient-local): what this run is.
+struct RunAnnouncement {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::string scenario_hash;
+  std::string scenario_toml;     // the resolved scenario, so a worker needs no file
+  std::string aggregation_json;  // how post-decision states map to table cells
+  std::string options_json;      // learner options (algorithm, stepsize, exploration, ...)
+  std::uint64_t table_cells = 0;
+  std::uint64_t coordinator_incarnation = 0;  // bumps on every (re)start of the coordinator
+  std::string mode;                           // "sync" or "async"
+};
+
+// Worker -> coordinator: "I can take `credit` more sample paths".
+struct WorkRequest {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::string worker_id;  // key
+  std::uint32_t credit = 0;
+  std::uint64_t table_version = 0;  // version of the worker's replica
+};
+
+// Coordinator -> one worker (addressed by worker_id): sample paths to simulate.
+struct Lease {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::string worker_id;  // key: only this worker acts on it
+  std::uint64_t lease_id = 0;
+  std::vector<std::uint64_t> path_ids;  // Monte Carlo sample-path ids (seed streams)
+  std::uint64_t table_version = 0;      // table version the paths must be simulated on
+  std::int64_t deadline_unix_ms = 0;    // coordinator re-issues the paths after this
+};
+
+// Worker -> coordinator: the post-decision observations of one sample path, in order.
+struct ObservationBatch {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::string worker_id;
+  std::uint64_t lease_id = 0;
+  std::uint64_t path_id = 0;
+  std::uint64_t table_version = 0;    // table version the path was computed on
+  std::vector<std::uint64_t> cells;   // table cell of each observation (in path order)
+  std::vector<double> values;         // observed value v̂ for that cell (N²)
+  double path_objective_N2 = 0.0;     // Σ C_t along the path
+  std::uint32_t explored_steps = 0;
+};
+
+// Coordinator -> workers: part of a table. A delta holds the cells changed
+// between from_version and to_version; a snapshot (from_version = 0) holds a
+// contiguous range [first_cell, first_cell + values.size()) of the whole table.
+struct TableChunk {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::uint64_t from_version = 0;
+  std::uint64_t to_version = 0;
+  std::uint32_t chunk_index = 0;
+  std::uint32_t chunk_count = 0;
+  bool snapshot = false;
+  std::uint64_t first_cell = 0;      // snapshot only
+  std::vector<std::uint64_t> cells;  // delta only (same length as values)
+  std::vector<double> values;
+};
+
+// Everyone -> everyone (keep-last): liveness and progress.
+struct Heartbeat {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::string sender_id;  // key
+  std::string role;       // "coordinator" or "worker"
+  std::string state;      // "idle", "working", "stopping", ...
+  std::uint64_t table_version = 0;
+  std::uint64_t paths_done = 0;
+  double paths_per_s = 0.0;
+  std::int64_t time_unix_ms = 0;
+};
+
+// Coordinator (or an operator tool) -> all.
+struct Control {
+  std::uint32_t schema_version = kSchemaVersion;
+  std::string run_id;
+  std::uint64_t sequence = 0;
+  std::string command;  // "stop", "checkpoint"
+};
+
+}  // namespace hhadp::wire

@@ -1,0 +1,92 @@
+#pragma once
+// The one interface the trainer and worker see for messaging. Implementations:
+// in-process (tests, serial runs), Fast DDS and Cyclone DDS (transport/*_transport.cpp;
+// the vendor headers never leave this folder).
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "transport/messages.h"
+
+namespace hhadp {
+
+enum class TransportRole { kCoordinator, kWorker, kObserver };
+
+struct SecurityOptions {
+  bool enabled = false;
+  std::string identity_ca_pem;     // file paths (deploy/security/make-certs.sh makes them)
+  std::string permissions_ca_pem;
+  std::string identity_cert_pem;
+  std::string identity_key_pem;
+  std::string governance_p7s;
+  std::string permissions_p7s;
+};
+
+struct TransportOptions {
+  std::string vendor = "fastdds";  // "fastdds", "cyclone" or "inproc"
+  int domain_id = 0;
+  std::string run_id;               // used as the DDS partition
+  std::string qos_profiles_file;    // XML QoS profiles (deploy/dds/qos.xml by default)
+  // Participant-level (network) set-up, see deploy/dds/ and docs/DDS.md. Empty = vendor
+  // defaults (SHM + multicast UDP for Fast DDS, multicast UDP for Cyclone).
+  std::string participant_profiles_file;  // Fast DDS XML with <participant> profiles
+  std::string participant_profile;        // Fast DDS participant profile name in that file
+  std::string cyclone_config_uri;         // Cyclone config, as CYCLONEDDS_URI ("file://...")
+  std::string participant_name;
+  TransportRole role = TransportRole::kWorker;
+  SecurityOptions security;
+  void Validate() const;  // throws InputError naming the bad field
+};
+
+// Counters a transport keeps about what it refused or could not deliver.
+struct TransportStats {
+  std::uint64_t published = 0;
+  std::uint64_t received = 0;
+  std::uint64_t rejected_foreign_run = 0;    // run_id does not match
+  std::uint64_t rejected_schema = 0;         // schema_version does not match
+  std::uint64_t publish_failures = 0;
+};
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+
+  virtual void publish(const wire::RunAnnouncement& m) = 0;
+  virtual void publish(const wire::WorkRequest& m) = 0;
+  virtual void publish(const wire::Lease& m) = 0;
+  virtual void publish(const wire::ObservationBatch& m) = 0;
+  virtual void publish(const wire::TableChunk& m) = 0;
+  virtual void publish(const wire::Heartbeat& m) = 0;
+  virtual void publish(const wire::Control& m) = 0;
+
+  // Move every sample that has arrived since the last call into `out` (appended).
+  // Samples of another run id or schema version are dropped and counted.
+  virtual void take(std::vector<wire::RunAnnouncement>& out) = 0;
+  virtual void take(std::vector<wire::WorkRequest>& out) = 0;
+  virtual void take(std::vector<wire::Lease>& out) = 0;
+  virtual void take(std::vector<wire::ObservationBatch>& out) = 0;
+  virtual void take(std::vector<wire::TableChunk>& out) = 0;
+  virtual void take(std::vector<wire::Heartbeat>& out) = 0;
+  virtual void take(std::vector<wire::Control>& out) = 0;
+
+  // Blocks until any sample may be available or the timeout passes.
+  virtual void wait(std::chrono::milliseconds timeout) = 0;
+
+  // Number of matched remote participants (for "waiting for coordinator" logic).
+  virtual int matched_peers() const = 0;
+  virtual TransportStats stats() const = 0;
+  virtual std::string vendor() const = 0;
+};
+
+std::unique_ptr<Transport> MakeTransport(const TransportOptions& options);
+
+// The in-process transport: every Transport made from the same hub sees every
+// message published by the others (a tiny loopback "domain").
+class InProcHub;
+std::shared_ptr<InProcHub> MakeInProcHub();
+std::unique_ptr<Transport> MakeInProcTransport(std::shared_ptr<InProcHub> hub,
+                                               const TransportOptions& options);
+
+}  // namespace hhadp
