@@ -434,9 +434,11 @@ std::string NumList(const std::vector<double>& v) {
 std::string Sections(const char* name, const std::vector<TrackSection>& table,
                      const char* value_key, double scale) {
   std::string out;
+  // Converted values (m/s -> km/h) are printed to 12 digits so the text round-trips.
+  auto value = [scale](double v) { return scale == 1.0 ? Num(v) : fmt::format("{:.12g}", v * scale); };
   for (const auto& s : table)
     out += fmt::format("[[track.{}]]\nfrom_m = {}\nto_m = {}\n{} = {}\n\n", name, Num(s.from_m),
-                       Num(s.to_m), value_key, Num(s.value * scale));
+                       Num(s.to_m), value_key, value(s.value));
   return out;
 }
 
