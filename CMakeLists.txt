@@ -47,6 +47,7 @@ if(HHADP_WITH_DDS)
 endif()
 add_subdirectory(transport)
 add_subdirectory(trainer)
+add_subdirectory(report)
 add_subdirectory(worker)
 add_subdirectory(app)
 

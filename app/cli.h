@@ -26,5 +26,12 @@ using SetupFn = std::function<RunFn(CLI::App& app, GlobalOptions& global)>;
 // Each cmd_*.cpp defines one of these.
 RunFn SetupSimulate(CLI::App& app, GlobalOptions& g);
 RunFn SetupSteep(CLI::App& app, GlobalOptions& g);
+RunFn SetupPlot(CLI::App& app, GlobalOptions& g);      // cmd_plot.cpp
+RunFn SetupReport(CLI::App& app, GlobalOptions& g);    // cmd_report.cpp
+RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g);  // cmd_evaluate.cpp
+RunFn SetupTrain(CLI::App& app, GlobalOptions& g);     // cmd_train.cpp
+RunFn SetupExport(CLI::App& app, GlobalOptions& g);
+RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp
+RunFn SetupWorker(CLI::App& app, GlobalOptions& g);       // cmd_distributed.cpp    // cmd_export.cpp
 
 }  // namespace hhadp::cli

@@ -24,7 +24,8 @@ int Main(int argc, char** argv) {
   app.add_option("--log-level", global.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   std::map<CLI::App*, RunFn> runs;
-  for (auto setup : {SetupSimulate, SetupSteep}) {
+  for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain, SetupExport,
+                     SetupCoordinator, SetupWorker}) {
     CLI::App* before = nullptr;
     RunFn run = setup(app, global);
     before = app.get_subcommands({}).back();

@@ -6,9 +6,15 @@ add_library(hhadp_common STATIC
   policy.cpp
   simulator.cpp
   steep.cpp
+  progress.cpp
+  full_model.cpp
+  reference.cpp
 )
 add_library(hhadp::common ALIAS hhadp_common)
 target_include_directories(hhadp_common PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(hhadp_common
   PUBLIC Eigen3::Eigen fmt::fmt
-  PRIVATE hhadp_flags tomlplusplus::tomlplusplus hhadp_cholmod OpenSSL::Crypto)
+  PRIVATE hhadp_flags tomlplusplus::tomlplusplus hhadp_cholmod OpenSSL::Crypto spdlog::spdlog)
+# odeint (header-only) for the reference integrator (reference.cpp)
+find_package(Boost 1.74 REQUIRED)
+target_link_libraries(hhadp_common PRIVATE Boost::headers)

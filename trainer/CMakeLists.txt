@@ -1,5 +1,18 @@
 add_library(hhadp_trainer STATIC
   rule_policies.cpp
+  evaluation.cpp
+  aggregation.cpp
+  value_table.cpp
+  learning_problem.cpp
+  learner.cpp
+  exact_dp.cpp
+  lease_book.cpp
+  run_config.cpp
+  coordinator.cpp
+  train_config.cpp
+  table_io.cpp
+  table_policy.cpp
 )
 add_library(hhadp::trainer ALIAS hhadp_trainer)
-target_link_libraries(hhadp_trainer PUBLIC hhadp::common PRIVATE hhadp_flags)
+target_link_libraries(hhadp_trainer PUBLIC hhadp::common hhadp::transport nlohmann_json::nlohmann_json
+                      PRIVATE hhadp_flags tomlplusplus::tomlplusplus hdf5::hdf5)

@@ -19,38 +19,35 @@ void RulePolicyOptions::Validate() const {
   check("release_margin_kmh", release_margin_kmh);
   check("deepen_margin_kmh", deepen_margin_kmh);
   check("low_speed_margin_kmh", low_speed_margin_kmh);
-  check("lookahead_m", lookahead_m);
+  check("lookahead_s", lookahead_s);
 }
 
 RulePolicy::RulePolicy(RuleKind kind, RulePolicyOptions options) : kind_(kind), opt_(options) {
   opt_.Validate();
 }
 
-double RulePolicy::CoastingMargin_mps(const DecisionContext& ctx, int g,
-                                      const NotchAction& others) const {
+double RulePolicy::PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others,
+                                  int first, double first_s, int then, double horizon_s) const {
   const GroupModel& m = ctx.model;
   const auto& sc = m.scenario();
   const double dt = m.decision_step_s();
-  // Release now; σ later re-apply the lightest notch; watch until the build-up has
-  // turned the speed around (delay + two apply time constants).
-  const double reapply_after_s = sc.rules.air_filled_time_s;
-  const double horizon_s = reapply_after_s + m.brake_delay_s(g) + 2.0 * sc.brake.apply_time_constant_s;
+  const int n = m.groups();
   NotchAction a = others;
   GroupState s = ctx.state, next;
   // Plan for the worst disturbance the scenario allows, so the rule stays safe.
-  const VecN w = VecN::Constant(m.groups(), sc.trip.disturbance_max_mps2);
+  const VecN w = VecN::Constant(n, sc.trip.disturbance_max_mps2);
   double margin = INFINITY;
-  for (double t = 0.0; t < horizon_s; t += dt) {
-    const auto k = static_cast<std::uint8_t>(t + 1e-9 >= reapply_after_s - dt ? 1 : 0);
+  for (double t = 0.0; t < horizon_s - 1e-9; t += dt) {
+    const auto k = static_cast<std::uint8_t>(t + 1e-9 < first_s ? first : then);
     if (kind_ == RuleKind::kLcs)
-      for (int j = 0; j < m.groups(); ++j) a.notch[static_cast<size_t>(j)] = k;
+      for (int j = 0; j < n; ++j) a.notch[static_cast<size_t>(j)] = k;
     else
       a.notch[static_cast<size_t>(g)] = k;
     m.Step(s, a, w, next);
-    double tail, head;
-    m.Span(next, g, tail, head);
-    margin = std::min(margin, m.track().min_speed_limit_mps(tail, head) -
-                                  next.speed_mps[static_cast<size_t>(g)]);
+    for (int j = 0; j < n; ++j) {
+      if (kind_ == RuleKind::kIcs && j != g) continue;
+      margin = std::min(margin, m.SpeedLimit_mps(next, j) - next.speed_mps[static_cast<size_t>(j)]);
+    }
     s = next;
     if (next.distance_m >= sc.trip.route_length_m) break;
   }
@@ -64,24 +61,33 @@ int RulePolicy::GroupDecision(const DecisionContext& ctx, int g, const NotchActi
   const GroupRuleState& rs = ctx.rule_state.group[gi];
   const double v = ctx.state.speed_mps[gi];
   const double t = ctx.state.time_s;
-  double tail, head;
-  m.Span(ctx.state, g, tail, head);
-  const double limit_ahead = m.track().min_speed_limit_mps(tail, head + opt_.lookahead_m);
+  const double dt = m.decision_step_s();
   const int notches = static_cast<int>(sc.brake.notches_kPa.size());
   auto allowed = [&](int k) { return ctx.rules.CheckGroup(rs, k, t, v) == Rule::kNone; };
 
   if (rs.notch == 0) {
-    if (v >= limit_ahead - kmh_to_mps(opt_.apply_margin_kmh) && allowed(1)) return 1;
+    // Apply now if waiting one more epoch before applying would be too late.
+    if (allowed(1) &&
+        PlanMargin_mps(ctx, g, others, 0, dt, 1, dt + opt_.lookahead_s) <
+            kmh_to_mps(opt_.apply_margin_kmh))
+      return 1;
     return 0;
   }
   const double min_release = kmh_to_mps(sc.rules.min_release_speed_kmh);
   if (allowed(0)) {
     if (v <= min_release + kmh_to_mps(opt_.low_speed_margin_kmh)) return 0;
-    if (CoastingMargin_mps(ctx, g, others) >= kmh_to_mps(opt_.release_margin_kmh)) return 0;
+    // Release only if coasting for σ, then re-applying the lightest notch until the
+    // build-up has turned the speed around, stays under the limits.
+    const double reapply_s = sc.rules.air_filled_time_s;
+    const double horizon_s = reapply_s + m.brake_delay_s(g) + 2.0 * sc.brake.apply_time_constant_s;
+    if (PlanMargin_mps(ctx, g, others, 0, reapply_s, 1, horizon_s) >=
+        kmh_to_mps(opt_.release_margin_kmh))
+      return 0;
   }
   const int deeper = rs.notch + 1;
   if (deeper < notches && allowed(deeper) &&
-      v >= limit_ahead - kmh_to_mps(opt_.deepen_margin_kmh))
+      PlanMargin_mps(ctx, g, others, rs.notch, opt_.lookahead_s, rs.notch, opt_.lookahead_s) <
+          kmh_to_mps(opt_.deepen_margin_kmh))
     return deeper;
   return rs.notch;
 }

@@ -11,17 +11,18 @@
 namespace hhadp {
 
 struct RulePolicyOptions {
-  // Apply the lightest notch when the speed is within this of the lowest limit
-  // over the look-ahead distance in front of the group.
-  double apply_margin_kmh = 4.0;
+  // Apply the lightest notch when waiting one more epoch and then applying it would
+  // leave less than this margin to the limits (worst-case disturbance, model look-ahead).
+  double apply_margin_kmh = 1.0;
   // Release only if the predicted coasting peak stays this far under the limits.
   double release_margin_kmh = 1.5;
-  // With a notch held past τ, go one notch deeper when within this of the limit.
-  double deepen_margin_kmh = 1.0;
+  // With a notch held past τ, go one notch deeper when holding it over the look-ahead
+  // horizon would leave less than this margin.
+  double deepen_margin_kmh = 0.5;
   // Release (when allowed) before the speed falls to min release speed + this.
   double low_speed_margin_kmh = 3.0;
-  // How far ahead of the group's head the apply rule looks for a lower limit.
-  double lookahead_m = 600.0;
+  // Look-ahead horizon of the apply and deepen predictions.
+  double lookahead_s = 60.0;
   void Validate() const;  // throws InputError naming the bad field
 };
 
@@ -37,9 +38,12 @@ class RulePolicy : public Policy {
   int GroupDecision(const DecisionContext& ctx, int g, const NotchAction& others) const;
 
  private:
-  // Lowest predicted margin (m/s) of group g if it releases now while the others
-  // follow `others`, coasting for σ and then re-applying the lightest notch.
-  double CoastingMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others) const;
+  // Lowest predicted margin (m/s) of the watched groups (LCS: all; ICS: group g) under
+  // the worst-case disturbance when the controlled groups (LCS: all; ICS: g) follow
+  // notch `first` for `first_s` seconds and then `then`, the others `others`, over
+  // `horizon_s` seconds.
+  double PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others, int first,
+                        double first_s, int then, double horizon_s) const;
   RuleKind kind_;
   RulePolicyOptions opt_;
 };

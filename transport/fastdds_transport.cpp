@@ -35,6 +35,7 @@
 #include <map>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 
 #include "common/error.h"
@@ -48,7 +49,9 @@ namespace fdds = eprosima::fastdds::dds;
 using ReturnCode = eprosima::fastrtps::types::ReturnCode_t;
 namespace gen = hhadp::idl;
 
-bool Ok(const ReturnCode& rc) { return rc == ReturnCode::RETCODE_OK; }
+bool Ok(const ReturnCode& rc) {
+  return rc == ReturnCode::RETCODE_OK;
+}
 
 // ---- wire <-> generated type -------------------------------------------------
 // Out-going: copy into the reused sample (vector assignment reuses capacity).
@@ -83,6 +86,7 @@ void ToIdl(const wire::WorkRequest& m, gen::WorkRequest& d) {
   d.worker_id(m.worker_id);
   d.credit(m.credit);
   d.table_version(m.table_version);
+  d.needs_snapshot(m.needs_snapshot);
 }
 void FromIdl(gen::WorkRequest& d, wire::WorkRequest& m) {
   m.schema_version = d.schema_version();
@@ -90,6 +94,7 @@ void FromIdl(gen::WorkRequest& d, wire::WorkRequest& m) {
   m.worker_id = std::move(d.worker_id());
   m.credit = d.credit();
   m.table_version = d.table_version();
+  m.needs_snapshot = d.needs_snapshot();
 }
 
 void ToIdl(const wire::Lease& m, gen::Lease& d) {
@@ -147,6 +152,7 @@ void ToIdl(const wire::TableChunk& m, gen::TableChunk& d) {
   d.first_cell(m.first_cell);
   d.cells(m.cells);
   d.values(m.values);
+  d.visits(m.visits);
 }
 void FromIdl(gen::TableChunk& d, wire::TableChunk& m) {
   m.schema_version = d.schema_version();
@@ -159,6 +165,7 @@ void FromIdl(gen::TableChunk& d, wire::TableChunk& m) {
   m.first_cell = d.first_cell();
   m.cells = std::move(d.cells());
   m.values = std::move(d.values());
+  m.visits = std::move(d.visits());
 }
 
 void ToIdl(const wire::Heartbeat& m, gen::Heartbeat& d) {
@@ -240,7 +247,8 @@ template <class W>
 struct Channel {
   fdds::Topic* topic = nullptr;
   fdds::DataWriter* writer = nullptr;
-  fdds::DataReader* reader = nullptr;  // null when the role does not read the topic
+  fdds::DataReader* reader = nullptr;        // null when the role does not read the topic
+  std::chrono::nanoseconds retry_budget{0};  // > 0 for KEEP_ALL writers, see send()
   std::mutex write_mutex;
   typename Gen<W>::Type out;
   std::mutex take_mutex;
@@ -274,28 +282,6 @@ class MatchTracker {
   std::map<Prefix, int> per_participant_;
 };
 
-// Wakes wait() when data arrives.
-class Doorbell {
- public:
-  void ring() {
-    {
-      std::lock_guard lock(mutex_);
-      pending_ = true;
-    }
-    cv_.notify_all();
-  }
-  void wait(std::chrono::milliseconds timeout) {
-    std::unique_lock lock(mutex_);
-    cv_.wait_for(lock, timeout, [&] { return pending_; });
-    pending_ = false;
-  }
-
- private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool pending_ = false;
-};
-
 class ReaderListener final : public fdds::DataReaderListener {
  public:
   ReaderListener(Doorbell& bell, MatchTracker& matches) : bell_(bell), matches_(matches) {}
@@ -313,8 +299,7 @@ class ReaderListener final : public fdds::DataReaderListener {
 class WriterListener final : public fdds::DataWriterListener {
  public:
   explicit WriterListener(MatchTracker& matches) : matches_(matches) {}
-  void on_publication_matched(fdds::DataWriter*,
-                              const fdds::PublicationMatchedStatus& s) override {
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
     matches_.change(s.last_subscription_handle, s.current_count_change);
   }
 
@@ -323,7 +308,7 @@ class WriterListener final : public fdds::DataWriterListener {
 };
 
 std::string FileUri(const std::string& path) {
-  return "file:" + std::filesystem::absolute(path).string();
+  return "file://" + std::filesystem::absolute(path).string();
 }
 
 void AddSecurity(const SecurityOptions& s, fdds::DomainParticipantQos& qos) {
@@ -349,7 +334,9 @@ fdds::DomainParticipantFactory& Factory() {
 void LoadProfiles(const std::string& field, const std::string& file) {
   // Loading a file a second time is a no-op for Fast DDS ("already parsed").
   if (!Ok(Factory().load_XML_profiles_file(file))) {
-    throw InputError("transport." + field + " = " + file + ": Fast DDS cannot load the XML");
+    throw InputError("transport." + field + " = " + file +
+                     ": Fast DDS cannot load the XML (malformed, or it redefines profiles "
+                     "already loaded from another file, e.g. FASTRTPS_DEFAULT_PROFILES_FILE)");
   }
 }
 
@@ -440,9 +427,10 @@ class FastDdsTransport final : public Transport {
     const TopicInfo& info = Info(TopicOf<W>());
     fdds::TypeSupport type(new typename Gen<W>::PubSub());
     type.register_type(participant_);
-    ch.topic = participant_->create_topic(info.topic_name, type.get_type_name(),
-                                          fdds::TOPIC_QOS_DEFAULT);
-    if (ch.topic == nullptr) throw std::runtime_error(std::string("fastdds: topic ") + info.topic_name);
+    ch.topic =
+        participant_->create_topic(info.topic_name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    if (ch.topic == nullptr)
+      throw std::runtime_error(std::string("fastdds: topic ") + info.topic_name);
 
     fdds::DataWriterQos wq;
     if (!Ok(publisher_->get_datawriter_qos_from_profile(info.writer_profile, wq))) {
@@ -451,6 +439,10 @@ class FastDdsTransport final : public Transport {
     }
     ch.writer = publisher_->create_datawriter(ch.topic, wq, &writer_listener_,
                                               fdds::StatusMask::publication_matched());
+    if (wq.history().kind == fdds::KEEP_ALL_HISTORY_QOS) {
+      const auto& t = wq.reliability().max_blocking_time;
+      ch.retry_budget = std::chrono::seconds(t.seconds) + std::chrono::nanoseconds(t.nanosec);
+    }
     if (ch.writer == nullptr) {
       throw InputError("transport.qos_profiles_file = " + qos_file_ +
                        ": Fast DDS rejects data_writer profile " + info.writer_profile);
@@ -465,8 +457,8 @@ class FastDdsTransport final : public Transport {
       throw InputError("transport.qos_profiles_file = " + qos_file_ + ": no data_reader profile " +
                        info.reader_profile);
     }
-    const fdds::StatusMask mask =
-        fdds::StatusMask::data_available() << fdds::StatusMask::subscription_matched();
+    const fdds::StatusMask mask = fdds::StatusMask::data_available()
+                                  << fdds::StatusMask::subscription_matched();
     ch.reader = subscriber_->create_datareader(ch.topic, rq, &reader_listener_, mask);
     if (ch.reader == nullptr) {
       throw InputError("transport.qos_profiles_file = " + qos_file_ +
@@ -487,6 +479,11 @@ class FastDdsTransport final : public Transport {
     return std::get<Channel<W>>(channels_);
   }
 
+  // Fast DDS 2.9 sometimes returns false from write() on a full KEEP_ALL history
+  // after a few milliseconds instead of waiting max_blocking_time for an
+  // acknowledgement (seen at ~20k samples/s over UDP). For KEEP_ALL writers we
+  // therefore retry until the profile's max_blocking_time is used up, which is
+  // the blocking the profile asks for. KEEP_LAST writers never retry.
   template <class W>
   void send(const W& m) {
     Channel<W>& ch = channel<W>();
@@ -494,7 +491,12 @@ class FastDdsTransport final : public Transport {
     {
       std::lock_guard lock(ch.write_mutex);
       ToIdl(m, ch.out);
+      const auto deadline = std::chrono::steady_clock::now() + ch.retry_budget;
       ok = ch.writer->write(&ch.out);
+      while (!ok && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        ok = ch.writer->write(&ch.out);
+      }
     }
     ok ? stats_.published() : stats_.publish_failure();
   }
@@ -524,8 +526,8 @@ class FastDdsTransport final : public Transport {
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
   std::tuple<Channel<wire::RunAnnouncement>, Channel<wire::WorkRequest>, Channel<wire::Lease>,
-             Channel<wire::ObservationBatch>, Channel<wire::TableChunk>,
-             Channel<wire::Heartbeat>, Channel<wire::Control>>
+             Channel<wire::ObservationBatch>, Channel<wire::TableChunk>, Channel<wire::Heartbeat>,
+             Channel<wire::Control>>
       channels_;
 };
 

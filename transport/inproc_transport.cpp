@@ -158,7 +158,9 @@ class InProcTransport final : public Transport {
       inbox_;
 };
 
-int InProcTransport::matched_peers() const { return peers_.load(); }
+int InProcTransport::matched_peers() const {
+  return peers_.load();
+}
 
 namespace {
 
@@ -227,7 +229,9 @@ void InProcHub::detach(InProcTransport* t) {
   RecountPeers(transports_);
 }
 
-std::shared_ptr<InProcHub> MakeInProcHub() { return std::make_shared<InProcHub>(); }
+std::shared_ptr<InProcHub> MakeInProcHub() {
+  return std::make_shared<InProcHub>();
+}
 
 std::unique_ptr<Transport> MakeInProcTransport(std::shared_ptr<InProcHub> hub,
                                                const TransportOptions& options) {

@@ -3,8 +3,11 @@
 // public interface; only transport/*.cpp and tests/transport include this).
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "transport/transport.h"
@@ -88,6 +91,30 @@ class StatsCounter {
   std::atomic<std::uint64_t> publish_failures_{0};
 };
 
+// Edge-triggered wake-up for wait(): rung by the vendor's data-available
+// callback, consumed by the next wait(). A reader the application never takes
+// from therefore does not turn wait() into a busy loop.
+class Doorbell {
+ public:
+  void ring() {
+    {
+      std::lock_guard lock(mutex_);
+      pending_ = true;
+    }
+    cv_.notify_all();
+  }
+  void wait(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(mutex_);
+    cv_.wait_for(lock, timeout, [&] { return pending_; });
+    pending_ = false;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool pending_ = false;
+};
+
 // The receive-side filter every transport applies: a sample is admitted only if
 // it belongs to this run and speaks this schema. Counts what it drops.
 template <class M>
@@ -106,9 +133,15 @@ bool Admit(const M& m, const std::string& run_id, StatsCounter& stats) {
 
 // The key of a message ("" for unkeyed topics), as declared with @key in
 // idl/hhadp.idl.
-inline std::string KeyOf(const wire::WorkRequest& m) { return m.worker_id; }
-inline std::string KeyOf(const wire::Lease& m) { return m.worker_id; }
-inline std::string KeyOf(const wire::Heartbeat& m) { return m.sender_id; }
+inline std::string KeyOf(const wire::WorkRequest& m) {
+  return m.worker_id;
+}
+inline std::string KeyOf(const wire::Lease& m) {
+  return m.worker_id;
+}
+inline std::string KeyOf(const wire::Heartbeat& m) {
+  return m.sender_id;
+}
 template <class M>
 std::string KeyOf(const M&) {
   return {};
@@ -131,8 +164,11 @@ struct EndpointQos {
   std::int64_t max_blocking_time_ns = 100'000'000;
 };
 // Throws InputError when the file or the profile cannot be read.
-EndpointQos LoadEndpointQos(const std::string& file, const std::string& profile_name,
-                            bool writer);
+EndpointQos LoadEndpointQos(const std::string& file, const std::string& profile_name, bool writer);
+
+// The SecurityOptions for participant `name` in a directory made by
+// deploy/security/make-certs.sh (DIR/identity_ca.pem, DIR/NAME/cert.pem, ...).
+SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& name);
 
 #if defined(HHADP_WITH_DDS)
 std::unique_ptr<Transport> MakeFastDdsTransport(const TransportOptions& options);

@@ -30,6 +30,7 @@ struct WorkRequest {
   std::string worker_id;  // key
   std::uint32_t credit = 0;
   std::uint64_t table_version = 0;  // version of the worker's replica
+  bool needs_snapshot = false;      // replica is empty or missed a delta: send a snapshot
 };
 
 // Coordinator -> one worker (addressed by worker_id): sample paths to simulate.
@@ -58,8 +59,8 @@ struct ObservationBatch {
 };
 
 // Coordinator -> workers: part of a table. A delta holds the cells changed
-// between from_version and to_version; a snapshot (from_version = 0) holds a
-// contiguous range [first_cell, first_cell + values.size()) of the whole table.
+// between from_version and to_version; a snapshot (snapshot = true, from_version = 0)
+// holds every visited cell at to_version. Both are split into chunk_count samples.
 struct TableChunk {
   std::uint32_t schema_version = kSchemaVersion;
   std::string run_id;
@@ -69,8 +70,9 @@ struct TableChunk {
   std::uint32_t chunk_count = 0;
   bool snapshot = false;
   std::uint64_t first_cell = 0;      // snapshot only
-  std::vector<std::uint64_t> cells;  // delta only (same length as values)
-  std::vector<double> values;
+  std::vector<std::uint64_t> cells;   // cell of each entry (same length as values)
+  std::vector<double> values;         // V̄(cell), N²
+  std::vector<std::uint32_t> visits;  // n'(cell): workers need it for exploration κ/n'
 };
 
 // Everyone -> everyone (keep-last): liveness and progress.

@@ -105,8 +105,7 @@ struct ProfileReader {
 
 }  // namespace
 
-EndpointQos LoadEndpointQos(const std::string& file, const std::string& profile_name,
-                            bool writer) {
+EndpointQos LoadEndpointQos(const std::string& file, const std::string& profile_name, bool writer) {
   tinyxml2::XMLDocument doc;
   if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) {
     Bad(file, std::string("cannot parse XML: ") + doc.ErrorStr());

@@ -14,8 +14,7 @@ constexpr std::array<TopicInfo, kTopicCount> kTopics = {{
     {"hhadp_RunAnnouncement", "hhadp.run_announcement.writer", "hhadp.run_announcement.reader"},
     {"hhadp_WorkRequest", "hhadp.work_request.writer", "hhadp.work_request.reader"},
     {"hhadp_Lease", "hhadp.lease.writer", "hhadp.lease.reader"},
-    {"hhadp_ObservationBatch", "hhadp.observation_batch.writer",
-     "hhadp.observation_batch.reader"},
+    {"hhadp_ObservationBatch", "hhadp.observation_batch.writer", "hhadp.observation_batch.reader"},
     {"hhadp_TableChunk", "hhadp.table_chunk.writer", "hhadp.table_chunk.reader"},
     {"hhadp_Heartbeat", "hhadp.heartbeat.writer", "hhadp.heartbeat.reader"},
     {"hhadp_Control", "hhadp.control.writer", "hhadp.control.reader"},
@@ -23,7 +22,9 @@ constexpr std::array<TopicInfo, kTopicCount> kTopics = {{
 
 }  // namespace
 
-const TopicInfo& Info(Topic topic) { return kTopics.at(static_cast<std::size_t>(topic)); }
+const TopicInfo& Info(Topic topic) {
+  return kTopics.at(static_cast<std::size_t>(topic));
+}
 
 bool Subscribes(TransportRole role, Topic topic) {
   switch (role) {
@@ -36,8 +37,7 @@ bool Subscribes(TransportRole role, Topic topic) {
              topic == Topic::kRunAnnouncement;
     case TransportRole::kWorker:
       return topic == Topic::kRunAnnouncement || topic == Topic::kLease ||
-             topic == Topic::kTableChunk || topic == Topic::kHeartbeat ||
-             topic == Topic::kControl;
+             topic == Topic::kTableChunk || topic == Topic::kHeartbeat || topic == Topic::kControl;
   }
   return false;
 }
@@ -57,6 +57,18 @@ std::string ResolvedQosFile(const TransportOptions& options) {
   return std::string(HHADP_DEFAULT_QOS_FILE);
 }
 
+SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& name) {
+  SecurityOptions s;
+  s.enabled = true;
+  s.identity_ca_pem = dir + "/identity_ca.pem";
+  s.permissions_ca_pem = dir + "/permissions_ca.pem";
+  s.identity_cert_pem = dir + "/" + name + "/cert.pem";
+  s.identity_key_pem = dir + "/" + name + "/key.pem";
+  s.governance_p7s = dir + "/governance.p7s";
+  s.permissions_p7s = dir + "/permissions.p7s";
+  return s;
+}
+
 }  // namespace transport_internal
 
 namespace {
@@ -66,7 +78,9 @@ namespace {
   throw InputError("transport." + field + " = " + value + ": " + why);
 }
 
-bool Readable(const std::string& path) { return std::ifstream(path).good(); }
+bool Readable(const std::string& path) {
+  return std::ifstream(path).good();
+}
 
 void RequireReadable(const std::string& field, const std::string& path) {
   if (path.empty()) Reject(field, "\"\"", "a file path is required");
@@ -76,8 +90,8 @@ void RequireReadable(const std::string& field, const std::string& path) {
 // Run ids become DDS partition names; keep them free of the partition wildcard
 // characters (* ? [ ] \) so a run id can never match another run's partition.
 bool ValidRunIdChar(char c) {
-  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-         c == '-' || c == '_' || c == '.' || c == ':';
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+         c == '_' || c == '.' || c == ':';
 }
 
 void ValidateRunId(const std::string& run_id) {
@@ -91,7 +105,8 @@ void ValidateRunId(const std::string& run_id) {
 void ValidateSecurity(const TransportOptions& o) {
   const SecurityOptions& s = o.security;
   if (!s.enabled) return;
-  if (o.vendor == "inproc") Reject("security.enabled", "true", "the inproc transport has no security");
+  if (o.vendor == "inproc")
+    Reject("security.enabled", "true", "the inproc transport has no security");
   RequireReadable("security.identity_ca_pem", s.identity_ca_pem);
   RequireReadable("security.permissions_ca_pem", s.permissions_ca_pem);
   RequireReadable("security.identity_cert_pem", s.identity_cert_pem);

@@ -1,1 +1,3 @@
-# filled in as the folder grows
+add_library(hhadp_worker STATIC worker.cpp)
+add_library(hhadp::worker ALIAS hhadp_worker)
+target_link_libraries(hhadp_worker PUBLIC hhadp::trainer hhadp::transport PRIVATE hhadp_flags)

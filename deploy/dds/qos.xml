@@ -15,7 +15,8 @@
     explicitly (the parser refuses a profile that does not): the vendors' defaults
     differ (Fast DDS readers default to BEST_EFFORT, Fast writers to
     TRANSIENT_LOCAL, Fast allows 10 instances only).
-  * depth <= max_samples_per_instance <= max_samples, allocated_samples <= max_samples.
+  * depth <= max_samples_per_instance, max_instances * max_samples_per_instance <=
+    max_samples, allocated_samples <= max_samples (Fast DDS refuses the endpoint otherwise).
   * historyMemoryPolicy stays PREALLOCATED_WITH_REALLOC: fastddsgen sizes unbounded
     sequences as 100 elements, and a fixed preallocation would refuse large samples.
   * publishMode SYNCHRONOUS: write() serializes and hands the datagrams to the
@@ -78,13 +79,13 @@
          The worker's writer may block up to 1 s when the coordinator falls 64
          requests behind (back-pressure on the worker, never on the coordinator). -->
 
-    <!-- writer (worker): 64 unacknowledged requests at most -->
+    <!-- writer (worker): 64 unacknowledged requests per worker_id, up to 64 worker ids per transport (Fast DDS refuses to write a 65th key) -->
     <data_writer profile_name="hhadp.work_request.writer">
       <topic>
         <historyQos><kind>KEEP_ALL</kind><depth>1</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
-          <max_instances>16</max_instances>
+          <max_samples>4096</max_samples>
+          <max_instances>64</max_instances>
           <max_samples_per_instance>64</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
@@ -99,14 +100,14 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
 
-    <!-- reader (coordinator): room for 4096 workers x 1024 requests; the coordinator takes every loop -->
+    <!-- reader (coordinator): 4096 workers x 16 untaken requests each; the coordinator takes every loop, and a full instance only back-pressures that worker -->
     <data_reader profile_name="hhadp.work_request.reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind><depth>1</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>65536</max_samples>
           <max_instances>4096</max_instances>
-          <max_samples_per_instance>1024</max_samples_per_instance>
+          <max_samples_per_instance>16</max_samples_per_instance>
           <allocated_samples>256</allocated_samples>
         </resourceLimitsQos>
       </topic>

@@ -1,7 +1,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <regex>
 
 #include "common/error.h"
 #include "common/scenario.h"
@@ -9,6 +8,14 @@
 
 namespace hhadp {
 namespace {
+
+// Replaces the first occurrence of `from` (which must exist) by `to`.
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
 
 std::string Base() {
   return R"(
@@ -71,7 +78,7 @@ TEST(Scenario, ResolvedTomlRoundTrips) {
 }
 
 TEST(Scenario, MissingKey) {
-  ExpectError(std::regex_replace(Base(), std::regex("trip_time_s = 550.0\n"), ""),
+  ExpectError(Replace(Base(), "trip_time_s = 550.0\n", ""),
               {"missing required key", "case.trip_time_s"});
   ExpectError("[case]\nroute_length_m = 1.0\n", {"missing required key"});
 }
@@ -95,22 +102,19 @@ TEST(Scenario, NonPositiveMassOrLength) {
 }
 
 TEST(Scenario, TrackTables) {
-  const std::string unsorted = std::regex_replace(
-      Base(), std::regex(R"(\[\[track.grade\]\]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0)"),
+  const std::string unsorted = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
       "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -12.0\n"
       "[[track.grade]]\nfrom_m = 0.0\nto_m = 5000.0\ngrade_permille = -10.0");
   ExpectError(unsorted, {"track.grade[1]", "overlaps or is not sorted"});
-  const std::string overlap = std::regex_replace(
-      Base(), std::regex(R"(\[\[track.grade\]\]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0)"),
+  const std::string overlap = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
       "[[track.grade]]\nfrom_m = 0.0\nto_m = 6000.0\ngrade_permille = -12.0\n"
       "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
   ExpectError(overlap, {"track.grade[1]", "from_m = 5000"});
-  const std::string gap = std::regex_replace(
-      Base(), std::regex(R"(\[\[track.grade\]\]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0)"),
+  const std::string gap = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
       "[[track.grade]]\nfrom_m = 0.0\nto_m = 4000.0\ngrade_permille = -12.0\n"
       "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
   ExpectError(gap, {"track.grade[1]", "gap"});
-  ExpectError(std::regex_replace(Base(), std::regex("to_m = 13000.0\ngrade"), "to_m = 12000.0\ngrade"),
+  ExpectError(Replace(Base(), "to_m = 13000.0\ngrade", "to_m = 12000.0\ngrade"),
               {"track.grade", "must cover route + train length", "12891"});
   ExpectError(Base() + "[[track.curve]]\nfrom_m = 10.0\nto_m = 20.0\nradius_m = -3.0\n",
               {"track.curve[0]", "> 0"});
@@ -122,12 +126,12 @@ TEST(Scenario, UnknownNotch) {
 }
 
 TEST(Scenario, TripTimeTooShort) {
-  ExpectError(std::regex_replace(Base(), std::regex("trip_time_s = 550.0"), "trip_time_s = 400.0"),
+  ExpectError(Replace(Base(), "trip_time_s = 550.0", "trip_time_s = 400.0"),
               {"case.trip_time_s = 400", "too short", "450.0"});
 }
 
 TEST(Scenario, InitialSpeedOverLimit) {
-  ExpectError(std::regex_replace(Base(), std::regex("initial_speed_kmh = 60.0"), "initial_speed_kmh = 90.0"),
+  ExpectError(Replace(Base(), "initial_speed_kmh = 60.0", "initial_speed_kmh = 90.0"),
               {"case.initial_speed_kmh = 90", "speed limit"});
 }
 

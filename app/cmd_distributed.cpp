@@ -1,0 +1,248 @@
+// `hhadp coordinator`, `hhadp worker`, and the local launcher behind
+// `hhadp train --workers N`: the distributed trainer over DDS.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "app/cli.h"
+#include "app/distributed.h"
+#include "common/error.h"
+#include "common/version.h"
+#include "trainer/coordinator.h"
+#include "trainer/table_io.h"
+#include "trainer/train_config.h"
+#include "worker/worker.h"
+
+extern char** environ;
+
+namespace hhadp::cli {
+namespace {
+
+std::atomic<Coordinator*> g_coordinator{nullptr};
+std::atomic<Worker*> g_worker{nullptr};
+
+void OnSignal(int) {
+  if (auto* c = g_coordinator.load()) c->Stop();
+  if (auto* w = g_worker.load()) w->Stop();
+}
+
+void InstallSignals() {
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+void AddTransportOptions(CLI::App* sub, DdsArgs& d) {
+  sub->add_option("--dds", d.vendor, "DDS vendor")->check(CLI::IsMember({"fastdds", "cyclone"}));
+  sub->add_option("--domain", d.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  sub->add_option("--run-id", d.run_id, "Run id (DDS partition)");
+  sub->add_option("--qos", d.qos_file, "QoS profiles XML (default deploy/dds/qos.xml)");
+  sub->add_option("--participant-profiles", d.participant_profiles_file, "Fast DDS participant XML");
+  sub->add_option("--participant-profile", d.participant_profile, "Fast DDS participant profile name");
+  sub->add_option("--cyclone-config", d.cyclone_config_uri, "Cyclone config URI (file://...)");
+}
+
+std::string DefaultQos() {
+  for (const std::string& p : {std::string("deploy/dds/qos.xml"),
+                               std::string(HHADP_SOURCE_DIR_STR) + "/deploy/dds/qos.xml"})
+    if (std::filesystem::exists(p)) return p;
+  return "";
+}
+
+}  // namespace
+
+TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const std::string& name) {
+  TransportOptions t;
+  t.vendor = d.vendor;
+  t.domain_id = d.domain_id;
+  t.run_id = d.run_id;
+  t.qos_profiles_file = d.qos_file.empty() ? DefaultQos() : d.qos_file;
+  t.participant_profiles_file = d.participant_profiles_file;
+  t.participant_profile = d.participant_profile;
+  t.cyclone_config_uri = d.cyclone_config_uri;
+  t.participant_name = name;
+  t.role = role;
+  return t;
+}
+
+int RunCoordinator(const CoordinatorArgs& a) {
+  Scenario sc = LoadScenario(a.scenario);
+  TrainConfig tc = a.config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a.config, sc);
+  if (a.iterations) tc.learner.iterations = a.iterations;
+  if (a.seed_set) tc.learner.seed = a.seed;
+  RunConfig rc{tc.aggregation, tc.learner, tc.table, tc.disturbance_levels};
+  CoordinatorOptions co = a.coordinator;
+  co.run_id = a.dds.run_id;
+  if (co.checkpoint_dir.empty() && !a.out.empty()) co.checkpoint_dir = a.out + "/checkpoint";
+  LearningProblem probe(sc, tc.aggregation);
+  const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
+  ValueTable table(cells, tc.table);
+  std::cerr << fmt::format("[coordinator] run {} on {} domain {}: table {} cells ({}, {:.1f} B/entry), "
+                           "{} mode, {} iterations\n",
+                           co.run_id, a.dds.vendor, a.dds.domain_id, cells,
+                           table.dense() ? "dense" : "hash", table.bytes_per_entry(), co.mode,
+                           tc.learner.iterations);
+  auto transport = MakeTransport(ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator"));
+  Coordinator coord(sc, rc, table, *transport, co);
+  if (a.resume && !coord.Resume())
+    throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
+  g_coordinator.store(&coord);
+  InstallSignals();
+  const CoordinatorSummary s = coord.Run();
+  g_coordinator.store(nullptr);
+  std::cout << s.Format();
+  if (!a.out.empty()) {
+    std::filesystem::create_directories(a.out);
+    WriteTableFile(a.out + "/value_table.h5",
+                   MakeTableFile(coord.problem(), tc.learner.algorithm, table, s.paths_applied));
+    std::ofstream conv(a.out + "/convergence.csv");
+    conv << "iteration,objective_kN2,moving_average_kN2\n";
+    double window_sum = 0.0;
+    const std::size_t w = static_cast<std::size_t>(std::max(1, tc.learner.moving_average_window));
+    for (std::size_t i = 0; i < s.objective_N2.size(); ++i) {
+      window_sum += s.objective_N2[i];
+      if (i >= w) window_sum -= s.objective_N2[i - w];
+      conv << fmt::format("{},{:.6g},{:.6g}\n", i + 1, s.objective_N2[i] * 1e-6,
+                          window_sum / static_cast<double>(std::min(i + 1, w)) * 1e-6);
+    }
+    nlohmann::json j = {{"hhadp_version", kVersion},
+                        {"scenario", sc.name},
+                        {"scenario_hash", sc.hash},
+                        {"mode", co.mode},
+                        {"dds", a.dds.vendor},
+                        {"run_id", co.run_id},
+                        {"config", nlohmann::json::parse(RunConfigToJson(rc))},
+                        {"paths_applied", s.paths_applied},
+                        {"wall_time_s", s.wall_time_s},
+                        {"paths_per_s", s.paths_per_s},
+                        {"observations_per_s", s.observations_per_s},
+                        {"refused", s.refused.total()},
+                        {"paths_reissued", s.paths_reissued},
+                        {"workers_seen", s.workers_seen},
+                        {"workers_lost", s.workers_lost},
+                        {"mean_staleness", s.mean_staleness},
+                        {"table_version", s.final_version},
+                        {"completed", s.completed}};
+    std::ofstream(a.out + "/coordinator_summary.json") << j.dump(2) << "\n";
+    std::cerr << fmt::format("[coordinator] wrote {}/value_table.h5, convergence.csv, "
+                             "coordinator_summary.json\n", a.out);
+  }
+  return s.completed ? kExitOk : kExitRuntime;
+}
+
+int RunWorker(const WorkerArgs& a) {
+  WorkerOptions wo = a.worker;
+  if (wo.worker_id.empty()) {
+    char host[256] = {0};
+    gethostname(host, sizeof host - 1);
+    wo.worker_id = fmt::format("{}-{}", host, getpid());
+  }
+  wo.run_id = a.dds.run_id;
+  DdsArgs d = a.dds;
+  auto transport = MakeTransport(ToTransportOptions(d, TransportRole::kWorker, wo.worker_id));
+  Worker worker(*transport, wo);
+  g_worker.store(&worker);
+  InstallSignals();
+  const WorkerSummary s = worker.Run();
+  g_worker.store(nullptr);
+  if (!wo.quiet)
+    std::cerr << fmt::format("[worker {}] {} paths, {} observations, {} leases, {} deltas, {} "
+                             "snapshots, {} reconnects, {:.1f} s\n",
+                             wo.worker_id, s.paths_done, s.observations_sent, s.leases_received,
+                             s.deltas_applied, s.snapshots_applied, s.reconnects, s.wall_time_s);
+  return kExitOk;
+}
+
+int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int workers) {
+  std::vector<pid_t> children;
+  for (int i = 0; i < workers; ++i) {
+    std::vector<std::string> args = {self, "--quiet", "worker", "--dds", a.dds.vendor, "--domain",
+                                     std::to_string(a.dds.domain_id), "--run-id", a.dds.run_id,
+                                     "--worker-id", fmt::format("local-{}-w{}", getpid(), i + 1),
+                                     "--coordinator-timeout-s", "60"};
+    if (!a.dds.qos_file.empty()) args.insert(args.end(), {"--qos", a.dds.qos_file});
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    if (posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
+      throw std::runtime_error("cannot start worker process " + self);
+    children.push_back(pid);
+  }
+  int rc = kExitRuntime;
+  try {
+    rc = RunCoordinator(a);
+  } catch (...) {
+    for (pid_t p : children) kill(p, SIGTERM);
+    for (pid_t p : children) waitpid(p, nullptr, 0);
+    throw;
+  }
+  // Workers stop on the coordinator's stop message; give them a moment, then insist.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  for (pid_t p : children) {
+    int status = 0;
+    while (waitpid(p, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        kill(p, SIGTERM);
+        waitpid(p, &status, 0);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  return rc;
+}
+
+RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
+  auto a = std::make_shared<CoordinatorArgs>();
+  CLI::App* sub = app.add_subcommand("coordinator", "Run the value table of a distributed training run");
+  sub->footer(
+      "Example: hhadp coordinator --scenario scenarios/case1.toml --run-id r1 --dds fastdds "
+      "--mode async --out runs/r1\n  then on any host: hhadp worker --run-id r1 --dds fastdds");
+  sub->add_option("--scenario", a->scenario, "Scenario TOML")->required()->check(CLI::ExistingFile);
+  sub->add_option("--config", a->config, "Training config TOML")->check(CLI::ExistingFile);
+  sub->add_option("--out", a->out, "Output directory (table, convergence, summary, checkpoint)");
+  sub->add_option("--iterations", a->iterations, "Sample paths to apply");
+  sub->add_option("--seed", a->seed, "Run seed")->each([a](const std::string&) { a->seed_set = true; });
+  sub->add_option("--mode", a->coordinator.mode, "sync (bit-reproducible) or async")
+      ->check(CLI::IsMember({"sync", "async"}));
+  sub->add_option("--round-paths", a->coordinator.round_paths, "Sync: paths per round");
+  sub->add_option("--max-staleness", a->coordinator.max_staleness, "Async: versions");
+  sub->add_option("--lease-timeout-ms", a->coordinator.lease_timeout_ms, "Lease deadline");
+  sub->add_option("--checkpoint-every-s", a->coordinator.checkpoint_every_s, "Checkpoint period");
+  sub->add_option("--checkpoint-every-paths", a->coordinator.checkpoint_every_paths, "Checkpoint period (paths)");
+  sub->add_flag("--resume", a->resume, "Continue from the checkpoint in OUT/checkpoint");
+  AddTransportOptions(sub, a->dds);
+  return [a, &g]() {
+    a->coordinator.quiet = g.quiet;
+    return RunCoordinator(*a);
+  };
+}
+
+RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
+  auto a = std::make_shared<WorkerArgs>();
+  CLI::App* sub = app.add_subcommand("worker", "Simulate sample paths for a coordinator found by discovery");
+  sub->footer("Example: hhadp worker --dds cyclone --run-id r1");
+  sub->add_option("--worker-id", a->worker.worker_id, "Unique id (default host-pid)");
+  sub->add_option("--credit", a->worker.credit, "Paths asked for at a time");
+  sub->add_option("--coordinator-timeout-s", a->worker.coordinator_timeout_s,
+                  "Exit if no coordinator is heard for this long (0: wait forever)");
+  AddTransportOptions(sub, a->dds);
+  return [a, &g]() {
+    a->worker.quiet = a->worker.quiet || g.quiet;
+    return RunWorker(*a);
+  };
+}
+
+}  // namespace hhadp::cli

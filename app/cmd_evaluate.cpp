@@ -1,0 +1,118 @@
+// `hhadp evaluate`: Monte Carlo comparison of policies on common disturbance paths
+// (paper Table 2), with tables, per-run CSV and plots.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "app/cli.h"
+#include "common/error.h"
+#include "common/progress.h"
+#include "common/scenario.h"
+#include "report/gnuplot.h"
+#include "report/plots.h"
+#include "trainer/evaluation.h"
+
+namespace hhadp::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Distribution plot and, per method, the trajectory and coupler plots of run 0.
+// Plots are a bonus to the tables: a failure is a warning, not a failed evaluation.
+void DrawEvaluationPlots(const EvaluationResult& res, const Scenario& sc, const fs::path& out) {
+  report::PlotOptions po;
+  po.out_dir = out.string();
+  po.scenario_name = sc.name;
+  auto attempt = [&](report::PlotKind kind, const fs::path& csv, const std::string& stem) {
+    po.stem = stem;
+    try {
+      report::MakePlot(kind, {csv.string()}, &sc, po);
+    } catch (const std::exception& e) {
+      std::cerr << fmt::format("hhadp: warning: {}.png not drawn: {}\n", stem, e.what());
+    }
+  };
+  attempt(report::PlotKind::kDistribution, out / "runs.csv", "distribution");
+  for (const auto& trip : res.first_trips) {
+    po.title =
+        fmt::format("{} — {} (evaluation run 0): speed, grade and notches", sc.name, trip.policy);
+    attempt(report::PlotKind::kTrajectory, out / ("trajectory_" + trip.policy + ".csv"),
+            "trajectory_" + trip.policy);
+    po.title = fmt::format("{} — {} (evaluation run 0): coupler forces", sc.name, trip.policy);
+    attempt(report::PlotKind::kCouplers, out / ("trajectory_" + trip.policy + ".csv"),
+            "couplers_" + trip.policy);
+  }
+}
+
+}  // namespace
+
+RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
+  struct Opts {
+    std::string scenario, policies = "lcs,ics", model = "group", out, progress_log;
+    int runs = 100;
+    std::uint64_t seed = 0;
+    bool no_plots = false;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand(
+      "evaluate", "Monte Carlo evaluation of policies on common disturbance paths (Table 2)");
+  sub->footer(fmt::format(
+      "Policies: {} (learners add adp:DIR, q:DIR).\n"
+      "Run r uses disturbance path id 2^40 + r: never a training path (ids < 2^40).\n"
+      "Writes DIR/evaluation.md, evaluation.csv, runs.csv, trajectory_<method>.csv (run 0)\n"
+      "and the plots distribution.png, trajectory_<method>.png, couplers_<method>.png.\n"
+      "Example:\n"
+      "  hhadp evaluate --scenario scenarios/case2.toml --policies lcs,ics --runs 100 --out eval",
+      fmt::join(PolicyFactory::Global().Usages(), ", ")));
+  sub->add_option("--scenario", o->scenario, "Scenario TOML file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--policies", o->policies, "Comma-separated policy specs (default: lcs,ics)");
+  sub->add_option("--runs", o->runs, "Monte Carlo runs per policy")->check(CLI::Range(1, 1000000));
+  sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
+  sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
+  sub->add_option("--out", o->out, "Output directory")->required();
+  sub->add_option("--progress-log", o->progress_log, "Also write progress as JSON lines here");
+  sub->add_flag("--no-plots", o->no_plots, "Skip the plots (no gnuplot needed)");
+  return [o, sub, &g]() -> int {
+    const Scenario sc = LoadScenario(o->scenario);
+    EvaluationOptions eo;
+    eo.runs = o->runs;
+    eo.seed = sub->count("--seed") ? o->seed : sc.trip.seed;
+    eo.model = ParseEvaluationModel(o->model);
+    const auto specs = SplitPolicySpecs(o->policies);
+    const fs::path out(o->out);
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", o->out, ec.message()));
+
+    ProgressOptions popt;
+    popt.total = static_cast<long>(specs.size()) * o->runs;
+    popt.label = "evaluate";
+    popt.objective_name = "trip objective";
+    popt.quiet = g.quiet;
+    popt.log_level = g.log_level;
+    popt.plain_interval_s = 5.0;
+    if (!o->progress_log.empty()) {
+      popt.mode = ProgressMode::kJson;
+      popt.json_path = o->progress_log;
+    }
+    Progress progress(popt);
+    const EvaluationResult res = Evaluate(sc, specs, PolicyFactory::Global(), eo, &progress);
+    progress.Finish();
+
+    const std::string md = FormatEvaluationMarkdown(res);
+    std::ofstream(out / "evaluation.md") << md;
+    WriteEvaluationCsv((out / "evaluation.csv").string(), res);
+    WriteRunsCsv((out / "runs.csv").string(), res);
+    for (const auto& trip : res.first_trips)
+      WriteTrajectoryCsv((out / ("trajectory_" + trip.policy + ".csv")).string(), trip, sc);
+    std::cout << md;
+    if (!o->no_plots) DrawEvaluationPlots(res, sc, out);
+    if (!g.quiet) std::cout << fmt::format("\nresults in {}/\n", out.string());
+    return kExitOk;
+  };
+}
+
+}  // namespace hhadp::cli

@@ -1,0 +1,74 @@
+// `hhadp export`: converts a value table between HDF5 and CSV (by extension), or
+// prints its description; with --scenario it also checks the table against it.
+#include <iostream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "app/cli.h"
+#include "common/error.h"
+#include "common/scenario.h"
+#include "trainer/table_io.h"
+#include "trainer/train_config.h"
+
+namespace hhadp::cli {
+
+RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
+  struct Opts {
+    std::string table, out, scenario, config;
+    bool describe = false;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand("export", "Convert a value table (HDF5 <-> CSV) or describe it");
+  sub->footer(
+      "Examples:\n"
+      "  hhadp export --table runs/case1/value_table.h5 --out case1_values.csv\n"
+      "  hhadp export --table runs/case1/value_table.h5 --describe\n"
+      "  hhadp export --table t.h5 --scenario scenarios/case1.toml --config runs/case1/train.toml "
+      "--out t.csv");
+  sub->add_option("--table", o->table, "Value table (.h5/.hdf5 or .csv)")->required()->check(CLI::ExistingFile);
+  sub->add_option("--out", o->out, "Output table (.h5/.hdf5 or .csv)");
+  sub->add_option("--scenario", o->scenario, "Check the table against this scenario")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--config", o->config, "Training file of the table (with --scenario)")
+      ->check(CLI::ExistingFile);
+  sub->add_flag("--describe", o->describe, "Print the table's metadata and axes as JSON");
+  return [o, &g]() -> int {
+    if (o->out.empty() && !o->describe) throw InputError("export: give --out FILE or --describe");
+    const TableFile f = ReadTableFile(o->table);
+    if (!o->scenario.empty()) {
+      const Scenario sc = LoadScenario(o->scenario);
+      const TrainConfig cfg =
+          o->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(o->config, sc);
+      LearningProblem problem(sc, cfg.aggregation);
+      CheckTableMatches(f, problem,
+                        f.meta.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning,
+                        o->table);
+    }
+    if (o->describe) {
+      nlohmann::json j;
+      j["format"] = f.meta.format;
+      j["format_version"] = f.meta.format_version;
+      j["hhadp_version"] = f.meta.hhadp_version;
+      j["scenario_name"] = f.meta.scenario_name;
+      j["scenario_hash"] = f.meta.scenario_hash;
+      j["algorithm"] = f.meta.algorithm;
+      j["cells"] = f.meta.cells;
+      j["action_count"] = f.meta.action_count;
+      j["table_version"] = f.meta.table_version;
+      j["iterations"] = f.meta.iterations;
+      j["entries"] = f.entries.size();
+      j["aggregation"] = nlohmann::json::parse(f.meta.aggregation_json);
+      std::cout << j.dump(2) << "\n";
+    }
+    if (!o->out.empty()) {
+      WriteTableFile(o->out, f);
+      if (!g.quiet)
+        std::cout << fmt::format("wrote {} ({} entries, {} cells, scenario {})\n", o->out,
+                                 f.entries.size(), f.meta.cells, f.meta.scenario_name);
+    }
+    return kExitOk;
+  };
+}
+
+}  // namespace hhadp::cli

@@ -1,0 +1,161 @@
+#pragma once
+// The 220-vehicle train model used for evaluation (MODEL.md §2, §4): one mass point
+// per vehicle, 219 couplers f_i = k l_i + d (v_i − v_{i+1}) (Eq 3), rheostatic brake
+// on the locomotives, one air-brake channel with its own delay per braked vehicle.
+//
+// Integration (MODEL.md §4): Newmark average acceleration (the trapezoidal rule,
+// A-stable, second order) in velocity-increment form,
+//   (M + h/2 D + h²/4 K) Δv = h [F̄ − K(u_n + h/2 v_n) − D v_n],
+// with the SPD tridiagonal matrix factorized once per step size by CHOLMOD. The
+// nonlinear external forces (resistance, grade, curve, brake) enter explicitly as
+// the trapezoid F̄ = (F_n + F_{n+1}^pred)/2 with F_{n+1}^pred evaluated at the
+// second-order predicted end-of-step state (v + h a, x + h v + h²/2 a). Brake levels
+// follow the exact law of brake_channel.h; the air brake enters F̄ as
+// c̄ · ℓ̄ with c̄ the trapezoid mean of φ_h(v) ϑ_h m g and ℓ̄ the exact mean of the
+// developed level over the step, so a delay activation inside a step is handled by
+// exact sub-interval averaging (no step splitting, one factorization).
+//
+// The model is immutable; Step() is a pure function and thread-safe: CHOLMOD analyzes
+// and factorizes S once at construction (natural order: the chain's tridiagonal S has
+// a bidiagonal factor, checked), the factor is copied into plain arrays and each call
+// solves with it read-only and its own workspace (cholmod_solve would write to a
+// shared cholmod_common, so it is not used concurrently).
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "common/brake_channel.h"
+#include "common/forces.h"
+#include "common/group_model.h"
+#include "common/scenario.h"
+#include "common/track.h"
+
+namespace hhadp {
+
+// Options of the evaluation model that are not scenario physics (tests, studies).
+struct FullModelOptions {
+  // Multiplies k and d of the couplers inside each group (not the inter-group ones):
+  // large values approach the rigid groups of the group model (MODEL.md §2).
+  double within_group_coupler_factor = 1.0;
+};
+
+// Physical state of the full model.
+struct FullState {
+  double time_s = 0.0;
+  double distance_m = 0.0;           // travelled by the lead vehicle's head since t = 0
+  std::vector<double> speed_mps;     // per vehicle, head to tail
+  std::vector<double> elongation_m;  // coupler behind vehicle i (+ = tension)
+  std::vector<BrakeChannel> brake;   // per braked vehicle (FullModel::braked_vehicle)
+  std::array<std::uint8_t, kMaxGroups> commanded_notch{};  // last notch commanded per group
+};
+
+// Internal-step sample for traces.
+struct FullSubstepSample {
+  double time_s;
+  double distance_m;
+  std::array<double, kMaxGroups> group_speed_mps;  // mass-weighted
+  std::array<double, kMaxGroups - 1> inter_group_coupler_N;
+  double peak_coupler_force_N;  // max |f| over all couplers at this instant
+  int peak_coupler;             // where it is
+  double min_speed_margin_mps;  // min over vehicles of (lowest limit over span − v)
+};
+
+class FullModel {
+ public:
+  explicit FullModel(const Scenario& scenario, const FullModelOptions& options = {});
+
+  const Scenario& scenario() const { return scenario_; }
+  const Track& track() const { return track_; }
+  int groups() const { return groups_; }
+  int vehicles() const { return static_cast<int>(vehicle_.size()); }
+  int couplers() const { return vehicles() - 1; }
+  const MassProperties& vehicle(int i) const { return vehicle_[static_cast<size_t>(i)]; }
+  int group_of(int i) const { return group_of_[static_cast<size_t>(i)]; }
+  int locomotive_index(int g) const { return g * vehicles_per_group_; }
+  // Coupler behind the last vehicle of group g (g = 0 .. groups−2): the one the group
+  // model's coupler g stands for.
+  int inter_group_coupler(int g) const { return (g + 1) * vehicles_per_group_ - 1; }
+  double coupler_stiffness_N_per_m(int i) const { return stiffness_[static_cast<size_t>(i)]; }
+  double coupler_damping_Ns_per_m(int i) const { return damping_[static_cast<size_t>(i)]; }
+  // Braked vehicles (wagons; locomotives too if brake.locomotive_air_brake), one
+  // channel each, in vehicle order; FullState::brake[c] belongs to braked_vehicle(c).
+  int brake_channels() const { return static_cast<int>(braked_vehicle_.size()); }
+  int braked_vehicle(int c) const { return braked_vehicle_[static_cast<size_t>(c)]; }
+  double brake_delay_s(int c) const { return delay_s_[static_cast<size_t>(c)]; }
+  double notch_coefficient(int notch) const { return notch_coefficient_[notch]; }
+  double step_s() const { return h_s_; }
+  int steps_per_decision() const { return steps_; }
+  double decision_step_s() const { return dt_s_; }
+  double total_mass_kg() const;
+  double train_length_m() const;
+
+  // Couplers unstressed and all speeds v0, or the quasi-static equilibrium of the
+  // initial forces if sim.initial_equilibrium.
+  FullState InitialState() const;
+
+  // One decision step: `action` (notch per group) is commanded at state.time_s, the
+  // disturbance w (m/s², per group) acts on every vehicle of its group. Cost C_t is
+  // the mean over the internal steps of Σ f²/(n−1) over all 219 couplers.
+  StepOutcome Step(const FullState& state, const NotchAction& action, const VecN& w,
+                   FullState& next, std::vector<FullSubstepSample>* trace = nullptr) const;
+
+  // What a group-level policy sees: mass-weighted group speeds, the inter-group
+  // coupler elongations, per group the braked-mass-weighted mean developed level and
+  // target (pending: the commands not yet active on any of the group's vehicles).
+  GroupState GroupView(const FullState& state) const;
+
+  double CouplerForce_N(const FullState& s, int i) const;
+  std::vector<double> CouplerForces_N(const FullState& s) const;
+  std::array<double, kMaxGroups> GroupSpeeds(const FullState& s) const;  // mass-weighted
+  // Track span [tail, head] of vehicle i.
+  void Span(const FullState& s, int i, double& tail_m, double& head_m) const;
+
+ private:
+  struct Workspace;
+  void BuildVehicles();
+  void BuildCouplers(const FullModelOptions& options);
+  void Factorize();
+  // S x = b with the factor of S = M + h/2 D + h²/4 K (in place on b).
+  void Solve(std::vector<double>& b) const;
+  void Heads(const FullState& s, std::vector<double>& head_m) const;
+  // Non-brake external force and brake force per unit level at given heads/speeds.
+  void EvaluateForces(const std::vector<double>& head_m, const std::vector<double>& speed_mps,
+                      const VecN& w, std::vector<double>& force_N,
+                      std::vector<double>& brake_per_level_N) const;
+  double LineForceFast_N(int i, double tail_m, double head_m, size_t& stretch) const;
+  double UniformSpeedLimit_mps(const std::vector<double>& head_m) const;
+  double MinLimitFast_mps(double tail_m, double head_m, size_t& section) const;
+  void Accelerations(const FullState& s, Workspace& ws) const;
+  void AdvanceBrakes(FullState& s, double t_end_s, Workspace& ws) const;
+  void InternalStep(FullState& s, const VecN& w, Workspace& ws) const;
+  void Measure(const FullState& s, Workspace& ws, StepOutcome& out,
+               std::vector<FullSubstepSample>* trace) const;
+
+  Scenario scenario_;
+  Track track_;
+  int groups_ = 0;
+  int vehicles_per_group_ = 0;
+  double dt_s_ = 2.0;
+  double h_s_ = 0.05;
+  int steps_ = 40;
+  std::vector<MassProperties> vehicle_;
+  std::vector<int> group_of_;
+  std::vector<double> stiffness_;  // per coupler
+  std::vector<double> damping_;
+  std::vector<int> braked_vehicle_;
+  std::vector<int> channel_of_;  // per vehicle: brake channel or −1
+  std::vector<double> delay_s_;  // per channel
+  std::vector<double> notch_coefficient_;
+  // Exact brake law over one internal step h: decay e^{−h/T} and mean factor
+  // (T/h)(1 − e^{−h/T}) for apply and release.
+  double apply_decay_ = 0.0, release_decay_ = 0.0, apply_mean_ = 0.0, release_mean_ = 0.0;
+  // Track stretches of constant grade and curvature: breaks and m g (grade + 700/R) 1e-3 / m.
+  std::vector<double> break_m_;
+  std::vector<double> line_specific_N_per_kg_;
+  // CHOLMOD factor S = L Lᵀ (bidiagonal L), copied: 1/L_jj, L_{j,j−1}/L_jj, L_{j+1,j}/L_jj.
+  std::vector<double> diag_inv_;
+  std::vector<double> forward_;
+  std::vector<double> backward_;
+};
+
+}  // namespace hhadp

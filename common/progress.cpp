@@ -1,0 +1,221 @@
+#include "common/progress.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <spdlog/logger.h>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_sinks.h>
+
+#include "common/error.h"
+
+namespace hhadp {
+namespace {
+
+bool LevelHidesInfo(const std::string& level) {
+  return level == "warn" || level == "error" || level == "critical" || level == "off";
+}
+
+std::string JsonEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20)
+          out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
+        else
+          out += c;
+    }
+  }
+  return out;
+}
+
+std::string JsonNumber(double v) {
+  return std::isfinite(v) ? fmt::format("{:.9g}", v) : "null";
+}
+
+ProgressMode ResolveMode(const ProgressOptions& o) {
+  const bool silent = o.quiet || LevelHidesInfo(o.log_level);
+  if (o.mode == ProgressMode::kJson)
+    return (silent && o.json_path.empty()) ? ProgressMode::kOff : ProgressMode::kJson;
+  if (silent || o.mode == ProgressMode::kOff || o.stream == nullptr) return ProgressMode::kOff;
+  if (o.mode != ProgressMode::kAuto) return o.mode;
+  return isatty(fileno(o.stream)) ? ProgressMode::kLive : ProgressMode::kPlain;
+}
+
+std::shared_ptr<spdlog::logger> MakeJsonLogger(const ProgressOptions& o) {
+  spdlog::sink_ptr sink;
+  if (!o.json_path.empty()) {
+    try {
+      sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(o.json_path, false);
+    } catch (const spdlog::spdlog_ex& e) {
+      throw InputError(fmt::format("{}: cannot open progress log: {}", o.json_path, e.what()));
+    }
+  } else {
+    sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
+  }
+  auto logger = std::make_shared<spdlog::logger>("progress." + o.label, std::move(sink));
+  logger->set_pattern("%v");
+  logger->set_level(spdlog::level::info);
+  logger->flush_on(spdlog::level::info);
+  return logger;
+}
+
+}  // namespace
+
+void ProgressOptions::Validate() const {
+  if (total < 0) throw InputError(fmt::format("progress: total = {}: must be >= 0", total));
+  if (!(live_interval_s >= 0.0))
+    throw InputError(fmt::format("progress: live_interval_s = {}: must be >= 0", live_interval_s));
+  if (!(plain_interval_s >= 0.0))
+    throw InputError(
+        fmt::format("progress: plain_interval_s = {}: must be >= 0", plain_interval_s));
+  if (moving_average_window < 1)
+    throw InputError(
+        fmt::format("progress: moving_average_window = {}: must be >= 1", moving_average_window));
+}
+
+std::string FormatDuration(double seconds) {
+  if (!std::isfinite(seconds)) return "?";
+  const long s = std::lround(std::max(0.0, seconds));
+  if (s >= 3600) return fmt::format("{} h {:02d} min", s / 3600, (s % 3600) / 60);
+  if (s >= 60) return fmt::format("{} min {:02d} s", s / 60, s % 60);
+  return fmt::format("{} s", s);
+}
+
+std::string FormatProgressLine(const ProgressOptions& o, const ProgressSnapshot& s) {
+  std::string line = o.label + "  ";
+  if (s.total > 0)
+    line += fmt::format("{}/{} ({:.1f}%)", s.done, s.total,
+                        100.0 * static_cast<double>(s.done) / static_cast<double>(s.total));
+  else
+    line += fmt::format("{}", s.done);
+  line += fmt::format("  {:.3g} it/s", s.rate_per_s);
+  if (std::isfinite(s.objective_moving_average))
+    line += fmt::format("  {} avg {:.4g} {}", o.objective_name, s.objective_moving_average,
+                        o.objective_unit);
+  if (s.finished)
+    line += fmt::format("  done in {}", FormatDuration(s.elapsed_s));
+  else if (std::isfinite(s.eta_s))
+    line += fmt::format("  ETA {}", FormatDuration(s.eta_s));
+  return line;
+}
+
+std::string FormatProgressJson(const ProgressOptions& o, const ProgressSnapshot& s) {
+  return fmt::format(
+      "{{\"event\":\"{}\",\"label\":\"{}\",\"done\":{},\"total\":{},\"elapsed_s\":{},"
+      "\"rate_per_s\":{},\"eta_s\":{},\"objective\":{},\"objective_moving_average\":{},"
+      "\"objective_unit\":\"{}\"}}",
+      s.finished ? "finished" : "progress", JsonEscape(o.label), s.done, s.total,
+      JsonNumber(s.elapsed_s), JsonNumber(s.rate_per_s), JsonNumber(s.eta_s),
+      JsonNumber(s.objective), JsonNumber(s.objective_moving_average),
+      JsonEscape(o.objective_unit));
+}
+
+Progress::Progress(ProgressOptions options) : opt_(std::move(options)) {
+  opt_.Validate();
+  mode_ = ResolveMode(opt_);
+  if (mode_ == ProgressMode::kJson) json_logger_ = MakeJsonLogger(opt_);
+  window_.reserve(static_cast<size_t>(opt_.moving_average_window));
+  start_s_ = Now();
+}
+
+// Abandoned (an exception unwound past it): end a live line, print no summary.
+Progress::~Progress() {
+  std::lock_guard lock(mutex_);
+  if (!finished_ && mode_ == ProgressMode::kLive && live_width_ > 0) std::fputc('\n', opt_.stream);
+}
+
+double Progress::Now() const {
+  if (opt_.clock_s) return opt_.clock_s();
+  using Clock = std::chrono::steady_clock;
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+
+void Progress::Update(long done, double objective) {
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  done_ = std::max(done_, done);
+  if (std::isfinite(objective)) {
+    objective_ = objective;
+    if (window_.size() < static_cast<size_t>(opt_.moving_average_window)) {
+      window_.push_back(objective);
+    } else {
+      window_sum_ -= window_[window_next_];
+      window_[window_next_] = objective;
+      window_next_ = (window_next_ + 1) % window_.size();
+    }
+    window_sum_ += objective;
+    if (window_next_ == 0 && window_.size() == static_cast<size_t>(opt_.moving_average_window)) {
+      window_sum_ = 0.0;  // re-sum once per lap so rounding does not drift
+      for (double v : window_) window_sum_ += v;
+    }
+  }
+  const double now = Now();
+  const double interval =
+      mode_ == ProgressMode::kLive ? opt_.live_interval_s : opt_.plain_interval_s;
+  if (mode_ == ProgressMode::kOff || now - last_emit_s_ < interval) return;
+  last_emit_s_ = now;
+  Emit(SnapshotLocked(), false);
+}
+
+void Progress::Finish() {
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  finished_ = true;
+  if (mode_ != ProgressMode::kOff) Emit(SnapshotLocked(), true);
+}
+
+ProgressSnapshot Progress::Snapshot() const {
+  std::lock_guard lock(mutex_);
+  return SnapshotLocked();
+}
+
+ProgressSnapshot Progress::SnapshotLocked() const {
+  ProgressSnapshot s;
+  s.done = done_;
+  s.total = opt_.total;
+  s.elapsed_s = std::max(0.0, Now() - start_s_);
+  s.rate_per_s = s.elapsed_s > 0.0 ? static_cast<double>(done_) / s.elapsed_s : 0.0;
+  if (opt_.total > 0 && s.rate_per_s > 0.0)
+    s.eta_s = static_cast<double>(std::max(0L, opt_.total - done_)) / s.rate_per_s;
+  s.objective = objective_;
+  if (!window_.empty())
+    s.objective_moving_average = window_sum_ / static_cast<double>(window_.size());
+  s.finished = finished_;
+  return s;
+}
+
+void Progress::Emit(const ProgressSnapshot& s, bool final_line) {
+  if (mode_ == ProgressMode::kJson) {
+    static_cast<spdlog::logger*>(json_logger_.get())->info(FormatProgressJson(opt_, s));
+    return;
+  }
+  const std::string line = FormatProgressLine(opt_, s);
+  if (mode_ == ProgressMode::kLive) {
+    const size_t pad = live_width_ > line.size() ? live_width_ - line.size() : 0;
+    std::fprintf(opt_.stream, "\r%s%*s", line.c_str(), static_cast<int>(pad), "");
+    live_width_ = line.size();
+    if (final_line) std::fputc('\n', opt_.stream);
+  } else {
+    std::fprintf(opt_.stream, "%s\n", line.c_str());
+  }
+  std::fflush(opt_.stream);
+}
+
+}  // namespace hhadp

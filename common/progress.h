@@ -1,0 +1,101 @@
+#pragma once
+// Progress of long work (training, evaluation, the DP, the coordinator): a live
+// single line on a terminal, plain periodic lines in logs, or JSON lines for
+// machines. One producer calls Update(); Snapshot() may be read from any thread.
+//
+//   Progress p(ProgressOptions{.total = 1000, .label = "evaluate"});
+//   for (long i = 1; i <= 1000; ++i) p.Update(i, objective_kN2);
+//   p.Finish();
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace hhadp {
+
+enum class ProgressMode {
+  kAuto,   // live line if the stream is a terminal, plain lines otherwise
+  kLive,   // "\r"-rewritten single line
+  kPlain,  // one line every plain_interval_s
+  kJson,   // one JSON object per line (spdlog), every plain_interval_s
+  kOff,
+};
+
+struct ProgressOptions {
+  long total = 0;  // 0: unknown (no percentage, no ETA)
+  std::string label = "progress";
+  std::string objective_name = "objective";
+  std::string objective_unit = "kN^2";
+  ProgressMode mode = ProgressMode::kAuto;
+  bool quiet = false;               // --quiet: no terminal output (JSON to a file stays)
+  std::string log_level = "info";   // --log-level: progress is info; warn/error hide it
+  double live_interval_s = 0.2;     // redraw period of the live line
+  double plain_interval_s = 10.0;   // period of plain and JSON lines
+  int moving_average_window = 100;  // updates averaged for the objective
+  std::FILE* stream = stderr;       // terminal/log output
+  std::string json_path;            // JSON lines go here (empty: to `stream`)
+  // Seconds since an arbitrary origin; steady clock when empty (tests inject one).
+  std::function<double()> clock_s;
+
+  void Validate() const;  // throws InputError naming the bad field
+};
+
+// What a progress line shows; also what Snapshot() returns.
+struct ProgressSnapshot {
+  long done = 0;
+  long total = 0;
+  double elapsed_s = 0.0;
+  double rate_per_s = 0.0;  // over the whole run so far
+  double eta_s = std::numeric_limits<double>::quiet_NaN();
+  double objective = std::numeric_limits<double>::quiet_NaN();  // last value
+  double objective_moving_average = std::numeric_limits<double>::quiet_NaN();
+  bool finished = false;
+};
+
+// "evaluate  120/300 (40.0%)  85.3 it/s  objective avg 4.73e+04 kN^2  ETA 2 s"
+std::string FormatProgressLine(const ProgressOptions& options, const ProgressSnapshot& s);
+// {"event":"progress","label":...,"done":..,"total":..,...} (no trailing newline)
+std::string FormatProgressJson(const ProgressOptions& options, const ProgressSnapshot& s);
+// "1 h 02 min", "3 min 05 s", "12 s"
+std::string FormatDuration(double seconds);
+
+class Progress {
+ public:
+  explicit Progress(ProgressOptions options);
+  ~Progress();  // without Finish(): ends a live line, prints nothing more
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+
+  // `done` items finished so far; `objective` of the latest item (NaN: none).
+  void Update(long done, double objective = std::numeric_limits<double>::quiet_NaN());
+  // Prints the final line (always, unless quiet/off) and stops. Idempotent.
+  void Finish();
+  ProgressSnapshot Snapshot() const;
+  // The mode in use after resolving kAuto, --quiet and --log-level.
+  ProgressMode mode() const { return mode_; }
+
+ private:
+  double Now() const;
+  ProgressSnapshot SnapshotLocked() const;
+  void Emit(const ProgressSnapshot& s, bool final_line);
+
+  ProgressOptions opt_;
+  ProgressMode mode_;
+  double start_s_ = 0.0;
+  double last_emit_s_ = -1e300;
+  long done_ = 0;
+  double objective_ = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> window_;  // ring buffer of recent objectives
+  size_t window_next_ = 0;
+  double window_sum_ = 0.0;
+  bool finished_ = false;
+  size_t live_width_ = 0;              // characters of the last live line (to blank it)
+  std::shared_ptr<void> json_logger_;  // spdlog logger, type hidden from includers
+  mutable std::mutex mutex_;
+};
+
+}  // namespace hhadp

@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# Makes a complete DDS-Security set-up for hhadp (both Fast DDS and Cyclone DDS):
+#   make-certs.sh OUTDIR [NAME...]        (default names: coordinator worker)
+# OUTDIR gets:
+#   identity_ca.pem, identity_ca_key.pem        CA that signs participant identities
+#   permissions_ca.pem, permissions_ca_key.pem  CA that signs governance/permissions
+#   governance.xml/.p7s   encrypt + authenticate everything, unauthenticated
+#                         participants refused, discovery/liveliness/RTPS protected,
+#                         every topic's data and metadata encrypted, domains 0-230 (Cyclone refuses ids > 230 in these files)
+#   permissions.xml/.p7s  one grant per NAME: publish + subscribe all topics and
+#                         partitions (= run ids) on domains 0-230 (Cyclone refuses ids > 230 in these files)
+#   NAME/cert.pem, NAME/key.pem   identity of participant NAME (subject CN=NAME,O=hhadp,C=XX)
+# Keys are EC P-256 (ECDSA-SHA256, supported by both vendors). The *_key.pem files
+# of the CAs are secrets: keep them off the worker hosts. TransportOptions.security
+# takes the paths (transport_internal::SecurityFromCertDir(OUTDIR, NAME) fills them).
+# Subject names: the certificate subject, printed in RFC 2253 form (last RDN
+# first: `openssl x509 -noout -subject -nameopt RFC2253` shows
+# CN=NAME,O=hhadp,C=XX), must equal the permissions <subject_name> string
+# exactly, so the DN is built C, O, CN (-subj /C=XX/O=hhadp/CN=NAME). With the
+# reverse DN order Fast DDS 2.9 refuses to create the participant with no detail
+# in its log (DDS-NOTES gotcha 6).
+set -euo pipefail
+if [ $# -lt 1 ]; then
+  echo "usage: $0 OUTDIR [NAME...]" >&2
+  exit 2
+fi
+out="$1"
+shift
+names=("$@")
+[ ${#names[@]} -eq 0 ] && names=(coordinator worker)
+org="hhadp"
+country="XX"
+days=3650
+
+mkdir -p "$out"
+cd "$out"
+
+make_ca() {  # $1 = file prefix, $2 = common name
+  openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out "$1_key.pem" 2>/dev/null
+  openssl req -x509 -new -key "$1_key.pem" -sha256 -days "$days" \
+    -subj "/C=$country/O=$org/CN=$2" -out "$1.pem"
+}
+
+make_identity() {  # $1 = participant name
+  mkdir -p "$1"
+  openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out "$1/key.pem" 2>/dev/null
+  openssl req -new -key "$1/key.pem" -subj "/C=$country/O=$org/CN=$1" -out "$1/csr.pem"
+  openssl x509 -req -in "$1/csr.pem" -CA identity_ca.pem -CAkey identity_ca_key.pem \
+    -CAcreateserial -days "$days" -sha256 -out "$1/cert.pem" 2>/dev/null
+  rm -f "$1/csr.pem"
+}
+
+write_governance() {
+  cat > governance.xml <<'XML'
+<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
+     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd">
+  <domain_access_rules>
+    <domain_rule>
+      <domains><id_range><min>0</min><max>230</max></id_range></domains>
+      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
+      <enable_join_access_control>true</enable_join_access_control>
+      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
+      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
+      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
+      <topic_access_rules>
+        <topic_rule>
+          <topic_expression>*</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
+      </topic_access_rules>
+    </domain_rule>
+  </domain_access_rules>
+</dds>
+XML
+}
+
+write_grant() {  # $1 = participant name
+  local not_before not_after
+  not_before="$(date -u -d '-1 day' +%Y-%m-%dT%H:%M:%S)"
+  not_after="$(date -u -d "+$days days" +%Y-%m-%dT%H:%M:%S)"
+  cat <<XML
+    <grant name="hhadp_$1">
+      <subject_name>CN=$1,O=$org,C=$country</subject_name>
+      <validity><not_before>$not_before</not_before><not_after>$not_after</not_after></validity>
+      <allow_rule>
+        <domains><id_range><min>0</min><max>230</max></id_range></domains>
+        <publish>
+          <topics><topic>*</topic></topics>
+          <partitions><partition>*</partition></partitions>
+        </publish>
+        <subscribe>
+          <topics><topic>*</topic></topics>
+          <partitions><partition>*</partition></partitions>
+        </subscribe>
+      </allow_rule>
+      <default>DENY</default>
+    </grant>
+XML
+}
+
+write_permissions() {
+  {
+    echo '<?xml version="1.0" encoding="UTF-8"?>'
+    echo '<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"'
+    echo '     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">'
+    echo '  <permissions>'
+    for n in "${names[@]}"; do write_grant "$n"; done
+    echo '  </permissions>'
+    echo '</dds>'
+  } > permissions.xml
+}
+
+sign() {  # $1 = xml file; S/MIME clear-signed by the permissions CA
+  openssl smime -sign -in "$1" -text -out "${1%.xml}.p7s" \
+    -signer permissions_ca.pem -inkey permissions_ca_key.pem
+}
+
+make_ca identity_ca "hhadp Identity CA"
+make_ca permissions_ca "hhadp Permissions CA"
+for n in "${names[@]}"; do make_identity "$n"; done
+write_governance
+write_permissions
+sign governance.xml
+sign permissions.xml
+echo "make-certs: wrote CAs, governance, permissions and ${#names[@]} identities to $(pwd)"

@@ -1,0 +1,36 @@
+#pragma once
+// `hhadp report DIR`: one self-contained HTML page (images embedded as data URIs)
+// and a Markdown twin, from whatever a run left in DIR: summary.json, summary*.txt,
+// evaluation.csv, runs.csv, trajectory*.csv, convergence*.csv and *.png plots.
+// Plots missing for a CSV are drawn first (when gnuplot is there).
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "common/scenario.h"
+
+namespace hhadp::report {
+
+struct ReportOptions {
+  std::string dir;
+  std::string title;                   // default: "hhadp report: <dir name>"
+  const Scenario* scenario = nullptr;  // for trajectory plots drawn here (limits, grade)
+  bool make_missing_plots = true;
+  std::string html_name = "report.html";
+  std::string markdown_name = "report.md";
+};
+
+struct ReportFiles {
+  std::string html;
+  std::string markdown;
+  std::vector<std::string> images;    // embedded, in page order
+  std::vector<std::string> warnings;  // e.g. plots skipped because gnuplot is missing
+};
+
+// Throws InputError if DIR does not exist or holds nothing to report.
+ReportFiles WriteReport(const ReportOptions& options);
+
+std::string Base64(std::string_view bytes);
+std::string HtmlEscape(std::string_view text);
+
+}  // namespace hhadp::report

@@ -1,0 +1,277 @@
+// Unit tests of the 220-vehicle model (MODEL.md §2–§4): layout, exact brake timing,
+// quasi-static coupler forces, random legal schedules, GroupView, purity.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <thread>
+
+#include "common/brake_rules.h"
+#include "common/full_model.h"
+#include "common/random.h"
+#include "common/units.h"
+
+namespace hhadp {
+namespace {
+
+Scenario Case(const char* name) {
+  return LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/" + name);
+}
+
+NotchAction All(std::uint8_t notch) {
+  NotchAction a;
+  a.notch.fill(notch);
+  return a;
+}
+
+// Runs `steps` decision steps with one action and no disturbance.
+FullState RunSteps(const FullModel& m, FullState s, const NotchAction& a, int steps) {
+  FullState next;
+  for (int k = 0; k < steps; ++k) {
+    m.Step(s, a, VecN::Zero(m.groups()), next);
+    s = next;
+  }
+  return s;
+}
+
+// Quasi-static coupler forces of a chain whose vehicles differ only by `extra_N`
+// (force beyond the part proportional to mass): f_c = Σ_{j≤c} e_j − (Σ_{j≤c} m_j) Σe / M.
+std::vector<double> QuasiStatic(const FullModel& m, const std::vector<double>& extra_N) {
+  double total_extra = 0.0;
+  for (double e : extra_N) total_extra += e;
+  std::vector<double> f;
+  double sum_e = 0.0, sum_m = 0.0;
+  for (int c = 0; c < m.couplers(); ++c) {
+    sum_e += extra_N[c];
+    sum_m += m.vehicle(c).mass_kg;
+    f.push_back(sum_e - sum_m * total_extra / m.total_mass_kg());
+  }
+  return f;
+}
+
+TEST(FullModel, LayoutMatchesModelSection2) {
+  const FullModel m(Case("case1.toml"));
+  EXPECT_EQ(m.vehicles(), 220);
+  EXPECT_EQ(m.couplers(), 219);
+  EXPECT_EQ(m.brake_channels(), 216);  // locomotive air brake bailed off
+  EXPECT_NEAR(m.total_mass_kg(), 22336e3, 1e-6);
+  EXPECT_NEAR(m.train_length_m(), 2891.0, 1e-9);
+  for (int g = 0; g < 4; ++g) {
+    const int loco = m.locomotive_index(g);
+    EXPECT_EQ(loco, 55 * g);
+    EXPECT_EQ(m.vehicle(loco).mass_kg, 184e3);
+    EXPECT_EQ(m.vehicle(loco).rheostatic_N, 323e3);
+    EXPECT_EQ(m.vehicle(loco + 1).rheostatic_N, 0.0);
+    EXPECT_EQ(m.group_of(loco + 54), g);
+  }
+  EXPECT_EQ(m.inter_group_coupler(0), 54);
+  EXPECT_EQ(m.inter_group_coupler(2), 164);
+  EXPECT_NEAR(m.vehicle(219).head_offset_m, 2891.0 - 12.0, 1e-9);
+  EXPECT_NEAR(m.step_s() * m.steps_per_decision(), 2.0, 1e-12);
+  EXPECT_LE(m.step_s(), 0.05 + 1e-12);
+}
+
+TEST(FullModel, DelaysFollowPipeDistanceAndRadio) {
+  Scenario sc = Case("case1.toml");
+  const FullModel m(sc);
+  // First wagon: head at 21 m behind the locomotive's head, middle at 27 m.
+  EXPECT_NEAR(m.brake_delay_s(0), 27.0 / 250.0, 1e-12);
+  EXPECT_NEAR(m.brake_delay_s(53), (21.0 + 53 * 13.0 + 6.0) / 250.0, 1e-12);
+  EXPECT_NEAR(m.brake_delay_s(54), 1.5 + 27.0 / 250.0, 1e-12);  // group 1: radio link
+  for (int c = 1; c < 54; ++c) EXPECT_GT(m.brake_delay_s(c), m.brake_delay_s(c - 1));
+  sc.brake.ecp = true;
+  const FullModel ecp(sc);
+  for (int c = 0; c < ecp.brake_channels(); ++c) EXPECT_EQ(ecp.brake_delay_s(c), 0.0);
+}
+
+TEST(FullModel, BrakeLevelsFollowTheExactDelayAndLagLaw) {
+  const FullModel m(Case("case1.toml"));
+  const double beta = m.notch_coefficient(1);
+  FullState s = m.InitialState();
+  for (int k = 1; k <= 3; ++k) {
+    s = RunSteps(m, s, All(1), 1);
+    const double t = 2.0 * k;
+    for (int c = 0; c < m.brake_channels(); ++c) {
+      const double since = t - m.brake_delay_s(c);
+      const double expected = since > 0 ? beta * (1.0 - std::exp(-since / 6.0)) : 0.0;
+      ASSERT_NEAR(s.brake[c].level, expected, 1e-12) << "channel " << c << " t " << t;
+    }
+  }
+}
+
+TEST(FullModel, InitialStateUnstressedOrInEquilibrium) {
+  Scenario sc = Case("case1.toml");
+  const FullModel plain(sc);
+  const FullState s0 = plain.InitialState();
+  for (double v : s0.speed_mps) EXPECT_NEAR(v, kmh_to_mps(60.0), 1e-12);
+  for (double l : s0.elongation_m) EXPECT_EQ(l, 0.0);
+
+  sc.sim.initial_equilibrium = true;
+  const FullModel eq(sc);
+  std::vector<double> extra(eq.vehicles(), 0.0);
+  for (int g = 0; g < 4; ++g) extra[eq.locomotive_index(g)] = -323e3;
+  const std::vector<double> expected = QuasiStatic(eq, extra);
+  const FullState e0 = eq.InitialState();
+  for (int c = 0; c < eq.couplers(); ++c)
+    EXPECT_NEAR(eq.CouplerForce_N(e0, c), expected[c], 1e-3) << "coupler " << c;
+  // Behind the lead locomotive the wagons push it: −323 kN + 184 t · 4 · 323 kN / 22,336 t.
+  EXPECT_NEAR(expected[0], -323e3 + 184e3 * 4 * 323e3 / 22336e3, 1e-6);
+}
+
+// ECP, uniform grade, all vehicles braked alike per unit mass and no rheostatic brake:
+// every external force is proportional to mass, so no coupler carries any force.
+TEST(FullModel, ForcesProportionalToMassLeaveCouplersUnloaded) {
+  Scenario sc = Case("case1.toml");
+  sc.brake.ecp = true;
+  sc.brake.locomotive_air_brake = true;
+  sc.train.rheostatic_brake_max_N = 0.0;
+  const FullModel m(sc);
+  const FullState s = RunSteps(m, m.InitialState(), All(2), 15);
+  for (int c = 0; c < m.couplers(); ++c) EXPECT_NEAR(m.CouplerForce_N(s, c), 0.0, 1.0);
+  EXPECT_GT(s.brake[0].level, 0.9 * m.notch_coefficient(2));
+}
+
+// ECP and uniform brake from equilibrium: the only in-train forces come from the
+// locomotives' rheostatic brake against the wagons' air brake (quasi-static value).
+TEST(FullModel, UniformEcpBrakeGivesQuasiStaticForces) {
+  Scenario sc = Case("case1.toml");
+  sc.brake.ecp = true;
+  sc.sim.initial_equilibrium = true;
+  const FullModel m(sc);
+  auto check = [&](const FullState& s, double tolerance_N) {
+    std::vector<double> extra(m.vehicles());
+    for (int i = 0; i < m.vehicles(); ++i) {
+      const auto& v = m.vehicle(i);
+      const int ch = v.braked_mass_kg > 0 ? i - m.group_of(i) - 1 : -1;
+      extra[i] = -v.rheostatic_N - (ch >= 0 ? AirBrakeForce_N(sc.brake, v.braked_mass_kg,
+                                                              s.speed_mps[i], s.brake[ch].level)
+                                            : 0.0);
+    }
+    const std::vector<double> expected = QuasiStatic(m, extra);
+    double worst_N = 0.0;
+    for (int c = 0; c < m.couplers(); ++c)
+      worst_N = std::max(worst_N, std::abs(m.CouplerForce_N(s, c) - expected[c]));
+    EXPECT_LT(worst_N, tolerance_N);
+    std::cout << "quasi-static deviation " << worst_N << " N\n";
+  };
+  const FullState released = RunSteps(m, m.InitialState(), All(0), 10);
+  check(released, 20.0);  // steady: only the slow change of speed
+  // 50 kPa for 60 s: the level has settled (e^{-10}); the application leaves a slowly
+  // decaying ring of the lowest train mode (ζ ≈ 0.002) of a few kN.
+  const FullState braked = RunSteps(m, released, All(1), 30);
+  check(braked, 8e3);
+  // Braked wagons push the locomotives less: the lead coupler's compression falls.
+  EXPECT_GT(m.CouplerForce_N(braked, 0), m.CouplerForce_N(released, 0) + 20e3);
+}
+
+TEST(FullModel, RandomLegalScheduleStaysFinite) {
+  const Scenario sc = Case("case2.toml");
+  const FullModel m(sc);
+  const BrakeRules rules(sc.rules, m.groups(), static_cast<int>(sc.brake.notches_kPa.size()),
+                         sc.trip.decision_step_s);
+  const RandomStream actions(sc.trip.seed, 7, Stream::kTest);
+  const RandomStream noise(sc.trip.seed, 7, Stream::kDisturbance);
+  RuleState rule_state;
+  FullState s = m.InitialState(), next;
+  std::vector<NotchAction> allowed;
+  for (int e = 0; e < sc.epochs(); ++e) {
+    const GroupState view = m.GroupView(s);
+    rules.Enumerate(rule_state, s.time_s, view.speed_mps, allowed);
+    ASSERT_FALSE(allowed.empty());
+    const NotchAction a =
+        allowed[static_cast<size_t>(actions.Uniform(e) * static_cast<double>(allowed.size()))];
+    ASSERT_EQ(rules.Check(rule_state, a, s.time_s, view.speed_mps), Rule::kNone);
+    VecN w(m.groups());
+    for (int g = 0; g < m.groups(); ++g)
+      w(g) = sc.trip.disturbance_max_mps2 * noise.Uniform(static_cast<std::uint64_t>(e), g);
+    const StepOutcome out = m.Step(s, a, w, next);
+    rules.Advance(rule_state, a, s.time_s);
+    ASSERT_TRUE(std::isfinite(out.cost_N2) && std::isfinite(out.min_speed_margin_mps));
+    ASSERT_GE(out.cost_N2, 0.0);
+    ASSERT_LE(out.cost_N2, out.peak_coupler_force_N * out.peak_coupler_force_N * (1 + 1e-12));
+    ASSERT_GT(next.distance_m, s.distance_m);
+    ASSERT_NEAR(next.time_s, s.time_s + 2.0, 1e-9);
+    for (double v : next.speed_mps) ASSERT_TRUE(std::isfinite(v));
+    for (double l : next.elongation_m) ASSERT_TRUE(std::isfinite(l) && std::abs(l) < 0.1);
+    for (const auto& ch : next.brake) ASSERT_TRUE(ch.level >= 0.0 && ch.level <= 0.5);
+    if (out.stalled) break;
+    s = next;
+  }
+  EXPECT_GT(s.distance_m, 1000.0);
+}
+
+TEST(FullModel, GroupViewSummarisesTheVehicles) {
+  const Scenario sc = Case("case1.toml");
+  const FullModel m(sc);
+  const GroupModel gm(sc);
+  const GroupState g0 = gm.InitialState();
+  const GroupState v0 = m.GroupView(m.InitialState());
+  for (int g = 0; g < 4; ++g) EXPECT_NEAR(v0.speed_mps[g], g0.speed_mps[g], 1e-12);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(v0.elongation_m[i], 0.0);
+
+  Scenario slow_radio = sc;
+  slow_radio.brake.radio_delay_s = 3.0;  // remote groups still waiting after one step
+  const FullModel m3(slow_radio);
+  FullState next;
+  m3.Step(m3.InitialState(), All(2), VecN::Zero(4), next);
+  const GroupState view = m3.GroupView(next);
+  EXPECT_EQ(view.time_s, next.time_s);
+  EXPECT_EQ(view.distance_m, next.distance_m);
+  for (int g = 0; g < 4; ++g) {
+    EXPECT_EQ(view.commanded_notch[g], 2);
+    double momentum = 0.0, level = 0.0;
+    for (int i = 55 * g; i < 55 * (g + 1); ++i)
+      momentum += m.vehicle(i).mass_kg * next.speed_mps[i];
+    for (int c = 54 * g; c < 54 * (g + 1); ++c) level += next.brake[c].level / 54.0;
+    EXPECT_NEAR(view.speed_mps[g], momentum / (184e3 + 54 * 100e3), 1e-12);
+    EXPECT_NEAR(view.brake[g].level, level, 1e-12);
+  }
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(view.elongation_m[i], next.elongation_m[m.inter_group_coupler(i)]);
+  EXPECT_GT(view.brake[0].level, 0.0);
+  EXPECT_EQ(view.brake[3].level, 0.0);        // 1.5 s radio + pipe: not yet active
+  EXPECT_EQ(view.brake[3].pending_count, 1);  // ... but the command is kept
+  EXPECT_NEAR(view.brake[3].pending[0].target, m.notch_coefficient(2), 1e-15);
+}
+
+TEST(FullModel, TraceHasEveryInternalStep) {
+  const FullModel m(Case("case1.toml"));
+  FullState next;
+  std::vector<FullSubstepSample> trace;
+  const StepOutcome out = m.Step(m.InitialState(), All(1), VecN::Zero(4), next, &trace);
+  ASSERT_EQ(static_cast<int>(trace.size()), m.steps_per_decision());
+  EXPECT_NEAR(trace.back().time_s, 2.0, 1e-12);
+  double peak = 0.0;
+  for (const auto& smp : trace) peak = std::max(peak, smp.peak_coupler_force_N);
+  EXPECT_EQ(peak, out.peak_coupler_force_N);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(trace.back().inter_group_coupler_N[i],
+                m.CouplerForce_N(next, m.inter_group_coupler(i)), 1e-6);
+  EXPECT_NEAR(trace.back().group_speed_mps[0], m.GroupView(next).speed_mps[0], 1e-12);
+}
+
+TEST(FullModel, ConcurrentStepsMatchSerial) {
+  const FullModel m(Case("case2.toml"));
+  auto trip = [&m](std::uint8_t notch) {
+    FullState s = m.InitialState(), next;
+    VecN w = VecN::Constant(m.groups(), 0.01);
+    for (int e = 0; e < 20; ++e) {
+      m.Step(s, All(e >= 3 ? notch : 0), w, next);
+      s = next;
+    }
+    return s;
+  };
+  const FullState serial1 = trip(1), serial2 = trip(2);
+  FullState par1, par2;
+  std::thread a([&] { par1 = trip(1); });
+  std::thread b([&] { par2 = trip(2); });
+  a.join();
+  b.join();
+  EXPECT_EQ(par1.speed_mps, serial1.speed_mps);
+  EXPECT_EQ(par1.elongation_m, serial1.elongation_m);
+  EXPECT_EQ(par2.speed_mps, serial2.speed_mps);
+  EXPECT_NE(serial1.speed_mps, serial2.speed_mps);
+}
+
+}  // namespace
+}  // namespace hhadp

@@ -1,0 +1,104 @@
+// The coordinator and workers over the in-process transport: sync mode gives the
+// same table as serial training, whatever the number of workers.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "trainer/coordinator.h"
+#include "trainer/train_config.h"
+#include "worker/worker.h"
+
+namespace hhadp {
+namespace {
+
+Scenario ShortCase1() {
+  Scenario s = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case1.toml");
+  return s;
+}
+
+RunConfig Config(const Scenario& s, std::uint64_t iterations) {
+  TrainConfig tc = DefaultTrainConfig(s);
+  tc.learner.iterations = iterations;
+  tc.learner.seed = 11;
+  return {tc.aggregation, tc.learner, tc.table, tc.disturbance_levels};
+}
+
+std::vector<CellEntry> RunDistributed(const Scenario& s, const RunConfig& rc, int workers,
+                                      std::uint32_t round_paths, const std::string& mode,
+                                      CoordinatorSummary* summary = nullptr) {
+  auto hub = MakeInProcHub();
+  TransportOptions to;
+  to.vendor = "inproc";
+  to.run_id = "test-run";
+  to.role = TransportRole::kCoordinator;
+  auto ct = MakeInProcTransport(hub, to);
+  LearningProblem probe(s, rc.aggregation);
+  ValueTable table(TableCells(probe, rc.learner.algorithm), rc.table);
+  CoordinatorOptions co;
+  co.run_id = "test-run";
+  co.mode = mode;
+  co.round_paths = round_paths;
+  co.quiet = true;
+  co.announce_interval_s = 0.05;
+  Coordinator coord(s, rc, table, *ct, co);
+  std::vector<std::unique_ptr<Transport>> wts;
+  std::vector<std::unique_ptr<Worker>> ws;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < workers; ++i) {
+    TransportOptions wo = to;
+    wo.role = TransportRole::kWorker;
+    wts.push_back(MakeInProcTransport(hub, wo));
+    WorkerOptions opt;
+    opt.worker_id = fmt::format("w{}", i);
+    opt.run_id = "test-run";
+    opt.quiet = true;
+    opt.coordinator_timeout_s = 30;
+    ws.push_back(std::make_unique<Worker>(*wts.back(), opt));
+  }
+  for (auto& w : ws) threads.emplace_back([&w] { w->Run(); });
+  const CoordinatorSummary sum = coord.Run();
+  for (auto& w : ws) w->Stop();
+  for (auto& t : threads) t.join();
+  EXPECT_TRUE(sum.completed);
+  EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
+  EXPECT_EQ(sum.refused.total(), 0u);
+  if (summary) *summary = sum;
+  std::vector<CellEntry> cells;
+  table.Visited(cells);
+  return cells;
+}
+
+TEST(InProcTraining, SyncRoundOfOneEqualsSerialTrainBitForBit) {
+  const Scenario s = ShortCase1();
+  const RunConfig rc = Config(s, 24);
+  LearningProblem problem(s, rc.aggregation);
+  ValueTable serial(TableCells(problem, rc.learner.algorithm), rc.table);
+  Train(problem, rc.learner, serial);
+  std::vector<CellEntry> expected;
+  serial.Visited(expected);
+  ASSERT_GT(expected.size(), 100u);
+  EXPECT_EQ(RunDistributed(s, rc, 2, 1, "sync"), expected);
+}
+
+TEST(InProcTraining, SyncTableIndependentOfWorkerCount) {
+  const Scenario s = ShortCase1();
+  const RunConfig rc = Config(s, 48);
+  const auto one = RunDistributed(s, rc, 1, 8, "sync");
+  const auto three = RunDistributed(s, rc, 3, 8, "sync");
+  ASSERT_FALSE(one.empty());
+  EXPECT_EQ(one, three);
+}
+
+TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
+  const Scenario s = ShortCase1();
+  const RunConfig rc = Config(s, 40);
+  CoordinatorSummary sum;
+  RunDistributed(s, rc, 2, 8, "async", &sum);
+  EXPECT_EQ(sum.objective_N2.size(), 40u);
+  EXPECT_LE(sum.max_staleness_seen, 64u);
+}
+
+}  // namespace
+}  // namespace hhadp

@@ -1,0 +1,49 @@
+#include <gtest/gtest.h>
+
+#include "trainer/lease_book.h"
+
+namespace hhadp {
+namespace {
+
+TEST(LeaseBook, GrantsLowestIdsAndAcceptsOnce) {
+  LeaseBook b;
+  b.Enqueue(10, 5);
+  const LeaseGrant g = b.Grant("w1", 3, 0, 1000);
+  EXPECT_EQ(g.path_ids, (std::vector<std::uint64_t>{10, 11, 12}));
+  EXPECT_TRUE(b.Accept("w1", 10));
+  EXPECT_FALSE(b.Accept("w1", 10));  // duplicate
+  EXPECT_FALSE(b.Accept("w2", 11));  // not that worker's path
+  EXPECT_EQ(b.stats().duplicates, 1u);
+  EXPECT_EQ(b.stats().unknown, 1u);
+  EXPECT_EQ(b.waiting(), 2u);
+  EXPECT_EQ(b.outstanding(), 2u);
+}
+
+TEST(LeaseBook, ExpiredLeaseIsReissuedAndLateResultRefused) {
+  LeaseBook b;
+  b.Enqueue(0, 2);
+  b.Grant("slow", 2, 0, 100);
+  EXPECT_EQ(b.ExpireLeases(99).size(), 0u);
+  EXPECT_EQ(b.ExpireLeases(100).size(), 2u);
+  const LeaseGrant g = b.Grant("fast", 2, 150, 100);
+  EXPECT_EQ(g.path_ids.size(), 2u);
+  EXPECT_FALSE(b.Accept("slow", 0));  // the stopped worker came back too late
+  EXPECT_TRUE(b.Accept("fast", 0));
+  EXPECT_TRUE(b.Accept("fast", 1));
+  EXPECT_EQ(b.done(), 2u);
+  EXPECT_EQ(b.stats().reissued_paths, 2u);
+}
+
+TEST(LeaseBook, DroppedWorkerPathsGoBack) {
+  LeaseBook b;
+  b.Enqueue(0, 4);
+  b.Grant("a", 2, 0, 1000);
+  b.Grant("b", 2, 0, 1000);
+  EXPECT_EQ(b.DropWorker("a").size(), 2u);
+  EXPECT_EQ(b.waiting(), 2u);
+  const auto pending = b.Pending();
+  EXPECT_EQ(pending.size(), 4u);
+}
+
+}  // namespace
+}  // namespace hhadp

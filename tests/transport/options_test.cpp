@@ -1,0 +1,123 @@
+// TransportOptions::Validate, the QoS profile reader and the vendor dispatch.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "common/error.h"
+#include "tests/transport/test_util.h"
+#include "transport/internal.h"
+
+namespace hhadp::test {
+namespace {
+
+using transport_internal::LoadEndpointQos;
+
+TransportOptions Valid() {
+  TransportOptions o;
+  o.vendor = "inproc";
+  o.run_id = "run-1";
+  return o;
+}
+
+std::string ErrorOf(const TransportOptions& o) {
+  try {
+    o.Validate();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TransportOptions, ValidOptionsPass) {
+  EXPECT_NO_THROW(Valid().Validate());
+}
+
+TEST(TransportOptions, NamesTheBadField) {
+  auto o = Valid();
+  o.vendor = "zeromq";
+  EXPECT_EQ(ErrorOf(o), "transport.vendor = zeromq: must be fastdds, cyclone or inproc");
+  o = Valid();
+  o.domain_id = 233;
+  EXPECT_EQ(ErrorOf(o), "transport.domain_id = 233: must be in [0, 232]");
+  o = Valid();
+  o.run_id = "";
+  EXPECT_EQ(ErrorOf(o), "transport.run_id = \"\": must not be empty (it is the DDS partition)");
+  o = Valid();
+  o.run_id = "run*";
+  EXPECT_EQ(ErrorOf(o), "transport.run_id = run*: only [A-Za-z0-9._:-] are allowed");
+  o = Valid();
+  o.qos_profiles_file = "/nonexistent/qos.xml";
+  EXPECT_EQ(ErrorOf(o), "transport.qos_profiles_file = /nonexistent/qos.xml: cannot open the file");
+  o = Valid();
+  o.security.enabled = true;
+  EXPECT_EQ(ErrorOf(o), "transport.security.enabled = true: the inproc transport has no security");
+  o = Valid();
+  o.vendor = "fastdds";
+  o.security.enabled = true;
+  EXPECT_EQ(ErrorOf(o), "transport.security.identity_ca_pem = \"\": a file path is required");
+  o = Valid();
+  o.cyclone_config_uri = "file:///nonexistent.xml";
+  EXPECT_EQ(ErrorOf(o), "transport.cyclone_config_uri = /nonexistent.xml: cannot open the file");
+}
+
+TEST(TransportOptions, MakeTransportValidates) {
+  auto o = Valid();
+  o.run_id = "";
+  EXPECT_THROW(MakeTransport(o), InputError);
+}
+
+#if !defined(HHADP_WITH_DDS)
+TEST(TransportOptions, DdsVendorWithoutDdsBuildIsAnInputError) {
+  auto o = Valid();
+  o.vendor = "cyclone";
+  EXPECT_THROW(MakeTransport(o), InputError);
+}
+#endif
+
+const std::string kQos = kDdsDir + "/qos.xml";
+
+TEST(QosProfiles, ReadsTheShippedProfiles) {
+  const auto obs_writer = LoadEndpointQos(kQos, "hhadp.observation_batch.writer", true);
+  EXPECT_TRUE(obs_writer.reliable);
+  EXPECT_TRUE(obs_writer.keep_all);
+  EXPECT_FALSE(obs_writer.transient_local);
+  EXPECT_EQ(obs_writer.max_blocking_time_ns, 2'000'000'000);
+  const auto chunk_reader = LoadEndpointQos(kQos, "hhadp.table_chunk.reader", false);
+  EXPECT_TRUE(chunk_reader.transient_local);
+  EXPECT_FALSE(chunk_reader.keep_all);
+  EXPECT_EQ(chunk_reader.depth, 512);
+  const auto hb = LoadEndpointQos(kQos, "hhadp.heartbeat.reader", false);
+  EXPECT_FALSE(hb.reliable);
+  EXPECT_EQ(hb.depth, 1);
+  EXPECT_EQ(hb.max_instances, 4096);
+}
+
+TEST(QosProfiles, EveryTopicHasBothProfiles) {
+  using transport_internal::Info;
+  using transport_internal::Topic;
+  for (int i = 0; i < transport_internal::kTopicCount; ++i) {
+    const auto& info = Info(static_cast<Topic>(i));
+    EXPECT_NO_THROW(LoadEndpointQos(kQos, info.writer_profile, true)) << info.writer_profile;
+    EXPECT_NO_THROW(LoadEndpointQos(kQos, info.reader_profile, false)) << info.reader_profile;
+  }
+}
+
+TEST(QosProfiles, RefusesIncompleteProfiles) {
+  const std::string path =
+      std::filesystem::temp_directory_path() / ("hhadp-qos-" + std::to_string(::getpid()) + ".xml");
+  std::ofstream(path) << R"(<dds><profiles><data_writer profile_name="w"><qos>
+      <reliability><kind>RELIABLE</kind></reliability></qos></data_writer></profiles></dds>)";
+  try {
+    LoadEndpointQos(path, "w", true);
+    ADD_FAILURE() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not set durability kind"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(LoadEndpointQos(path, "missing", true), InputError);
+  EXPECT_THROW(LoadEndpointQos(path, "w", false), InputError);  // no data_reader "w"
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace hhadp::test

@@ -1,0 +1,345 @@
+#pragma once
+// Helpers shared by the transport tests: one sample of every message type with
+// distinctive content, field-by-field comparison, unique run ids / domain ids,
+// polling helpers and a child-process wrapper for transport_probe.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "transport/transport.h"
+
+namespace hhadp::test {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+inline const std::string kDdsDir = std::string(HHADP_SOURCE_DIR) + "/deploy/dds";
+
+// Unique per process and call, so parallel ctest runs never share a partition.
+inline std::string UniqueRun(const std::string& tag) {
+  static std::atomic<int> counter{0};
+  std::random_device rd;
+  return "t-" + tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
+         std::to_string(rd() % 100000);
+}
+
+// A domain id in [20, 219] that differs between processes and calls; tests in
+// separate domains do not even see each other's discovery traffic.
+inline int UniqueDomain() {
+  static std::atomic<int> counter{0};
+  std::random_device rd;
+  const unsigned base = static_cast<unsigned>(::getpid()) * 7u + rd() % 13u;
+  return 20 + static_cast<int>((base + static_cast<unsigned>(counter++) * 31u) % 200u);  // <= 219
+}
+
+// Options for a loopback test: UDP only for Fast DDS (no /dev/shm files), the
+// loopback config for Cyclone. These are the shipped deploy/dds profiles.
+inline TransportOptions LoopbackOptions(const std::string& vendor, const std::string& run,
+                                        int domain, TransportRole role,
+                                        const std::string& name = "test") {
+  TransportOptions o;
+  o.vendor = vendor;
+  o.domain_id = domain;
+  o.run_id = run;
+  o.role = role;
+  o.participant_name = name;
+  if (vendor == "fastdds") {
+    o.participant_profiles_file = kDdsDir + "/fastdds-loopback.xml";
+    o.participant_profile = "hhadp_loopback";
+  } else if (vendor == "cyclone") {
+    o.cyclone_config_uri = "file://" + kDdsDir + "/cyclone-loopback.xml";
+  }
+  return o;
+}
+
+// ---- one distinctive sample per type ------------------------------------------------
+
+inline wire::RunAnnouncement MakeAnnouncement(const std::string& run, std::uint64_t tag) {
+  wire::RunAnnouncement m;
+  m.run_id = run;
+  m.scenario_hash = "sha256:abcdef0123";
+  m.scenario_toml = "[train]\nwagons = 120\nname = \"ore \xc3\xa9t\xc3\xa9\"\n";
+  m.aggregation_json = R"({"speed_bins":[0,5,10]})";
+  m.options_json = R"({"algorithm":"td0","stepsize":0.05})";
+  m.table_cells = 1'000'003;
+  m.coordinator_incarnation = tag;
+  m.mode = "async";
+  return m;
+}
+
+inline wire::WorkRequest MakeWorkRequest(const std::string& run, std::uint64_t tag) {
+  wire::WorkRequest m;
+  m.run_id = run;
+  m.worker_id = "worker-" + std::to_string(tag % 3);
+  m.credit = 17;
+  m.table_version = tag;
+  m.needs_snapshot = tag % 2 == 1;
+  return m;
+}
+
+inline wire::Lease MakeLease(const std::string& run, std::uint64_t tag) {
+  wire::Lease m;
+  m.run_id = run;
+  m.worker_id = "worker-1";
+  m.lease_id = tag;
+  m.path_ids = {1, 2, 3, 0xFFFFFFFFFFFFFFFFull, tag};
+  m.table_version = 99;
+  m.deadline_unix_ms = -1234567890123;
+  return m;
+}
+
+inline wire::ObservationBatch MakeObservations(const std::string& run, std::uint64_t tag,
+                                               std::size_t n = 300) {
+  wire::ObservationBatch m;
+  m.run_id = run;
+  m.worker_id = "worker-2";
+  m.lease_id = 5;
+  m.path_id = tag;
+  m.table_version = 41;
+  m.cells.resize(n);
+  m.values.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    m.cells[i] = i * 2654435761u + tag;
+    m.values[i] = -1.5e3 + static_cast<double>(i) * 0.125 + static_cast<double>(tag);
+  }
+  m.path_objective_N2 = 3.25e7;
+  m.explored_steps = 12;
+  return m;
+}
+
+// n entries: cells, values and visits of the same length (snapshot or delta).
+inline wire::TableChunk MakeChunk(const std::string& run, std::uint64_t tag, std::size_t n = 64,
+                                  bool snapshot = true) {
+  wire::TableChunk m;
+  m.run_id = run;
+  m.from_version = snapshot ? 0 : tag - 1;
+  m.to_version = tag;
+  m.chunk_index = 2;
+  m.chunk_count = 7;
+  m.snapshot = snapshot;
+  m.first_cell = snapshot ? 8192 : 0;
+  m.cells.resize(n);
+  m.values.resize(n);
+  m.visits.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    m.cells[i] = 3 * i + 1;
+    m.values[i] = 1.0 / static_cast<double>(i + 1) + static_cast<double>(tag);
+    m.visits[i] = static_cast<std::uint32_t>(i * 5 + tag);
+  }
+  return m;
+}
+
+inline wire::Heartbeat MakeHeartbeat(const std::string& run, std::uint64_t tag) {
+  wire::Heartbeat m;
+  m.run_id = run;
+  m.sender_id = "coordinator";
+  m.role = "coordinator";
+  m.state = "working";
+  m.table_version = 12;
+  m.paths_done = tag;
+  m.paths_per_s = 812.5;
+  m.time_unix_ms = 1'700'000'000'000;
+  return m;
+}
+
+inline wire::Control MakeControl(const std::string& run, std::uint64_t tag) {
+  wire::Control m;
+  m.run_id = run;
+  m.sequence = tag;
+  m.command = "checkpoint";
+  return m;
+}
+
+// ---- field-by-field comparison ---------------------------------------------------------
+
+inline auto Fields(const wire::RunAnnouncement& m) {
+  return std::tie(m.schema_version, m.run_id, m.scenario_hash, m.scenario_toml, m.aggregation_json,
+                  m.options_json, m.table_cells, m.coordinator_incarnation, m.mode);
+}
+inline auto Fields(const wire::WorkRequest& m) {
+  return std::tie(m.schema_version, m.run_id, m.worker_id, m.credit, m.table_version,
+                  m.needs_snapshot);
+}
+inline auto Fields(const wire::Lease& m) {
+  return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.path_ids, m.table_version,
+                  m.deadline_unix_ms);
+}
+inline auto Fields(const wire::ObservationBatch& m) {
+  return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.path_id, m.table_version,
+                  m.cells, m.values, m.path_objective_N2, m.explored_steps);
+}
+inline auto Fields(const wire::TableChunk& m) {
+  return std::tie(m.schema_version, m.run_id, m.from_version, m.to_version, m.chunk_index,
+                  m.chunk_count, m.snapshot, m.first_cell, m.cells, m.values, m.visits);
+}
+inline auto Fields(const wire::Heartbeat& m) {
+  return std::tie(m.schema_version, m.run_id, m.sender_id, m.role, m.state, m.table_version,
+                  m.paths_done, m.paths_per_s, m.time_unix_ms);
+}
+inline auto Fields(const wire::Control& m) {
+  return std::tie(m.schema_version, m.run_id, m.sequence, m.command);
+}
+template <class M>
+bool Same(const M& a, const M& b) {
+  return Fields(a) == Fields(b);
+}
+
+// The field that tells two samples of the same type apart in these tests.
+inline std::uint64_t Tag(const wire::RunAnnouncement& m) {
+  return m.coordinator_incarnation;
+}
+inline std::uint64_t Tag(const wire::WorkRequest& m) {
+  return m.table_version;
+}
+inline std::uint64_t Tag(const wire::Lease& m) {
+  return m.lease_id;
+}
+inline std::uint64_t Tag(const wire::ObservationBatch& m) {
+  return m.path_id;
+}
+inline std::uint64_t Tag(const wire::TableChunk& m) {
+  return m.to_version;
+}
+inline std::uint64_t Tag(const wire::Heartbeat& m) {
+  return m.paths_done;
+}
+inline std::uint64_t Tag(const wire::Control& m) {
+  return m.sequence;
+}
+
+// ---- polling -------------------------------------------------------------------------
+
+// Takes samples of type M from t until one has tag `tag` (returned) or timeout.
+// Samples taken on the way are appended to *seen when given.
+template <class M>
+std::optional<M> TakeTagged(Transport& t, std::uint64_t tag, std::chrono::milliseconds timeout,
+                            std::vector<M>* seen = nullptr) {
+  const auto end = Clock::now() + timeout;
+  while (Clock::now() < end) {
+    t.wait(50ms);
+    std::vector<M> got;
+    t.take(got);
+    std::optional<M> hit;
+    for (M& m : got) {
+      if (!hit && Tag(m) == tag) hit = m;
+      if (seen) seen->push_back(std::move(m));
+    }
+    if (hit) return hit;
+  }
+  return std::nullopt;
+}
+
+// Publishes `m` on `pub` every 250 ms until a sample with its tag arrives on
+// `sub`. Retrying absorbs discovery time (a volatile sample written before the
+// reader matched is simply not delivered to it).
+template <class M>
+std::optional<M> PublishUntilReceived(Transport& pub, Transport& sub, const M& m,
+                                      std::chrono::milliseconds timeout) {
+  const auto end = Clock::now() + timeout;
+  while (Clock::now() < end) {
+    pub.publish(m);
+    if (auto got = TakeTagged<M>(sub, Tag(m), 250ms)) return got;
+  }
+  return std::nullopt;
+}
+
+inline bool WaitFor(const std::function<bool()>& cond, std::chrono::milliseconds timeout) {
+  const auto end = Clock::now() + timeout;
+  while (Clock::now() < end) {
+    if (cond()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return cond();
+}
+
+// ---- a child process -------------------------------------------------------------------
+
+class ChildProcess {
+ public:
+  explicit ChildProcess(std::vector<std::string> argv) {
+    out_path_ =
+        std::filesystem::temp_directory_path() /
+        ("hhadp-probe-" + std::to_string(::getpid()) + "-" + std::to_string(Seq()) + ".out");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_path_.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    if (posix_spawn(&pid_, args[0], &fa, nullptr, args.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&fa);
+  }
+  // SIGINT first (fast-discovery-server shuts down cleanly on it): a DDS process
+  // killed hard can leave /dev/shm segments behind.
+  ~ChildProcess() {
+    if (running()) {
+      ::kill(pid_, SIGINT);
+      WaitFor([&] { return !running(); }, 3000ms);
+    }
+    if (running()) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    std::error_code ec;
+    std::filesystem::remove(out_path_, ec);
+  }
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  bool started() const { return pid_ > 0; }
+  bool running() {
+    if (pid_ <= 0 || exited_) return false;
+    int status = 0;
+    if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+      exited_ = true;
+      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    return !exited_;
+  }
+  // The exit code, or -1 if it is still running at the timeout (then it is killed).
+  int wait_exit(std::chrono::milliseconds timeout) {
+    WaitFor([&] { return !running(); }, timeout);
+    if (running()) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+      exited_ = true;
+      return -1;
+    }
+    return exit_code_;
+  }
+  std::string output() const {
+    std::ifstream in(out_path_);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+
+ private:
+  static int Seq() {
+    static std::atomic<int> n{0};
+    return n++;
+  }
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int exit_code_ = -1;
+  std::filesystem::path out_path_;
+};
+
+}  // namespace hhadp::test

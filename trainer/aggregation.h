@@ -1,0 +1,108 @@
+#pragma once
+// State aggregation for the lookup-table value function (MODEL.md §6, paper
+// "Post-decision state variable" and Remark 3): maps a post-decision state S^x_t
+// (Eq 22: GroupState after Predict, RuleState after Advance, the next epoch) to
+// one cell of a mixed-radix table. Which features enter and their bin widths come
+// from the [aggregation] table of a training file (see docs/LEARNING.md).
+//
+// Every axis is a set of uniform bins [lo + k·width, lo + (k+1)·width), clamped at
+// both ends (a value below lo falls in bin 0, above the top in the last bin), or a
+// categorical axis (notch index). Internally all quantities are SI; export converts
+// to the units named in the axis description.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "common/brake_rules.h"
+#include "common/group_model.h"
+#include "common/scenario.h"
+
+namespace hhadp {
+
+enum class Feature : std::uint8_t {
+  kEpoch,         // decision epoch of the next decision (t+1 for S^x_t)
+  kDistance,      // lead head travelled, m
+  kGroupSpeed,    // speed of one group (group 0 = lead), m/s
+  kSpeedSpread,   // max − min of the group speeds, m/s
+  kCouplerForce,  // force in one inter-group coupler, N (+ = tension)
+  kNotch,         // notch in force for one group (categorical)
+  kRuleTimer,     // per group: applied → time since the last change, clamped at τ;
+                  // released → time since the last braked epoch, clamped at σ (s)
+};
+const char* FeatureName(Feature f);
+
+// The [aggregation] settings of a training file. A width of 0 switches a feature off.
+struct AggregationConfig {
+  int epoch_width = 0;              // epochs per bin
+  double distance_width_m = 100.0;  // lead head distance bins
+  double speed_width_kmh = 0.5;     // group speed bins
+  double speed_min_kmh = 30.0;      // bins cover [min, max]; values outside are clamped
+  double speed_max_kmh = 85.0;
+  bool speed_all_groups = false;  // false: lead group only; true: one axis per group
+  double spread_width_kmh = 0.0;  // speed spread bins over [0, spread_max]
+  double spread_max_kmh = 2.0;
+  double coupler_width_kN = 0.0;  // per-coupler force bins over [−max, max]
+  double coupler_max_kN = 300.0;
+  bool notch = true;          // notch per group (per train when groups are tied)
+  double timer_width_s = 2.0;  // rule timer bins
+  // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
+  // all groups to one notch, which makes their rule states identical). Default: auto.
+  enum class PerGroup { kAuto, kYes, kNo } per_group_rules = PerGroup::kAuto;
+
+  void Validate(const std::string& where) const;  // throws InputError naming the key
+};
+
+struct Axis {
+  Feature feature = Feature::kEpoch;
+  int index = 0;  // group or coupler the axis reads
+  double lo = 0.0;     // SI
+  double width = 1.0;  // SI
+  std::uint32_t bins = 1;
+  double cap = 0.0;  // timers: τ (applied) or σ (released) clamp; unused otherwise
+  std::string name() const;  // e.g. "speed_g1", "coupler_c2", "timer_g1"
+  std::string unit() const;  // export unit: "epoch", "m", "km/h", "kN", "kPa", "s"
+  // Bin edges in the export unit (bins + 1 values); notch axes give the notch values.
+  std::vector<double> edges_export(const Scenario& scenario) const;
+};
+
+class Aggregation {
+ public:
+  Aggregation(const AggregationConfig& config, const Scenario& scenario);
+
+  // Cell of a post-decision state: `state` after Predict (time = t+Δt), `rules`
+  // after Advance at t, `epoch` = t+1. Also used for pre-decision states (Q-learning).
+  std::uint64_t Index(const GroupState& state, const RuleState& rules, int epoch) const;
+  // Bin per axis of a state (same order as axes()).
+  void Bins(const GroupState& state, const RuleState& rules, int epoch,
+            std::vector<std::uint32_t>& bins) const;
+  std::uint64_t Compose(const std::vector<std::uint32_t>& bins) const;
+  std::vector<std::uint32_t> Decompose(std::uint64_t cell) const;
+
+  const std::vector<Axis>& axes() const { return axes_; }
+  const AggregationConfig& config() const { return config_; }
+  std::uint64_t size() const { return size_; }  // total cells (product of bins)
+  bool per_group_rules() const { return per_group_rules_; }
+  // Self-describing description (axes with names, units, edges) for export and for
+  // checking that a loaded table was built with this aggregation.
+  nlohmann::json Describe(const Scenario& scenario) const;
+  std::string Signature(const Scenario& scenario) const;  // Describe() dumped compactly
+  std::string Summary() const;  // one line: "epoch(138) x speed_g1(110) x ... = N cells"
+
+ private:
+  std::uint32_t Bin(const Axis& a, const GroupState& s, const RuleState& r, int epoch) const;
+
+  AggregationConfig config_;
+  std::vector<Axis> axes_;
+  std::vector<std::uint64_t> stride_;
+  std::uint64_t size_ = 1;
+  bool per_group_rules_ = true;
+  int groups_ = 0;
+  double hold_cap_s_ = 0.0;  // τ
+  double fill_cap_s_ = 0.0;  // σ
+  double k_N_per_m_ = 0.0;
+  double d_Ns_per_m_ = 0.0;
+};
+
+}  // namespace hhadp

@@ -1,0 +1,152 @@
+#pragma once
+// The distributed trainer's coordinator (issue: distributed trainer). It owns the
+// value table and the visit counts, hands out Monte Carlo sample paths to workers
+// as leases, applies their post-decision observations with the learner's stepsize
+// rule, and keeps the workers' replicas in sync with versioned deltas.
+//
+// sync mode: rounds of `round_paths` paths; every path of round r is simulated on
+// the table as it was after round r−1 and the results are applied in path-id order,
+// so the final table is bit-identical whatever the number of workers.
+// async mode: results are applied as they arrive if computed on a table at most
+// `max_staleness` versions old; older results are refused and their paths re-queued.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "trainer/lease_book.h"
+#include "trainer/learner.h"
+#include "trainer/run_config.h"
+#include "transport/transport.h"
+
+namespace hhadp {
+
+struct CoordinatorOptions {
+  std::string run_id = "hhadp";
+  std::string mode = "sync";          // "sync" or "async"
+  std::uint32_t round_paths = 32;     // sync: paths per round
+  std::uint64_t max_staleness = 64;   // async: versions (= applied paths) behind
+  std::int64_t lease_timeout_ms = 15000;
+  std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
+  double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
+  double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
+  double announce_interval_s = 1.0;
+  std::string checkpoint_dir;         // empty: no checkpoints
+  double checkpoint_every_s = 30.0;
+  std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
+  double progress_every_s = 2.0;
+  bool quiet = false;
+  // Test hook: stop (as if killed) after this many applied paths; 0 = never.
+  std::uint64_t crash_after_paths = 0;
+  void Validate() const;  // throws InputError naming the field
+};
+
+// Counters of what was refused, per reason (never applied, never fatal).
+struct RefusalCounts {
+  std::uint64_t unknown_lease = 0;   // path not leased to that worker (late, foreign, forged)
+  std::uint64_t duplicate = 0;       // path already applied
+  std::uint64_t stale = 0;           // computed on a table too old (re-queued)
+  std::uint64_t bad_cell = 0;        // cell index out of range
+  std::uint64_t bad_value = 0;       // NaN, infinite or negative value
+  std::uint64_t bad_length = 0;      // cells/values lengths differ or absurd size
+  std::uint64_t future_version = 0;  // claims a table version the coordinator never had
+  std::uint64_t total() const;
+};
+
+struct CoordinatorSummary {
+  std::uint64_t paths_applied = 0;
+  std::uint64_t observations_applied = 0;
+  std::uint64_t leases_granted = 0;
+  std::uint64_t paths_reissued = 0;
+  RefusalCounts refused;
+  std::uint64_t workers_seen = 0;
+  std::uint64_t workers_lost = 0;
+  std::uint64_t snapshots_sent = 0;
+  std::uint64_t deltas_sent = 0;
+  std::uint64_t checkpoints_written = 0;
+  std::uint64_t final_version = 0;
+  double wall_time_s = 0.0;
+  double paths_per_s = 0.0;
+  double observations_per_s = 0.0;
+  double mean_staleness = 0.0;
+  std::uint64_t max_staleness_seen = 0;
+  bool completed = false;     // all iterations applied
+  bool resumed = false;
+  std::vector<double> objective_N2;  // per applied path, in apply order
+  std::string Format() const;
+};
+
+class Coordinator {
+ public:
+  // `table` must outlive the coordinator; it is the authoritative table.
+  Coordinator(const Scenario& scenario, RunConfig config, ValueTable& table, Transport& transport,
+              CoordinatorOptions options);
+  ~Coordinator();
+
+  // Loads a checkpoint from options.checkpoint_dir (table, next path, pending paths).
+  // Returns false if there is none. Throws InputError if it belongs to another run.
+  bool Resume();
+  // Runs until every iteration is applied, Stop() is called, or the crash hook fires.
+  CoordinatorSummary Run();
+  void Stop() { stop_.store(true); }  // async-signal-safe
+
+  const LearningProblem& problem() const { return problem_; }
+
+ private:
+  struct WorkerInfo {
+    double last_seen_s = 0.0;
+    std::uint64_t table_version = 0;
+    bool lost = false;
+  };
+  double Now_s() const;
+  std::int64_t NowUnix_ms() const;
+  void Announce();
+  void HandleRequests();
+  void HandleHeartbeats();
+  void HandleObservations();
+  bool Validate(const wire::ObservationBatch& b);
+  void ApplyResult(const wire::ObservationBatch& b);
+  void FinishRoundIfComplete();
+  void StartRound();
+  void BroadcastDelta(bool force);
+  void SendSnapshot();
+  void CheckLiveness();
+  void MaybeCheckpoint(bool force);
+  void WriteCheckpoint();
+  void Progress(bool final);
+
+  Scenario scenario_;
+  RunConfig config_;
+  LearningProblem problem_;
+  ValueTable& table_;
+  Transport& transport_;
+  CoordinatorOptions opt_;
+  std::string scenario_toml_;
+  std::string config_json_;
+  std::uint64_t incarnation_ = 0;
+  std::atomic<bool> stop_{false};
+
+  LeaseBook book_;
+  std::uint64_t end_path_ = 0;   // first_path_id + iterations
+  std::uint64_t next_path_ = 0;  // next path id not yet enqueued
+  // sync: the round being computed and its buffered results.
+  std::uint64_t round_first_ = 0, round_end_ = 0;
+  std::uint64_t round_version_ = 0;
+  std::uint64_t sync_applied_through_ = 0;  // sync: first path id not in the table
+  std::map<std::uint64_t, wire::ObservationBatch> round_results_;
+  std::uint64_t broadcast_version_ = 0;  // replicas can be at this version by deltas
+  double last_delta_s_ = 0.0, last_announce_s_ = -1e9, last_checkpoint_s_ = 0.0,
+         last_progress_s_ = 0.0, last_snapshot_s_ = -1e9;
+  std::uint64_t paths_at_checkpoint_ = 0;
+  bool snapshot_requested_ = false;
+  std::map<std::string, WorkerInfo> workers_;
+  CoordinatorSummary sum_;
+  double staleness_sum_ = 0.0;
+  double start_s_ = 0.0;
+  double moving_sum_ = 0.0;
+  std::vector<wire::ObservationBatch> obs_buf_;
+};
+
+}  // namespace hhadp

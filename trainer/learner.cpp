@@ -1,0 +1,309 @@
+#include "trainer/learner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/random.h"
+#include "trainer/exact_dp.h"
+
+namespace hhadp {
+
+const char* AlgorithmName(Algorithm a) { return a == Algorithm::kAdp ? "adp" : "qlearning"; }
+const char* StepsizeName(StepsizeRule s) {
+  switch (s) {
+    case StepsizeRule::kHarmonic: return "harmonic";
+    case StepsizeRule::kOneOverN: return "one_over_n";
+    case StepsizeRule::kConstant: return "constant";
+    case StepsizeRule::kBakf: return "bakf";
+  }
+  return "?";
+}
+const char* ExplorationName(ExplorationRule e) {
+  switch (e) {
+    case ExplorationRule::kVisitDecay: return "visit_decay";
+    case ExplorationRule::kEpsilonGreedy: return "epsilon_greedy";
+    case ExplorationRule::kNone: return "none";
+  }
+  return "?";
+}
+
+void LearnerOptions::Validate() const {
+  auto fail = [](const std::string& key, double v, const char* why) {
+    throw InputError(fmt::format("learner.{} = {}: {}", key, v, why));
+  };
+  if (resample_every < 1) fail("resample_every", static_cast<double>(resample_every), "must be >= 1");
+  if (!(harmonic_a > 0)) fail("harmonic_a", harmonic_a, "must be > 0");
+  if (!(constant_alpha > 0 && constant_alpha <= 1)) fail("constant_alpha", constant_alpha, "must be in (0, 1]");
+  if (!(bakf_nu_target > 0 && bakf_nu_target < 1)) fail("bakf_nu_target", bakf_nu_target, "must be in (0, 1)");
+  if (!(kappa >= 0 && kappa <= 1)) fail("kappa", kappa, "must be in [0, 1]");
+  if (!(epsilon >= 0 && epsilon <= 1)) fail("epsilon", epsilon, "must be in [0, 1]");
+  if (moving_average_window < 1) fail("moving_average_window", moving_average_window, "must be >= 1");
+}
+
+double Stepsize(const LearnerOptions& o, std::uint32_t n, BakfState* bakf, double error) {
+  const double nd = std::max(1.0, static_cast<double>(n));
+  switch (o.stepsize) {
+    case StepsizeRule::kHarmonic: return o.harmonic_a / (o.harmonic_a + nd - 1.0);  // Eq (25)
+    case StepsizeRule::kOneOverN: return 1.0 / nd;
+    case StepsizeRule::kConstant: return n <= 1 ? 1.0 : o.constant_alpha;
+    case StepsizeRule::kBakf: {
+      HHADP_CHECK(bakf != nullptr, "BAKF needs per-cell state (TableOptions::bakf)");
+      // George & Powell (2006), Powell ADP §11.4: with ε = V̄^{n−1} − v̂^n,
+      //   β̄ ← (1−ν) β̄ + ν ε,  δ̄ ← (1−ν) δ̄ + ν ε²,  σ̄² = (δ̄ − β̄²) / (1 + λ),
+      //   α = 1 − σ̄² / δ̄,     λ ← (1−α)² λ + α²,     ν ← ν / (1 + ν − ν̄) (McClain).
+      if (n <= 1) {
+        *bakf = BakfState{};
+        bakf->lambda = 1.0;  // α_1 = 1
+        return 1.0;
+      }
+      BakfState& b = *bakf;
+      b.nu = b.nu / (1.0 + b.nu - o.bakf_nu_target);
+      b.bias = (1.0 - b.nu) * b.bias + b.nu * error;
+      b.sq_error = (1.0 - b.nu) * b.sq_error + b.nu * error * error;
+      double alpha = 1.0 / nd;
+      if (b.sq_error > 0.0) {
+        const double var = std::max(0.0, b.sq_error - b.bias * b.bias) / (1.0 + b.lambda);
+        alpha = 1.0 - var / b.sq_error;
+      }
+      alpha = std::clamp(alpha, 1.0 / nd, 1.0);  // never slower than 1/n
+      b.lambda = (1.0 - alpha) * (1.0 - alpha) * b.lambda + alpha * alpha;
+      return alpha;
+    }
+  }
+  return 1.0;
+}
+
+double ExplorationRate(const LearnerOptions& o, std::uint32_t greedy_visits) {
+  switch (o.exploration) {
+    case ExplorationRule::kVisitDecay:
+      return o.kappa / std::max(1.0, static_cast<double>(greedy_visits));
+    case ExplorationRule::kEpsilonGreedy: return o.epsilon;
+    case ExplorationRule::kNone: return 0.0;
+  }
+  return 0.0;
+}
+
+std::uint64_t TableCells(const LearningProblem& problem, Algorithm algorithm) {
+  return algorithm == Algorithm::kAdp ? problem.aggregation().size() : problem.q_cells();
+}
+
+namespace {
+
+// Scratch of one path (sized once, reused every epoch: no allocation in the loop).
+struct Workspace {
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> candidates;
+  std::vector<double> score;
+  Workspace() {
+    allowed.reserve(81);
+    candidates.reserve(81);
+    score.reserve(81);
+  }
+};
+
+// Value of a candidate under the table: ADP: C_t + V̄(S^x_t); Q: Q(s_t, x).
+double Score(Algorithm alg, const LearningProblem& p, const TableReader& t, const Candidate& c,
+             std::uint64_t state_cell) {
+  if (alg == Algorithm::kAdp) return c.cost_N2 + (c.terminal ? 0.0 : t.value(c.cell));
+  return t.value(p.QCell(state_cell, c.action));
+}
+
+std::uint64_t GreedyVisitsCell(Algorithm alg, const LearningProblem& p, const Candidate& c,
+                               std::uint64_t state_cell) {
+  return alg == Algorithm::kAdp ? c.cell : p.QCell(state_cell, c.action);
+}
+
+}  // namespace
+
+PathResult SimulatePath(const LearningProblem& problem, const TableReader& table,
+                        std::uint64_t path_id, const LearnerOptions& opt, bool keep_actions) {
+  const Algorithm alg = opt.algorithm;
+  const GroupModel& model = problem.model();
+  const int horizon = problem.horizon_epochs();
+  const RandomStream explore(opt.seed, path_id, Stream::kExploration);
+  const std::uint64_t disturbance_path = path_id / opt.resample_every;
+  const AggregatedMdp* mdp = problem.mdp();
+
+  PathResult r;
+  r.path_id = path_id;
+  r.observations.reserve(static_cast<size_t>(horizon) + 1);
+  Workspace ws;
+  GroupState s = model.InitialState();
+  RuleState rs;
+  // ADP: the cell of S^x_{t−1}; Q: the cell of (s_{t−1}, x_{t−1}) and C_{t−1}.
+  bool have_prev = false;
+  std::uint64_t prev_cell = 0;
+  double prev_cost = 0.0;
+  auto observe = [&](double v_hat) {
+    if (have_prev) r.observations.push_back({prev_cell, alg == Algorithm::kAdp ? v_hat : prev_cost + v_hat});
+  };
+
+  for (int t = 0;; ++t) {
+    r.end_time_s = s.time_s;
+    if (s.distance_m >= problem.route_m()) {  // arrived: terminal, V = 0
+      r.arrived = true;
+      observe(0.0);
+      break;
+    }
+    if (t >= horizon) {  // late (MODEL.md §6): the documented lateness cost
+      const double late = problem.LatenessCost_N2(s);
+      r.penalty_N2 += late;
+      observe(late);
+      break;
+    }
+    problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates);
+    const auto& cand = ws.candidates;
+    const std::uint64_t state_cell = alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
+    // Eq (24): the greedy action; first minimum in enumeration order.
+    size_t best = 0;
+    double best_score = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < cand.size(); ++i) {
+      const double sc = Score(alg, problem, table, cand[i], state_cell);
+      if (sc < best_score) {
+        best_score = sc;
+        best = i;
+      }
+    }
+    // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
+    observe(best_score);
+    if (t == 0) r.initial_value_N2 = best_score;
+    // Exploration: with probability η a uniformly random action among the candidates.
+    size_t chosen = best;
+    if (cand.size() > 1) {
+      const double eta =
+          ExplorationRate(opt, table.visits(GreedyVisitsCell(alg, problem, cand[best], state_cell)));
+      if (explore.Uniform(static_cast<std::uint64_t>(t), 0) < eta) {
+        chosen = std::min(cand.size() - 1,
+                          static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
+                                              static_cast<double>(cand.size())));
+        ++r.explored_steps;
+      }
+    }
+    const Candidate& c = cand[chosen];
+    if (!c.feasible) ++r.forced_violations;
+    r.objective_N2 += c.step_cost_N2;
+    r.penalty_N2 += c.cost_N2 - c.step_cost_N2;
+    ++r.epochs;
+    if (keep_actions) r.actions.push_back(c.action);
+    have_prev = true;
+    prev_cell = alg == Algorithm::kAdp ? c.cell : problem.QCell(state_cell, c.action);
+    prev_cost = c.cost_N2;
+    if (c.terminal) {  // the predicted step already reaches the route: V(S^x) = 0
+      if (alg == Algorithm::kQLearning) observe(0.0);
+      r.arrived = true;
+      r.end_time_s = c.post.time_s;
+      break;
+    }
+    // Eq (23): S_{t+1} = S^{M,W}(S^x_t, W_{t+1}) via the exact linear disturbance map.
+    if (mdp != nullptr) {
+      const MdpState& rep = mdp->Representative(c.cell);  // aggregated MDP: snap
+      s = rep.state;
+      rs = rep.rules;
+    } else {
+      s = c.post;
+      rs = c.rules;
+    }
+    model.ApplyDisturbance(problem.Disturbance(opt.seed, disturbance_path, t), s);
+  }
+  return r;
+}
+
+void ApplyObservations(ValueTable& table, const PathResult& result, const LearnerOptions& opt) {
+  for (const Observation& o : result.observations) {
+    ValueTable::Slot s = table.Touch(o.cell);
+    const std::uint32_t n = ++*s.visits;
+    const double error = *s.value - o.value_N2;
+    const double alpha = Stepsize(opt, n, s.bakf, error);
+    *s.value = (1.0 - alpha) * *s.value + alpha * o.value_N2;  // Algorithm 1 step 11
+  }
+  table.BumpVersion();
+}
+
+double InitialValue(const LearningProblem& problem, const TableReader& table,
+                    const LearnerOptions& opt) {
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> cand;
+  const GroupState s = problem.model().InitialState();
+  const RuleState rs;
+  problem.EvaluateCandidates(s, rs, 0, allowed, cand);
+  const std::uint64_t state_cell =
+      opt.algorithm == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, 0);
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& c : cand) best = std::min(best, Score(opt.algorithm, problem, table, c, state_cell));
+  return best;
+}
+
+std::string TrainingSummary::Format() const {
+  std::string out;
+  out += fmt::format("iterations             {}\n", iterations);
+  out += fmt::format("wall time              {:.2f} s ({:.0f} paths/s, {:.3g} epochs/s)\n",
+                     wall_time_s, paths_per_s, epochs_per_s);
+  if (!objective_N2.empty()) {
+    out += fmt::format("objective first/last   {:.6g} / {:.6g} kN^2\n", objective_N2.front() * 1e-6,
+                       objective_N2.back() * 1e-6);
+    out += fmt::format("moving average (last)  {:.6g} kN^2\n", moving_average_N2.back() * 1e-6);
+  }
+  out += fmt::format("initial-state value    {:.6g} kN^2\n", initial_value_N2 * 1e-6);
+  out += fmt::format("explored decisions     {}\n", explored_steps);
+  out += fmt::format("forced violations      {}\n", forced_violations);
+  out += fmt::format("cells touched          {} of {}\n", cells_touched, table_cells);
+  out += fmt::format("table                  {} storage, {:.1f} MiB, {:.1f} bytes per entry\n",
+                     dense ? "dense" : "hash", static_cast<double>(table_bytes) / (1024.0 * 1024.0),
+                     bytes_per_entry);
+  return out;
+}
+
+TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt, ValueTable& table,
+                      const ProgressCallback& progress) {
+  opt.Validate();
+  HHADP_CHECK(table.cells() == TableCells(problem, opt.algorithm), "table sized for the problem");
+  if (opt.stepsize == StepsizeRule::kBakf && !table.options().bakf)
+    throw InputError("learner.stepsize = \"bakf\" needs a table with BAKF state");
+  TrainingSummary sum;
+  sum.objective_N2.reserve(static_cast<size_t>(opt.iterations));
+  sum.moving_average_N2.reserve(static_cast<size_t>(opt.iterations));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  double window_sum = 0.0;
+  std::uint64_t epochs = 0;
+  const auto w = static_cast<size_t>(opt.moving_average_window);
+  for (std::uint64_t it = 0; it < opt.iterations; ++it) {
+    const PathResult r = SimulatePath(problem, table, opt.first_path_id + it, opt);
+    ApplyObservations(table, r, opt);
+    epochs += static_cast<std::uint64_t>(r.epochs);
+    sum.explored_steps += static_cast<std::uint64_t>(r.explored_steps);
+    sum.forced_violations += static_cast<std::uint64_t>(r.forced_violations);
+    const double obj = r.objective_N2 + r.penalty_N2;
+    sum.objective_N2.push_back(obj);
+    window_sum += obj;
+    if (sum.objective_N2.size() > w) window_sum -= sum.objective_N2[sum.objective_N2.size() - 1 - w];
+    sum.moving_average_N2.push_back(window_sum /
+                                    static_cast<double>(std::min(w, sum.objective_N2.size())));
+    ++sum.iterations;
+    if (progress.fn && progress.every > 0 && (it + 1) % progress.every == 0) {
+      TrainingProgress p{it + 1, obj, sum.moving_average_N2.back(), elapsed(), 0};
+      p.cells_touched = table.touched();
+      if (!progress.fn(p)) break;
+    }
+  }
+  sum.wall_time_s = elapsed();
+  sum.paths_per_s = static_cast<double>(sum.iterations) / std::max(1e-9, sum.wall_time_s);
+  sum.epochs_per_s = static_cast<double>(epochs) / std::max(1e-9, sum.wall_time_s);
+  sum.cells_touched = table.touched();
+  sum.table_cells = table.cells();
+  sum.table_bytes = table.bytes();
+  sum.bytes_per_entry = table.bytes_per_entry();
+  sum.dense = table.dense();
+  sum.version = table.version();
+  sum.initial_value_N2 = InitialValue(problem, table, opt);
+  return sum;
+}
+
+}  // namespace hhadp

@@ -1,0 +1,138 @@
+#include "trainer/learning_problem.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/random.h"
+#include "common/simulator.h"
+
+namespace hhadp {
+
+LearningProblem::LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation)
+    : model_(scenario),
+      rules_(scenario.rules, scenario.train.groups(),
+             static_cast<int>(scenario.brake.notches_kPa.size()), scenario.trip.decision_step_s),
+      aggregation_(aggregation, scenario),
+      horizon_(scenario.epochs()),
+      route_m_(scenario.trip.route_length_m),
+      w_max_(scenario.trip.disturbance_max_mps2),
+      penalty_N2_(scenario.trip.violation_penalty_N2) {
+  const int n = model_.groups();
+  const int notches = static_cast<int>(scenario.brake.notches_kPa.size());
+  action_count_ = 1;
+  if (scenario.rules.same_notch_all_groups)
+    action_count_ = notches;
+  else
+    for (int g = 0; g < n; ++g) action_count_ *= notches;
+  const MatZN& map = model_.disturbance_map();
+  for (int g = 0; g < n; ++g) {
+    double gain = 0.0;
+    for (int j = 0; j < n; ++j) gain += map(n - 1 + g, j) * w_max_;
+    worst_gain_mps_[static_cast<size_t>(g)] = std::max(0.0, gain);
+  }
+}
+
+void LearningProblem::set_disturbance_levels(int levels) {
+  if (levels < 0 || levels > 16)
+    throw InputError(fmt::format("disturbance_levels = {}: must be in 0..16", levels));
+  levels_ = levels;
+}
+
+VecN LearningProblem::Disturbance(std::uint64_t seed, std::uint64_t path, int epoch) const {
+  const int n = model_.groups();
+  if (levels_ == 0) return DrawDisturbance(scenario(), n, seed, path, epoch);
+  VecN w = VecN::Zero(n);
+  if (levels_ == 1 || w_max_ <= 0.0) return w;
+  const RandomStream stream(seed, path, Stream::kDisturbance);
+  for (int g = 0; g < n; ++g) {
+    const double u = stream.Uniform(static_cast<std::uint64_t>(epoch), static_cast<std::uint64_t>(g));
+    const int k = std::min(levels_ - 1, static_cast<int>(u * levels_));
+    w(g) = w_max_ * k / (levels_ - 1);
+  }
+  return w;
+}
+
+std::vector<VecN> LearningProblem::DisturbanceOutcomes() const {
+  HHADP_CHECK(levels_ >= 1, "a discretized disturbance (levels >= 1)");
+  const int n = model_.groups();
+  const int per = (levels_ == 1 || w_max_ <= 0.0) ? 1 : levels_;
+  int total = 1;
+  for (int g = 0; g < n; ++g) total *= per;
+  std::vector<VecN> out;
+  for (int code = 0; code < total; ++code) {
+    VecN w = VecN::Zero(n);
+    int c = code;
+    for (int g = 0; g < n; ++g) {
+      const int k = c % per;
+      c /= per;
+      w(g) = per == 1 ? 0.0 : w_max_ * k / (per - 1);
+    }
+    out.push_back(w);
+  }
+  return out;
+}
+
+double LearningProblem::LatenessCost_N2(const GroupState& s) const {
+  const double remaining = std::max(0.0, route_m_ - s.distance_m);
+  return penalty_N2_ * (1.0 + remaining / route_m_);
+}
+
+void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
+                                         std::vector<NotchAction>& allowed,
+                                         std::vector<Candidate>& out) const {
+  rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
+  if (out.size() < allowed.size()) out.resize(allowed.size());
+  const int n = model_.groups();
+  double gain = 0.0;
+  for (int g = 0; g < n; ++g) gain = std::max(gain, worst_gain_mps_[static_cast<size_t>(g)]);
+  const bool last_epoch = epoch + 1 >= horizon_;
+  size_t feasible = 0;
+  for (size_t i = 0; i < allowed.size(); ++i) {
+    Candidate& c = out[i];
+    c.action = allowed[i];
+    const StepOutcome o = model_.Predict(s, c.action, c.post);  // Eq (22)
+    c.rules = rs;
+    rules_.Advance(c.rules, c.action, s.time_s);
+    c.terminal = c.post.distance_m >= route_m_;
+    c.cell = c.terminal ? 0 : aggregation_.Index(c.post, c.rules, epoch + 1);
+    c.step_cost_N2 = o.cost_N2;
+    c.cost_N2 = o.cost_N2;
+    const bool overspeed = o.min_speed_margin_mps - gain < 0.0;
+    const bool late = last_epoch && !c.terminal;
+    c.feasible = !overspeed && !late && !o.stalled;
+    c.cost_N2 += penalty_N2_ * ((overspeed ? 1 : 0) + (late ? 1 : 0) + (o.stalled ? 1 : 0));
+    feasible += c.feasible ? 1 : 0;
+  }
+  size_t count = allowed.size();
+  if (feasible > 0 && feasible < count) {
+    // Stable compaction keeps the enumeration order (deterministic ties).
+    size_t k = 0;
+    for (size_t i = 0; i < count; ++i)
+      if (out[i].feasible) {
+        if (k != i) out[k] = out[i];
+        ++k;
+      }
+    count = k;
+  }
+  out.resize(count);
+}
+
+int LearningProblem::ActionCode(const NotchAction& a) const {
+  const int notches = static_cast<int>(scenario().brake.notches_kPa.size());
+  if (scenario().rules.same_notch_all_groups) return a.notch[0];
+  int code = 0;
+  for (int g = model_.groups(); g-- > 0;) code = code * notches + a.notch[static_cast<size_t>(g)];
+  return code;
+}
+
+std::uint64_t LearningProblem::q_cells() const {
+  const std::uint64_t a = static_cast<std::uint64_t>(action_count_);
+  if (aggregation_.size() > std::numeric_limits<std::uint64_t>::max() / a)
+    throw InputError("Q table: more than 2^64 cells; use wider bins");
+  return aggregation_.size() * a;
+}
+
+}  // namespace hhadp

@@ -1,0 +1,101 @@
+#pragma once
+// The control model that every learner and the exact DP share (MODEL.md §6):
+// the group model, the brake rules, the aggregation, the disturbance model and the
+// candidate evaluation of one decision epoch (Eq 22 prediction of every legal
+// action, its rule state, cell, cost and feasibility).
+//
+// Feasibility (MODEL.md §6): an action is infeasible when its worst-case one-step
+// outcome breaks the speed limit (w = w_max on every group, applied through the
+// exact linear disturbance map: margin − max_g Δv_g(w_max)) or, at the last epoch
+// N−1, when even with w = 0 it leaves the route unfinished. Infeasible actions are
+// removed when a feasible one remains; otherwise every remaining action carries the
+// penalty case.violation_penalty_N2 per broken condition in its cost.
+// Terminal: a post-decision state whose predicted lead distance reaches the route
+// has value 0 (w ≥ 0 only adds distance); a pre-decision state at epoch N that has
+// not arrived, or a stalled train, ends the path with the lateness cost
+// violation_penalty_N2 · (1 + remaining distance / route length).
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "common/brake_rules.h"
+#include "common/group_model.h"
+#include "common/scenario.h"
+#include "trainer/aggregation.h"
+
+namespace hhadp {
+
+class AggregatedMdp;
+
+// One legal action at a decision epoch, evaluated with the w = 0 prediction.
+struct Candidate {
+  NotchAction action;
+  GroupState post;       // S^x_t (Eq 22)
+  RuleState rules;       // rule state after the action
+  std::uint64_t cell = 0;  // aggregation cell of S^x_t (unused when terminal)
+  double step_cost_N2 = 0.0;  // C_t of MODEL.md §6 (mean over sub-steps of Σ f²/(n−1))
+  double cost_N2 = 0.0;       // C_t + penalties
+  bool feasible = true;
+  bool terminal = false;  // the predicted lead distance reaches the route: V = 0
+};
+
+class LearningProblem {
+ public:
+  LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation);
+
+  const Scenario& scenario() const { return model_.scenario(); }
+  const GroupModel& model() const { return model_; }
+  const BrakeRules& rules() const { return rules_; }
+  const Aggregation& aggregation() const { return aggregation_; }
+  int horizon_epochs() const { return horizon_; }  // N = T / Δt
+  double route_m() const { return route_m_; }
+
+  // Disturbance model. 0 (default): w_g ~ U[0, w_max] i.i.d. (MODEL.md §3). L ≥ 1:
+  // w_g uniform on the L levels {0, w_max/(L−1), ..., w_max} (L = 1: w = 0), the
+  // discretized distribution of the aggregated MDP (trainer/exact_dp.h).
+  void set_disturbance_levels(int levels);
+  int disturbance_levels() const { return levels_; }
+  // w of one epoch of disturbance path `path` (all randomness from RandomStream).
+  VecN Disturbance(std::uint64_t seed, std::uint64_t path, int epoch) const;
+  // The L^n outcomes of the discretized disturbance (levels ≥ 1), equally likely.
+  std::vector<VecN> DisturbanceOutcomes() const;
+
+  // Representative-state snapping of the aggregated MDP (nullptr: none).
+  void set_mdp(std::shared_ptr<const AggregatedMdp> mdp) { mdp_ = std::move(mdp); }
+  const AggregatedMdp* mdp() const { return mdp_.get(); }
+
+  // Evaluates every legal action at pre-decision state (s, rs, epoch) and applies the
+  // feasibility filter. `out` is resized (no allocation once it has grown).
+  void EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
+                          std::vector<NotchAction>& allowed_scratch,
+                          std::vector<Candidate>& out) const;
+  // Lateness cost of a path that ends unarrived at `s`.
+  double LatenessCost_N2(const GroupState& s) const;
+
+  // Q-learning: joint actions are coded 0 .. action_count()−1.
+  int action_count() const { return action_count_; }
+  int ActionCode(const NotchAction& a) const;
+  std::uint64_t QCell(std::uint64_t state_cell, const NotchAction& a) const {
+    return state_cell * static_cast<std::uint64_t>(action_count_) +
+           static_cast<std::uint64_t>(ActionCode(a));
+  }
+  std::uint64_t q_cells() const;
+
+  // Worst-case one-step speed gain of group g from w = w_max on every group.
+  double worst_speed_gain_mps(int g) const { return worst_gain_mps_[static_cast<size_t>(g)]; }
+
+ private:
+  GroupModel model_;
+  BrakeRules rules_;
+  Aggregation aggregation_;
+  int horizon_ = 0;
+  double route_m_ = 0.0;
+  double w_max_ = 0.0;
+  double penalty_N2_ = 0.0;
+  int levels_ = 0;
+  int action_count_ = 1;
+  std::array<double, kMaxGroups> worst_gain_mps_{};
+  std::shared_ptr<const AggregatedMdp> mdp_;
+};
+
+}  // namespace hhadp

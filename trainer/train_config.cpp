@@ -1,0 +1,246 @@
+#include "trainer/train_config.h"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include "common/error.h"
+
+namespace hhadp {
+
+TrainConfig DefaultTrainConfig(const Scenario& sc) {
+  TrainConfig c;
+  AggregationConfig& a = c.aggregation;
+  a.epoch_width = 0;
+  a.distance_width_m = 100.0;
+  a.notch = true;
+  if (sc.rules.same_notch_all_groups || sc.train.groups() == 1) {
+    // One decision for the train: fine bins are affordable (about 1e6 cells, dense).
+    a.speed_width_kmh = 0.5;
+    a.speed_min_kmh = std::max(0.0, sc.rules.min_release_speed_kmh);
+    a.speed_max_kmh = 85.0;
+    a.timer_width_s = 2.0;
+  } else {
+    // Per-group notches and timers: coarse bins and a sparse table.
+    a.speed_width_kmh = 1.0;
+    a.speed_min_kmh = std::max(0.0, sc.rules.min_release_speed_kmh);
+    a.speed_max_kmh = 85.0;
+    a.timer_width_s = 10.0;
+    c.table.storage = TableStorage::kAuto;
+  }
+  c.learner.resample_every = 1;
+  return c;
+}
+
+namespace {
+
+class Reader {
+ public:
+  Reader(const toml::table* t, std::string path, std::string where)
+      : t_(t), path_(std::move(path)), where_(std::move(where)) {}
+  std::string key(std::string_view k) const { return path_ + "." + std::string(k); }
+  const toml::node* node(std::string_view k) {
+    seen_.insert(std::string(k));
+    return t_ ? t_->get(k) : nullptr;
+  }
+  [[noreturn]] void bad(std::string_view k, const toml::node& n, const std::string& want) const {
+    std::ostringstream os;
+    n.visit([&os](const auto& v) { os << v; });
+    throw InputError(fmt::format("{}: {} = {}: expected {}", where_, key(k), os.str(), want));
+  }
+  void number(std::string_view k, double& out) {
+    const toml::node* n = node(k);
+    if (!n) return;
+    if (auto v = n->value_exact<double>())
+      out = *v;
+    else if (auto i = n->value_exact<int64_t>())
+      out = static_cast<double>(*i);
+    else
+      bad(k, *n, "a number");
+  }
+  template <class Int>
+  void integer(std::string_view k, Int& out, std::int64_t lo) {
+    const toml::node* n = node(k);
+    if (!n) return;
+    auto i = n->value_exact<int64_t>();
+    if (!i) bad(k, *n, "an integer");
+    if (*i < lo) bad(k, *n, fmt::format("an integer >= {}", lo));
+    out = static_cast<Int>(*i);
+  }
+  void boolean(std::string_view k, bool& out) {
+    const toml::node* n = node(k);
+    if (!n) return;
+    auto b = n->value_exact<bool>();
+    if (!b) bad(k, *n, "true or false");
+    out = *b;
+  }
+  // A string from a fixed list; returns its position or -1 if absent.
+  int choice(std::string_view k, const std::vector<std::string>& names) {
+    const toml::node* n = node(k);
+    if (!n) return -1;
+    auto s = n->value_exact<std::string>();
+    std::string list;
+    for (const auto& nm : names) list += (list.empty() ? "" : ", ") + ("\"" + nm + "\"");
+    if (!s) bad(k, *n, "one of " + list);
+    for (size_t i = 0; i < names.size(); ++i)
+      if (*s == names[i]) return static_cast<int>(i);
+    bad(k, *n, "one of " + list);
+  }
+  void finish() const {
+    if (!t_) return;
+    for (const auto& [k, v] : *t_)
+      if (!seen_.count(std::string(k.str())))
+        throw InputError(fmt::format("{}: unknown key '{}'", where_, key(k.str())));
+  }
+
+ private:
+  const toml::table* t_;
+  std::string path_;
+  std::string where_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace
+
+TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
+                             const Scenario& sc) {
+  toml::table root;
+  try {
+    root = toml::parse(text, where);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: {}", where, e.source().begin.line,
+                                 e.source().begin.column, e.description()));
+  }
+  TrainConfig c = DefaultTrainConfig(sc);
+  for (const auto& [k, v] : root) {
+    const std::string name(k.str());
+    if (name != "aggregation" && name != "learner" && name != "table" && name != "problem")
+      throw InputError(fmt::format(
+          "{}: unknown table '{}' (expected aggregation, learner, table, problem)", where, name));
+    if (!v.is_table()) throw InputError(fmt::format("{}: '{}' must be a table", where, name));
+  }
+  {
+    Reader r(root["aggregation"].as_table(), "aggregation", where);
+    auto& a = c.aggregation;
+    r.integer("epoch_width", a.epoch_width, 0);
+    r.number("distance_width_m", a.distance_width_m);
+    r.number("speed_width_kmh", a.speed_width_kmh);
+    r.number("speed_min_kmh", a.speed_min_kmh);
+    r.number("speed_max_kmh", a.speed_max_kmh);
+    r.boolean("speed_all_groups", a.speed_all_groups);
+    r.number("spread_width_kmh", a.spread_width_kmh);
+    r.number("spread_max_kmh", a.spread_max_kmh);
+    r.number("coupler_width_kN", a.coupler_width_kN);
+    r.number("coupler_max_kN", a.coupler_max_kN);
+    r.boolean("notch", a.notch);
+    r.number("timer_width_s", a.timer_width_s);
+    const int pg = r.choice("per_group_rules", {"auto", "yes", "no"});
+    if (pg >= 0) a.per_group_rules = static_cast<AggregationConfig::PerGroup>(pg);
+    r.finish();
+    a.Validate(where);
+  }
+  {
+    Reader r(root["learner"].as_table(), "learner", where);
+    auto& l = c.learner;
+    const int alg = r.choice("algorithm", {"adp", "qlearning"});
+    if (alg >= 0) l.algorithm = static_cast<Algorithm>(alg);
+    r.integer("iterations", l.iterations, 1);
+    r.integer("seed", l.seed, 0);
+    r.integer("first_path_id", l.first_path_id, 0);
+    r.integer("resample_every", l.resample_every, 1);
+    const int st = r.choice("stepsize", {"harmonic", "one_over_n", "constant", "bakf"});
+    if (st >= 0) l.stepsize = static_cast<StepsizeRule>(st);
+    r.number("harmonic_a", l.harmonic_a);
+    r.number("constant_alpha", l.constant_alpha);
+    r.number("bakf_nu_target", l.bakf_nu_target);
+    const int ex = r.choice("exploration", {"visit_decay", "epsilon_greedy", "none"});
+    if (ex >= 0) l.exploration = static_cast<ExplorationRule>(ex);
+    r.number("kappa", l.kappa);
+    r.number("epsilon", l.epsilon);
+    r.integer("moving_average_window", l.moving_average_window, 1);
+    r.finish();
+    try {
+      l.Validate();
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", where, e.what()));
+    }
+  }
+  {
+    Reader r(root["table"].as_table(), "table", where);
+    const int st = r.choice("storage", {"auto", "dense", "hash"});
+    if (st >= 0) c.table.storage = static_cast<TableStorage>(st);
+    r.number("dense_max_mb", c.table.dense_max_mb);
+    r.number("memory_limit_mb", c.table.memory_limit_mb);
+    r.finish();
+    if (!(c.table.memory_limit_mb > 0))
+      throw InputError(fmt::format("{}: table.memory_limit_mb = {}: must be > 0", where,
+                                   c.table.memory_limit_mb));
+  }
+  {
+    Reader r(root["problem"].as_table(), "problem", where);
+    r.integer("disturbance_levels", c.disturbance_levels, 0);
+    r.finish();
+    if (c.disturbance_levels > 16)
+      throw InputError(fmt::format("{}: problem.disturbance_levels = {}: must be <= 16", where,
+                                   c.disturbance_levels));
+  }
+  c.table.bakf = c.learner.stepsize == StepsizeRule::kBakf;
+  return c;
+}
+
+TrainConfig LoadTrainConfig(const std::string& path, const Scenario& sc) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open training file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseTrainConfig(ss.str(), path, sc);
+}
+
+nlohmann::json ToJson(const LearnerOptions& l) {
+  nlohmann::json j;
+  j["algorithm"] = AlgorithmName(l.algorithm);
+  j["iterations"] = l.iterations;
+  j["seed"] = l.seed;
+  j["first_path_id"] = l.first_path_id;
+  j["resample_every"] = l.resample_every;
+  j["stepsize"] = StepsizeName(l.stepsize);
+  j["harmonic_a"] = l.harmonic_a;
+  j["constant_alpha"] = l.constant_alpha;
+  j["bakf_nu_target"] = l.bakf_nu_target;
+  j["exploration"] = ExplorationName(l.exploration);
+  j["kappa"] = l.kappa;
+  j["epsilon"] = l.epsilon;
+  j["moving_average_window"] = l.moving_average_window;
+  return j;
+}
+
+nlohmann::json ToJson(const TrainConfig& c) {
+  nlohmann::json j;
+  const auto& a = c.aggregation;
+  static const char* kPerGroup[] = {"auto", "yes", "no"};
+  j["aggregation"] = {{"epoch_width", a.epoch_width},
+                      {"distance_width_m", a.distance_width_m},
+                      {"speed_width_kmh", a.speed_width_kmh},
+                      {"speed_min_kmh", a.speed_min_kmh},
+                      {"speed_max_kmh", a.speed_max_kmh},
+                      {"speed_all_groups", a.speed_all_groups},
+                      {"spread_width_kmh", a.spread_width_kmh},
+                      {"spread_max_kmh", a.spread_max_kmh},
+                      {"coupler_width_kN", a.coupler_width_kN},
+                      {"coupler_max_kN", a.coupler_max_kN},
+                      {"notch", a.notch},
+                      {"timer_width_s", a.timer_width_s},
+                      {"per_group_rules", kPerGroup[static_cast<int>(a.per_group_rules)]}};
+  j["learner"] = ToJson(c.learner);
+  j["table"] = {{"storage", StorageName(c.table.storage)},
+                {"dense_max_mb", c.table.dense_max_mb},
+                {"memory_limit_mb", c.table.memory_limit_mb}};
+  j["problem"] = {{"disturbance_levels", c.disturbance_levels}};
+  return j;
+}
+
+}  // namespace hhadp

@@ -1,0 +1,116 @@
+#pragma once
+// Lookup-table value function V̄(cell) with visit counts n'(cell) (paper Eq 25,
+// "Exploration"), stored densely when the table is small and in a hash map when it
+// is large and sparse. Every change is stamped with a monotonically increasing
+// version so that remote replicas can be brought up to date with the cells changed
+// since the version they hold (delta sync).
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace hhadp {
+
+// Read-only view: what SimulatePath needs. A worker's replica implements it too.
+class TableReader {
+ public:
+  virtual ~TableReader() = default;
+  // V̄(cell), 0 for a cell never updated (Algorithm 1 step 1: V̄^0 = 0).
+  virtual double value(std::uint64_t cell) const = 0;
+  // n'(cell): how many observations have been applied to the cell.
+  virtual std::uint32_t visits(std::uint64_t cell) const = 0;
+  // Number of addressable cells (the aggregation's size).
+  virtual std::uint64_t cells() const = 0;
+};
+
+// State of the BAKF adaptive stepsize (George & Powell 2006) for one cell.
+struct BakfState {
+  double bias = 0.0;      // β̄: smoothed error V̄^{n−1} − v̂^n
+  double sq_error = 0.0;  // δ̄: smoothed squared error
+  double lambda = 0.0;    // λ: variance factor of the estimate
+  double nu = 1.0;        // McClain stepsize for β̄ and δ̄
+};
+
+enum class TableStorage { kAuto, kDense, kHash };
+const char* StorageName(TableStorage s);
+
+struct TableOptions {
+  TableStorage storage = TableStorage::kAuto;
+  // kAuto picks dense arrays when they need at most this much memory.
+  double dense_max_mb = 1024.0;
+  // Hard limit on the table's memory: a dense table above it is an InputError
+  // before training; a hash table growing past it is an InputError when it happens.
+  double memory_limit_mb = 4096.0;
+  bool bakf = false;  // keep BakfState per cell (adaptive stepsize)
+};
+
+struct CellEntry {
+  std::uint64_t cell = 0;
+  double value = 0.0;
+  std::uint32_t visits = 0;
+  bool operator==(const CellEntry&) const = default;
+};
+
+class ValueTable : public TableReader {
+ public:
+  // Mutable access to one cell's fields (stable until the next Touch of a new cell
+  // in a hash table, i.e. use it at once).
+  struct Slot {
+    double* value;
+    std::uint32_t* visits;
+    BakfState* bakf;  // nullptr unless options.bakf
+  };
+
+  ValueTable(std::uint64_t cells, const TableOptions& options);
+
+  double value(std::uint64_t cell) const override;
+  std::uint32_t visits(std::uint64_t cell) const override;
+  std::uint64_t cells() const override { return cells_; }
+
+  // The cell's fields for an update; stamps the cell with version()+1, the version
+  // that the next BumpVersion() publishes.
+  Slot Touch(std::uint64_t cell);
+  // Publishes the changes made since the last call (one call per applied path).
+  void BumpVersion() { ++version_; }
+  std::uint64_t version() const { return version_; }
+  // Cells changed after `since` (i.e. in versions since+1 .. version()), ascending.
+  void ChangedSince(std::uint64_t since, std::vector<CellEntry>& out) const;
+  // Writes a cell as is (loading a file, applying a delta); bumps nothing.
+  void Set(std::uint64_t cell, double value, std::uint32_t visits);
+
+  bool dense() const { return dense_; }
+  std::uint64_t touched() const;  // cells with at least one visit
+  std::size_t bytes() const;      // memory in use by the table
+  double bytes_per_entry() const;  // dense: per addressable cell; hash: per stored cell
+  // Every visited cell, ascending.
+  void Visited(std::vector<CellEntry>& out) const;
+  const TableOptions& options() const { return options_; }
+
+  // Memory a dense table of `cells` cells needs with these options.
+  static double DenseBytes(std::uint64_t cells, const TableOptions& options);
+  static double HashBytesPerEntry(const TableOptions& options);
+
+ private:
+  struct HashEntry {
+    double value = 0.0;
+    std::uint32_t visits = 0;
+    std::uint64_t version = 0;
+    BakfState bakf;
+  };
+
+  std::uint64_t cells_;
+  TableOptions options_;
+  bool dense_;
+  std::uint64_t version_ = 0;
+  std::uint64_t hash_capacity_ = 0;  // entries allowed by memory_limit_mb
+  // Dense storage.
+  std::vector<double> values_;
+  std::vector<std::uint32_t> visits_;
+  std::vector<std::uint64_t> versions_;
+  std::vector<BakfState> bakf_;
+  // Sparse storage.
+  std::unordered_map<std::uint64_t, HashEntry> hash_;
+};
+
+}  // namespace hhadp

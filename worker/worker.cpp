@@ -1,0 +1,250 @@
+#include "worker/worker.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <deque>
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/scenario.h"
+#include "trainer/learning_problem.h"
+
+namespace hhadp {
+
+void WorkerOptions::Validate() const {
+  if (worker_id.empty()) throw InputError("worker.worker_id: must not be empty");
+  if (credit < 1 || credit > 1024)
+    throw InputError(fmt::format("worker.credit = {}: must be between 1 and 1024", credit));
+  if (!(heartbeat_s > 0)) throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
+}
+
+// Everything that belongs to one coordinator incarnation.
+struct Worker::Run_ {
+  std::string run_id;
+  std::uint64_t incarnation = 0;
+  std::string mode;
+  Scenario scenario;
+  RunConfig config;
+  std::unique_ptr<LearningProblem> problem;
+  std::unique_ptr<ValueTable> replica;
+  std::uint64_t version = 0;  // replica version
+  bool have_table = false;    // holds a snapshot or started at version 0
+  // Chunks of a delta or snapshot being assembled, keyed by (snapshot, from, to).
+  std::map<std::tuple<bool, std::uint64_t, std::uint64_t>, std::vector<wire::TableChunk>> partial;
+  std::deque<std::pair<wire::Lease, std::uint64_t>> work;  // (lease, path id)
+  std::uint32_t outstanding = 0;  // paths asked for and not yet received or done
+};
+
+Worker::Worker(Transport& transport, WorkerOptions options)
+    : transport_(transport), opt_(std::move(options)) {
+  opt_.Validate();
+}
+
+Worker::~Worker() = default;
+
+double Worker::Now_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+void Worker::Join(const wire::RunAnnouncement& a) {
+  if (run_) ++sum_.reconnects;
+  auto r = std::make_unique<Run_>();
+  r->run_id = a.run_id;
+  r->incarnation = a.coordinator_incarnation;
+  r->mode = a.mode;
+  r->scenario = ParseScenario(a.scenario_toml, "run announcement");
+  if (r->scenario.hash != a.scenario_hash)
+    throw InputError("run announcement: scenario hash does not match its scenario text");
+  r->config = RunConfigFromJson(a.options_json);
+  r->problem = std::make_unique<LearningProblem>(r->scenario, r->config.aggregation);
+  r->problem->set_disturbance_levels(r->config.disturbance_levels);
+  r->replica = std::make_unique<ValueTable>(a.table_cells, r->config.table);
+  run_ = std::move(r);
+  if (!opt_.quiet)
+    std::cerr << fmt::format("[worker {}] joined run {} ({} cells, {} mode)\n", opt_.worker_id,
+                             run_->run_id, a.table_cells, run_->mode);
+  RequestWork(true);
+}
+
+void Worker::HandleAnnouncements() {
+  std::vector<wire::RunAnnouncement> anns;
+  transport_.take(anns);
+  for (const auto& a : anns) {
+    if (!opt_.run_id.empty() && a.run_id != opt_.run_id) continue;
+    last_coordinator_s_ = Now_s();
+    if (!run_ || run_->incarnation != a.coordinator_incarnation) Join(a);
+  }
+}
+
+void Worker::HandleChunks() {
+  if (!run_) return;
+  std::vector<wire::TableChunk> chunks;
+  transport_.take(chunks);
+  auto& r = *run_;
+  for (auto& c : chunks) {
+    if (c.cells.size() != c.values.size() || c.visits.size() != c.values.size() ||
+        c.chunk_count == 0 || c.chunk_index >= c.chunk_count)
+      continue;  // malformed: ignore (counted by nobody; the coordinator is trusted)
+    auto key = std::make_tuple(c.snapshot, c.from_version, c.to_version);
+    auto& parts = r.partial[key];
+    parts.push_back(std::move(c));
+    if (parts.size() < parts.front().chunk_count) continue;
+    const bool snapshot = std::get<0>(key);
+    const std::uint64_t from = std::get<1>(key), to = std::get<2>(key);
+    if (snapshot && to >= r.version) {
+      r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
+      for (const auto& p : parts)
+        for (size_t i = 0; i < p.cells.size(); ++i)
+          if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
+      r.version = to;
+      r.have_table = true;
+      ++sum_.snapshots_applied;
+    } else if (!snapshot && from > r.version) {
+      r.have_table = false;  // missed a delta: ask for a snapshot
+    } else if (!snapshot && r.have_table && from == r.version) {
+      for (const auto& p : parts)
+        for (size_t i = 0; i < p.cells.size(); ++i)
+          if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
+      r.version = to;
+      ++sum_.deltas_applied;
+    }
+    r.partial.erase(key);
+  }
+  // Drop assemblies that can no longer apply.
+  for (auto it = r.partial.begin(); it != r.partial.end();)
+    it = std::get<2>(it->first) <= r.version && !std::get<0>(it->first) ? r.partial.erase(it) : std::next(it);
+}
+
+void Worker::HandleLeases() {
+  std::vector<wire::Lease> leases;
+  transport_.take(leases);
+  if (!run_) return;
+  for (const auto& l : leases) {
+    if (l.worker_id != opt_.worker_id || l.run_id != run_->run_id) continue;
+    ++sum_.leases_received;
+    for (std::uint64_t p : l.path_ids) run_->work.emplace_back(l, p);
+    run_->outstanding = 0;
+  }
+}
+
+void Worker::HandleControl() {
+  std::vector<wire::Control> ctl;
+  transport_.take(ctl);
+  for (const auto& c : ctl)
+    if (c.command == "stop" && run_ && c.run_id == run_->run_id) {
+      sum_.stopped_by_coordinator = true;
+      stop_.store(true);
+    }
+}
+
+void Worker::RequestWork(bool force) {
+  if (!run_) return;
+  const double now = Now_s();
+  if (!force && now - last_request_s_ < opt_.request_interval_s) return;
+  if (!run_->work.empty() && !force && run_->have_table) return;
+  last_request_s_ = now;
+  wire::WorkRequest req;
+  req.run_id = run_->run_id;
+  req.worker_id = opt_.worker_id;
+  req.credit = opt_.credit;
+  req.table_version = run_->version;
+  // A replica that is empty while the coordinator's table is not, or that fell
+  // behind a delta it missed, asks for a snapshot.
+  req.needs_snapshot = !run_->have_table;
+  transport_.publish(req);
+}
+
+void Worker::Heartbeat() {
+  const double now = Now_s();
+  if (now - last_heartbeat_s_ < opt_.heartbeat_s) return;
+  last_heartbeat_s_ = now;
+  wire::Heartbeat hb;
+  hb.run_id = run_ ? run_->run_id : opt_.run_id;
+  hb.sender_id = opt_.worker_id;
+  hb.role = "worker";
+  hb.state = run_ && !run_->work.empty() ? "working" : "idle";
+  hb.table_version = run_ ? run_->version : 0;
+  hb.paths_done = sum_.paths_done;
+  const double elapsed = now - paths_rate_start_s_;
+  hb.paths_per_s = elapsed > 0 ? static_cast<double>(sum_.paths_done) / elapsed : 0.0;
+  hb.time_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                        std::chrono::system_clock::now().time_since_epoch())
+                        .count();
+  transport_.publish(hb);
+}
+
+bool Worker::SimulateOne() {
+  if (!run_ || run_->work.empty()) return false;
+  auto& r = *run_;
+  const auto& [lease, path] = r.work.front();
+  const std::int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                  std::chrono::system_clock::now().time_since_epoch())
+                                  .count();
+  if (now_ms > lease.deadline_unix_ms) {  // the coordinator has given it to someone else
+    r.work.pop_front();
+    return true;
+  }
+  if (r.mode == "sync") {
+    if (r.version < lease.table_version || !r.have_table) {
+      if (!r.have_table && lease.table_version == 0 && r.version == 0) {
+        r.have_table = true;  // the empty table is version 0
+      } else {
+        return false;  // wait for the deltas that bring the replica to the round's table
+      }
+    }
+    if (r.version > lease.table_version) {  // a stale lease from an earlier round
+      r.work.pop_front();
+      return true;
+    }
+  } else if (!r.have_table && r.version == 0 && lease.table_version == 0) {
+    r.have_table = true;
+  } else if (!r.have_table) {
+    return false;
+  }
+  const PathResult res = SimulatePath(*r.problem, *r.replica, path, r.config.learner);
+  wire::ObservationBatch b;
+  b.run_id = r.run_id;
+  b.worker_id = opt_.worker_id;
+  b.lease_id = lease.lease_id;
+  b.path_id = path;
+  b.table_version = r.version;
+  b.cells.reserve(res.observations.size());
+  b.values.reserve(res.observations.size());
+  for (const auto& o : res.observations) {
+    b.cells.push_back(o.cell);
+    b.values.push_back(o.value_N2);
+  }
+  b.path_objective_N2 = res.objective_N2;
+  b.explored_steps = static_cast<std::uint32_t>(res.explored_steps);
+  transport_.publish(b);
+  ++sum_.paths_done;
+  sum_.observations_sent += b.cells.size();
+  r.work.pop_front();
+  return true;
+}
+
+WorkerSummary Worker::Run() {
+  const double start = Now_s();
+  paths_rate_start_s_ = start;
+  last_coordinator_s_ = start;
+  while (!stop_.load()) {
+    HandleAnnouncements();
+    HandleChunks();
+    HandleLeases();
+    HandleControl();
+    if (stop_.load()) break;
+    const bool worked = SimulateOne();
+    if (run_ && (run_->work.empty() || !run_->have_table)) RequestWork(false);
+    Heartbeat();
+    if (opt_.coordinator_timeout_s > 0 && Now_s() - last_coordinator_s_ > opt_.coordinator_timeout_s)
+      break;
+    if (!worked) transport_.wait(std::chrono::milliseconds(5));
+  }
+  sum_.wall_time_s = Now_s() - start;
+  return sum_;
+}
+
+}  // namespace hhadp

@@ -1,0 +1,70 @@
+#pragma once
+// A sample-path worker: finds a coordinator by discovery (optionally by run id),
+// rebuilds the learning problem from the run announcement, keeps a replica of the
+// value table by versioned deltas or snapshots, asks for work with a credit, and
+// returns the post-decision observations of every leased path.
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "trainer/learner.h"
+#include "trainer/run_config.h"
+#include "transport/transport.h"
+
+namespace hhadp {
+
+struct WorkerOptions {
+  std::string worker_id;             // unique per process (default: host-pid)
+  std::string run_id;                // empty: join the first run announced
+  std::uint32_t credit = 2;          // paths asked for at a time
+  double heartbeat_s = 1.0;
+  double request_interval_s = 0.25;  // re-ask for work this often when idle
+  double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long
+  bool quiet = false;
+  void Validate() const;
+};
+
+struct WorkerSummary {
+  std::uint64_t paths_done = 0;
+  std::uint64_t observations_sent = 0;
+  std::uint64_t leases_received = 0;
+  std::uint64_t deltas_applied = 0;
+  std::uint64_t snapshots_applied = 0;
+  std::uint64_t reconnects = 0;  // coordinator incarnations seen after the first
+  double wall_time_s = 0.0;
+  bool stopped_by_coordinator = false;
+};
+
+class Worker {
+ public:
+  Worker(Transport& transport, WorkerOptions options);
+  ~Worker();
+  WorkerSummary Run();
+  void Stop() { stop_.store(true); }  // async-signal-safe
+
+ private:
+  struct Run_;
+  double Now_s() const;
+  void Join(const wire::RunAnnouncement& a);
+  void HandleAnnouncements();
+  void HandleChunks();
+  void HandleLeases();
+  void HandleControl();
+  void RequestWork(bool force);
+  void Heartbeat();
+  bool SimulateOne();
+
+  Transport& transport_;
+  WorkerOptions opt_;
+  std::atomic<bool> stop_{false};
+  std::unique_ptr<Run_> run_;  // the joined run (problem, replica)
+  WorkerSummary sum_;
+  double last_request_s_ = -1e9, last_heartbeat_s_ = -1e9, last_coordinator_s_ = 0;
+  double paths_rate_start_s_ = 0;
+};
+
+}  // namespace hhadp
