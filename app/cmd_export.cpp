@@ -19,14 +19,17 @@ RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
     bool describe = false;
   };
   auto o = std::make_shared<Opts>();
-  CLI::App* sub = app.add_subcommand("export", "Convert a value table (HDF5 <-> CSV) or describe it");
+  CLI::App* sub =
+      app.add_subcommand("export", "Convert a value table (HDF5 <-> CSV) or describe it");
   sub->footer(
       "Examples:\n"
       "  hhadp export --table runs/case1/value_table.h5 --out case1_values.csv\n"
       "  hhadp export --table runs/case1/value_table.h5 --describe\n"
       "  hhadp export --table t.h5 --scenario scenarios/case1.toml --config runs/case1/train.toml "
       "--out t.csv");
-  sub->add_option("--table", o->table, "Value table (.h5/.hdf5 or .csv)")->required()->check(CLI::ExistingFile);
+  sub->add_option("--table", o->table, "Value table (.h5/.hdf5 or .csv)")
+      ->required()
+      ->check(CLI::ExistingFile);
   sub->add_option("--out", o->out, "Output table (.h5/.hdf5 or .csv)");
   sub->add_option("--scenario", o->scenario, "Check the table against this scenario")
       ->check(CLI::ExistingFile);

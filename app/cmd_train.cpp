@@ -41,7 +41,8 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     int domain = 0;
   };
   auto o = std::make_shared<Opts>();
-  CLI::App* sub = app.add_subcommand("train", "Learn a value table (ADP Algorithm 1 or Q-learning)");
+  CLI::App* sub =
+      app.add_subcommand("train", "Learn a value table (ADP Algorithm 1 or Q-learning)");
   sub->footer(
       "Writes DIR/value_table.h5 (and .csv with --csv), DIR/policy.csv, DIR/convergence.csv,\n"
       "DIR/summary.json and DIR/train.toml (the training file used).\n"
@@ -49,7 +50,9 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       "  hhadp train --scenario scenarios/case1.toml --out runs/case1\n"
       "  hhadp train --scenario scenarios/case2.toml --config scenarios/train/case2.train.toml "
       "--out runs/case2 --iterations 20000");
-  sub->add_option("--scenario", o->scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
+  sub->add_option("--scenario", o->scenario, "Scenario TOML file")
+      ->required()
+      ->check(CLI::ExistingFile);
   sub->add_option("--config", o->config, "Training TOML file (default: per-scenario defaults)")
       ->check(CLI::ExistingFile);
   sub->add_option("--out", o->out, "Output directory")->required();
@@ -96,8 +99,8 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       ss << in.rdbuf();
       config_text = ss.str();
     }
-    TrainConfig cfg = o->config.empty() ? DefaultTrainConfig(sc)
-                                        : ParseTrainConfig(config_text, o->config, sc);
+    TrainConfig cfg =
+        o->config.empty() ? DefaultTrainConfig(sc) : ParseTrainConfig(config_text, o->config, sc);
     if (sub->count("--iterations")) cfg.learner.iterations = o->iterations;
     if (sub->count("--seed")) cfg.learner.seed = o->seed;
     if (!o->algorithm.empty())
@@ -240,8 +243,8 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
         fallbacks);
     std::string shares;
     for (size_t k = 0; k < share.size(); ++k)
-      shares += fmt::format("{}{} kPa {:.1f}%", k ? ", " : "", sc.brake.notches_kPa[k],
-                            100.0 * share[k]);
+      shares +=
+          fmt::format("{}{} kPa {:.1f}%", k ? ", " : "", sc.brake.notches_kPa[k], 100.0 * share[k]);
     std::cout << fmt::format("greedy notch shares    {}\n", shares);
 
     nlohmann::json j;
@@ -274,9 +277,10 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
                    {"fallbacks", fallbacks},
                    {"notch_share", share}};
     std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
-    std::cout << fmt::format("wrote                  {}/{{value_table.h5,policy.csv,convergence.csv,"
-                             "summary.json,greedy_trajectory.csv}}\n",
-                             o->out);
+    std::cout << fmt::format(
+        "wrote                  {}/{{value_table.h5,policy.csv,convergence.csv,"
+        "summary.json,greedy_trajectory.csv}}\n",
+        o->out);
     return kExitOk;
   };
 }

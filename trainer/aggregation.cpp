@@ -14,13 +14,20 @@ namespace hhadp {
 
 const char* FeatureName(Feature f) {
   switch (f) {
-    case Feature::kEpoch: return "epoch";
-    case Feature::kDistance: return "distance";
-    case Feature::kGroupSpeed: return "speed";
-    case Feature::kSpeedSpread: return "speed_spread";
-    case Feature::kCouplerForce: return "coupler";
-    case Feature::kNotch: return "notch";
-    case Feature::kRuleTimer: return "timer";
+    case Feature::kEpoch:
+      return "epoch";
+    case Feature::kDistance:
+      return "distance";
+    case Feature::kGroupSpeed:
+      return "speed";
+    case Feature::kSpeedSpread:
+      return "speed_spread";
+    case Feature::kCouplerForce:
+      return "coupler";
+    case Feature::kNotch:
+      return "notch";
+    case Feature::kRuleTimer:
+      return "timer";
   }
   return "?";
 }
@@ -28,8 +35,8 @@ const char* FeatureName(Feature f) {
 void AggregationConfig::Validate(const std::string& where) const {
   auto nonneg = [&](const char* key, double v) {
     if (!(v >= 0.0) || !std::isfinite(v))
-      throw InputError(fmt::format("{}: aggregation.{} = {}: must be a finite number >= 0", where,
-                                   key, v));
+      throw InputError(
+          fmt::format("{}: aggregation.{} = {}: must be a finite number >= 0", where, key, v));
   };
   if (epoch_width < 0)
     throw InputError(
@@ -41,8 +48,9 @@ void AggregationConfig::Validate(const std::string& where) const {
   nonneg("coupler_width_kN", coupler_width_kN);
   nonneg("timer_width_s", timer_width_s);
   if (speed_width_kmh > 0 && !(speed_max_kmh > speed_min_kmh))
-    throw InputError(fmt::format("{}: aggregation.speed_max_kmh = {}: must exceed speed_min_kmh = {}",
-                                 where, speed_max_kmh, speed_min_kmh));
+    throw InputError(
+        fmt::format("{}: aggregation.speed_max_kmh = {}: must exceed speed_min_kmh = {}", where,
+                    speed_max_kmh, speed_min_kmh));
   if (spread_width_kmh > 0 && !(spread_max_kmh > 0))
     throw InputError(
         fmt::format("{}: aggregation.spread_max_kmh = {}: must be > 0", where, spread_max_kmh));
@@ -55,21 +63,30 @@ std::string Axis::name() const {
   switch (feature) {
     case Feature::kEpoch:
     case Feature::kDistance:
-    case Feature::kSpeedSpread: return FeatureName(feature);
-    case Feature::kCouplerForce: return fmt::format("coupler_c{}", index + 1);
-    default: return fmt::format("{}_g{}", FeatureName(feature), index + 1);
+    case Feature::kSpeedSpread:
+      return FeatureName(feature);
+    case Feature::kCouplerForce:
+      return fmt::format("coupler_c{}", index + 1);
+    default:
+      return fmt::format("{}_g{}", FeatureName(feature), index + 1);
   }
 }
 
 std::string Axis::unit() const {
   switch (feature) {
-    case Feature::kEpoch: return "epoch";
-    case Feature::kDistance: return "m";
+    case Feature::kEpoch:
+      return "epoch";
+    case Feature::kDistance:
+      return "m";
     case Feature::kGroupSpeed:
-    case Feature::kSpeedSpread: return "km/h";
-    case Feature::kCouplerForce: return "kN";
-    case Feature::kNotch: return "kPa";
-    case Feature::kRuleTimer: return "s";
+    case Feature::kSpeedSpread:
+      return "km/h";
+    case Feature::kCouplerForce:
+      return "kN";
+    case Feature::kNotch:
+      return "kPa";
+    case Feature::kRuleTimer:
+      return "s";
   }
   return "";
 }
@@ -106,8 +123,12 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m;
   d_Ns_per_m_ = scenario.train.coupler_damping_Ns_per_m;
   switch (config_.per_group_rules) {
-    case AggregationConfig::PerGroup::kAuto: per_group_rules_ = !rp.same_notch_all_groups; break;
-    case AggregationConfig::PerGroup::kYes: per_group_rules_ = true; break;
+    case AggregationConfig::PerGroup::kAuto:
+      per_group_rules_ = !rp.same_notch_all_groups;
+      break;
+    case AggregationConfig::PerGroup::kYes:
+      per_group_rules_ = true;
+      break;
     case AggregationConfig::PerGroup::kNo:
       if (!rp.same_notch_all_groups && n > 1)
         throw InputError(
@@ -121,8 +142,8 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   };
   if (config_.epoch_width > 0) {
     const int epochs = scenario.epochs() + 1;
-    add(Feature::kEpoch, 0, 0.0, config_.epoch_width,
-        UniformBins(epochs, config_.epoch_width), 0.0);
+    add(Feature::kEpoch, 0, 0.0, config_.epoch_width, UniformBins(epochs, config_.epoch_width),
+        0.0);
   }
   if (config_.distance_width_m > 0)
     add(Feature::kDistance, 0, 0.0, config_.distance_width_m,
@@ -146,8 +167,8 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   const int rule_groups = per_group_rules_ ? n : 1;
   if (config_.notch)
     for (int g = 0; g < rule_groups; ++g)
-      add(Feature::kNotch, g, 0.0, 1.0, static_cast<std::uint32_t>(scenario.brake.notches_kPa.size()),
-          0.0);
+      add(Feature::kNotch, g, 0.0, 1.0,
+          static_cast<std::uint32_t>(scenario.brake.notches_kPa.size()), 0.0);
   if (config_.timer_width_s > 0) {
     const double cap = std::max(rp.min_hold_s, rp.air_filled_time_s);
     // floor(cap / width) + 1 bins: the last one holds "at the clamp".
@@ -176,9 +197,12 @@ std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleSta
   };
   const auto gi = static_cast<size_t>(a.index);
   switch (a.feature) {
-    case Feature::kEpoch: return uniform(epoch);
-    case Feature::kDistance: return uniform(s.distance_m);
-    case Feature::kGroupSpeed: return uniform(s.speed_mps[gi]);
+    case Feature::kEpoch:
+      return uniform(epoch);
+    case Feature::kDistance:
+      return uniform(s.distance_m);
+    case Feature::kGroupSpeed:
+      return uniform(s.speed_mps[gi]);
     case Feature::kSpeedSpread: {
       double lo = s.speed_mps[0], hi = s.speed_mps[0];
       for (size_t g = 1; g < static_cast<size_t>(groups_); ++g) {
@@ -190,7 +214,8 @@ std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleSta
     case Feature::kCouplerForce:
       return uniform(k_N_per_m_ * s.elongation_m[gi] +
                      d_Ns_per_m_ * (s.speed_mps[gi] - s.speed_mps[gi + 1]));
-    case Feature::kNotch: return r.group[gi].notch;
+    case Feature::kNotch:
+      return r.group[gi].notch;
     case Feature::kRuleTimer: {
       const auto& g = r.group[gi];
       // Applied: only the hold τ matters; released: only the air-filled time σ.
@@ -266,7 +291,8 @@ std::string Aggregation::Signature(const Scenario& scenario) const {
 
 std::string Aggregation::Summary() const {
   std::string s;
-  for (const auto& a : axes_) s += fmt::format("{}{}({})", s.empty() ? "" : " x ", a.name(), a.bins);
+  for (const auto& a : axes_)
+    s += fmt::format("{}{}({})", s.empty() ? "" : " x ", a.name(), a.bins);
   return fmt::format("{} = {} cells", s.empty() ? "(no axes)" : s, size_);
 }
 

@@ -45,7 +45,7 @@ struct AggregationConfig {
   double spread_max_kmh = 2.0;
   double coupler_width_kN = 0.0;  // per-coupler force bins over [−max, max]
   double coupler_max_kN = 300.0;
-  bool notch = true;          // notch per group (per train when groups are tied)
+  bool notch = true;           // notch per group (per train when groups are tied)
   double timer_width_s = 2.0;  // rule timer bins
   // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
   // all groups to one notch, which makes their rule states identical). Default: auto.
@@ -56,11 +56,11 @@ struct AggregationConfig {
 
 struct Axis {
   Feature feature = Feature::kEpoch;
-  int index = 0;  // group or coupler the axis reads
+  int index = 0;       // group or coupler the axis reads
   double lo = 0.0;     // SI
   double width = 1.0;  // SI
   std::uint32_t bins = 1;
-  double cap = 0.0;  // timers: τ (applied) or σ (released) clamp; unused otherwise
+  double cap = 0.0;          // timers: τ (applied) or σ (released) clamp; unused otherwise
   std::string name() const;  // e.g. "speed_g1", "coupler_c2", "timer_g1"
   std::string unit() const;  // export unit: "epoch", "m", "km/h", "kN", "kPa", "s"
   // Bin edges in the export unit (bins + 1 values); notch axes give the notch values.

@@ -131,11 +131,14 @@ AggregatedMdp::Solution AggregatedMdp::Solve() const {
     return best;
   };
   Solution sol;
-  sol.value_N2 = Backward(states_, first_outcome_, outcomes_per_state_, outcomes_, choices_, optimal);
-  const std::size_t r = optimal(root_.data(), static_cast<std::uint32_t>(root_.size()), sol.value_N2);
+  sol.value_N2 =
+      Backward(states_, first_outcome_, outcomes_per_state_, outcomes_, choices_, optimal);
+  const std::size_t r =
+      optimal(root_.data(), static_cast<std::uint32_t>(root_.size()), sol.value_N2);
   sol.initial_choice = r;
   sol.initial_value_N2 =
-      root_[r].cost_N2 + (root_[r].next < 0 ? 0.0 : sol.value_N2[static_cast<size_t>(root_[r].next)]);
+      root_[r].cost_N2 +
+      (root_[r].next < 0 ? 0.0 : sol.value_N2[static_cast<size_t>(root_[r].next)]);
   return sol;
 }
 

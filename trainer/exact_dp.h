@@ -49,7 +49,7 @@ class AggregatedMdp {
   };
   struct Outcome {
     double probability = 0.0;
-    bool terminal = false;          // pre-decision state arrived or late
+    bool terminal = false;           // pre-decision state arrived or late
     double terminal_value_N2 = 0.0;  // 0 (arrived) or the lateness cost
     std::uint32_t first_choice = 0;
     std::uint32_t choices = 0;

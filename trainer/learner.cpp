@@ -13,21 +13,30 @@
 
 namespace hhadp {
 
-const char* AlgorithmName(Algorithm a) { return a == Algorithm::kAdp ? "adp" : "qlearning"; }
+const char* AlgorithmName(Algorithm a) {
+  return a == Algorithm::kAdp ? "adp" : "qlearning";
+}
 const char* StepsizeName(StepsizeRule s) {
   switch (s) {
-    case StepsizeRule::kHarmonic: return "harmonic";
-    case StepsizeRule::kOneOverN: return "one_over_n";
-    case StepsizeRule::kConstant: return "constant";
-    case StepsizeRule::kBakf: return "bakf";
+    case StepsizeRule::kHarmonic:
+      return "harmonic";
+    case StepsizeRule::kOneOverN:
+      return "one_over_n";
+    case StepsizeRule::kConstant:
+      return "constant";
+    case StepsizeRule::kBakf:
+      return "bakf";
   }
   return "?";
 }
 const char* ExplorationName(ExplorationRule e) {
   switch (e) {
-    case ExplorationRule::kVisitDecay: return "visit_decay";
-    case ExplorationRule::kEpsilonGreedy: return "epsilon_greedy";
-    case ExplorationRule::kNone: return "none";
+    case ExplorationRule::kVisitDecay:
+      return "visit_decay";
+    case ExplorationRule::kEpsilonGreedy:
+      return "epsilon_greedy";
+    case ExplorationRule::kNone:
+      return "none";
   }
   return "?";
 }
@@ -36,21 +45,28 @@ void LearnerOptions::Validate() const {
   auto fail = [](const std::string& key, double v, const char* why) {
     throw InputError(fmt::format("learner.{} = {}: {}", key, v, why));
   };
-  if (resample_every < 1) fail("resample_every", static_cast<double>(resample_every), "must be >= 1");
+  if (resample_every < 1)
+    fail("resample_every", static_cast<double>(resample_every), "must be >= 1");
   if (!(harmonic_a > 0)) fail("harmonic_a", harmonic_a, "must be > 0");
-  if (!(constant_alpha > 0 && constant_alpha <= 1)) fail("constant_alpha", constant_alpha, "must be in (0, 1]");
-  if (!(bakf_nu_target > 0 && bakf_nu_target < 1)) fail("bakf_nu_target", bakf_nu_target, "must be in (0, 1)");
+  if (!(constant_alpha > 0 && constant_alpha <= 1))
+    fail("constant_alpha", constant_alpha, "must be in (0, 1]");
+  if (!(bakf_nu_target > 0 && bakf_nu_target < 1))
+    fail("bakf_nu_target", bakf_nu_target, "must be in (0, 1)");
   if (!(kappa >= 0 && kappa <= 1)) fail("kappa", kappa, "must be in [0, 1]");
   if (!(epsilon >= 0 && epsilon <= 1)) fail("epsilon", epsilon, "must be in [0, 1]");
-  if (moving_average_window < 1) fail("moving_average_window", moving_average_window, "must be >= 1");
+  if (moving_average_window < 1)
+    fail("moving_average_window", moving_average_window, "must be >= 1");
 }
 
 double Stepsize(const LearnerOptions& o, std::uint32_t n, BakfState* bakf, double error) {
   const double nd = std::max(1.0, static_cast<double>(n));
   switch (o.stepsize) {
-    case StepsizeRule::kHarmonic: return o.harmonic_a / (o.harmonic_a + nd - 1.0);  // Eq (25)
-    case StepsizeRule::kOneOverN: return 1.0 / nd;
-    case StepsizeRule::kConstant: return n <= 1 ? 1.0 : o.constant_alpha;
+    case StepsizeRule::kHarmonic:
+      return o.harmonic_a / (o.harmonic_a + nd - 1.0);  // Eq (25)
+    case StepsizeRule::kOneOverN:
+      return 1.0 / nd;
+    case StepsizeRule::kConstant:
+      return n <= 1 ? 1.0 : o.constant_alpha;
     case StepsizeRule::kBakf: {
       HHADP_CHECK(bakf != nullptr, "BAKF needs per-cell state (TableOptions::bakf)");
       // George & Powell (2006), Powell ADP §11.4: with ε = V̄^{n−1} − v̂^n,
@@ -82,8 +98,10 @@ double ExplorationRate(const LearnerOptions& o, std::uint32_t greedy_visits) {
   switch (o.exploration) {
     case ExplorationRule::kVisitDecay:
       return o.kappa / std::max(1.0, static_cast<double>(greedy_visits));
-    case ExplorationRule::kEpsilonGreedy: return o.epsilon;
-    case ExplorationRule::kNone: return 0.0;
+    case ExplorationRule::kEpsilonGreedy:
+      return o.epsilon;
+    case ExplorationRule::kNone:
+      return 0.0;
   }
   return 0.0;
 }
@@ -140,7 +158,8 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
   std::uint64_t prev_cell = 0;
   double prev_cost = 0.0;
   auto observe = [&](double v_hat) {
-    if (have_prev) r.observations.push_back({prev_cell, alg == Algorithm::kAdp ? v_hat : prev_cost + v_hat});
+    if (have_prev)
+      r.observations.push_back({prev_cell, alg == Algorithm::kAdp ? v_hat : prev_cost + v_hat});
   };
 
   for (int t = 0;; ++t) {
@@ -158,7 +177,8 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     }
     problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates);
     const auto& cand = ws.candidates;
-    const std::uint64_t state_cell = alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
+    const std::uint64_t state_cell =
+        alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
     // Eq (24): the greedy action; first minimum in enumeration order.
     size_t best = 0;
     double best_score = std::numeric_limits<double>::infinity();
@@ -175,8 +195,8 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     // Exploration: with probability η a uniformly random action among the candidates.
     size_t chosen = best;
     if (cand.size() > 1) {
-      const double eta =
-          ExplorationRate(opt, table.visits(GreedyVisitsCell(alg, problem, cand[best], state_cell)));
+      const double eta = ExplorationRate(
+          opt, table.visits(GreedyVisitsCell(alg, problem, cand[best], state_cell)));
       if (explore.Uniform(static_cast<std::uint64_t>(t), 0) < eta) {
         chosen = std::min(cand.size() - 1,
                           static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
@@ -234,7 +254,8 @@ double InitialValue(const LearningProblem& problem, const TableReader& table,
   const std::uint64_t state_cell =
       opt.algorithm == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, 0);
   double best = std::numeric_limits<double>::infinity();
-  for (const auto& c : cand) best = std::min(best, Score(opt.algorithm, problem, table, c, state_cell));
+  for (const auto& c : cand)
+    best = std::min(best, Score(opt.algorithm, problem, table, c, state_cell));
   return best;
 }
 
@@ -283,7 +304,8 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
     const double obj = r.objective_N2 + r.penalty_N2;
     sum.objective_N2.push_back(obj);
     window_sum += obj;
-    if (sum.objective_N2.size() > w) window_sum -= sum.objective_N2[sum.objective_N2.size() - 1 - w];
+    if (sum.objective_N2.size() > w)
+      window_sum -= sum.objective_N2[sum.objective_N2.size() - 1 - w];
     sum.moving_average_N2.push_back(window_sum /
                                     static_cast<double>(std::min(w, sum.objective_N2.size())));
     ++sum.iterations;

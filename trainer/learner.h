@@ -41,14 +41,14 @@ struct LearnerOptions {
   // the disturbance of path p is keyed by (seed, p / resample_every).
   std::uint64_t resample_every = 1;
   StepsizeRule stepsize = StepsizeRule::kHarmonic;
-  double harmonic_a = 5.0;       // paper: a = 5
+  double harmonic_a = 5.0;  // paper: a = 5
   double constant_alpha = 0.1;
   double bakf_nu_target = 0.05;  // McClain target of BAKF's bias/variance smoothing
   ExplorationRule exploration = ExplorationRule::kVisitDecay;
-  double kappa = 0.2;    // paper: κ = 0.2
+  double kappa = 0.2;  // paper: κ = 0.2
   double epsilon = 0.05;
   int moving_average_window = 1000;  // of the convergence curve
-  void Validate() const;  // throws InputError naming the field
+  void Validate() const;             // throws InputError naming the field
 };
 
 // v̂ observed for a cell: ADP: (cell of S^x_{t−1}, v̂_t = min_x C_t + V̄(S^x_t));
@@ -62,9 +62,9 @@ struct Observation {
 struct PathResult {
   std::uint64_t path_id = 0;
   std::vector<Observation> observations;  // in epoch order
-  double objective_N2 = 0.0;  // Σ C_t of the actions taken (w = 0 prediction, Eq 22)
-  double penalty_N2 = 0.0;    // Σ penalties of the actions taken and of a late end
-  double initial_value_N2 = 0.0;  // v̂_0: the table's estimate of V_0(S_0)
+  double objective_N2 = 0.0;              // Σ C_t of the actions taken (w = 0 prediction, Eq 22)
+  double penalty_N2 = 0.0;                // Σ penalties of the actions taken and of a late end
+  double initial_value_N2 = 0.0;          // v̂_0: the table's estimate of V_0(S_0)
   int epochs = 0;
   int explored_steps = 0;     // decisions taken at random
   int forced_violations = 0;  // decisions where no action was feasible
@@ -75,8 +75,7 @@ struct PathResult {
 
 // Stepsize α for the n'-th observation of a cell (n' ≥ 1, counting this one).
 // BAKF reads and updates `bakf` with the error V̄^{n−1} − v̂^n.
-double Stepsize(const LearnerOptions& options, std::uint32_t visits, BakfState* bakf,
-                double error);
+double Stepsize(const LearnerOptions& options, std::uint32_t visits, BakfState* bakf, double error);
 // Exploration probability at a state whose greedy cell has `greedy_visits` visits.
 double ExplorationRate(const LearnerOptions& options, std::uint32_t greedy_visits);
 

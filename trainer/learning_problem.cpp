@@ -48,7 +48,8 @@ VecN LearningProblem::Disturbance(std::uint64_t seed, std::uint64_t path, int ep
   if (levels_ == 1 || w_max_ <= 0.0) return w;
   const RandomStream stream(seed, path, Stream::kDisturbance);
   for (int g = 0; g < n; ++g) {
-    const double u = stream.Uniform(static_cast<std::uint64_t>(epoch), static_cast<std::uint64_t>(g));
+    const double u =
+        stream.Uniform(static_cast<std::uint64_t>(epoch), static_cast<std::uint64_t>(g));
     const int k = std::min(levels_ - 1, static_cast<int>(u * levels_));
     w(g) = w_max_ * k / (levels_ - 1);
   }

@@ -30,9 +30,9 @@ class AggregatedMdp;
 // One legal action at a decision epoch, evaluated with the w = 0 prediction.
 struct Candidate {
   NotchAction action;
-  GroupState post;       // S^x_t (Eq 22)
-  RuleState rules;       // rule state after the action
-  std::uint64_t cell = 0;  // aggregation cell of S^x_t (unused when terminal)
+  GroupState post;            // S^x_t (Eq 22)
+  RuleState rules;            // rule state after the action
+  std::uint64_t cell = 0;     // aggregation cell of S^x_t (unused when terminal)
   double step_cost_N2 = 0.0;  // C_t of MODEL.md §6 (mean over sub-steps of Σ f²/(n−1))
   double cost_N2 = 0.0;       // C_t + penalties
   bool feasible = true;

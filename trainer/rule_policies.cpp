@@ -67,9 +67,8 @@ int RulePolicy::GroupDecision(const DecisionContext& ctx, int g, const NotchActi
 
   if (rs.notch == 0) {
     // Apply now if waiting one more epoch before applying would be too late.
-    if (allowed(1) &&
-        PlanMargin_mps(ctx, g, others, 0, dt, 1, dt + opt_.lookahead_s) <
-            kmh_to_mps(opt_.apply_margin_kmh))
+    if (allowed(1) && PlanMargin_mps(ctx, g, others, 0, dt, 1, dt + opt_.lookahead_s) <
+                          kmh_to_mps(opt_.apply_margin_kmh))
       return 1;
     return 0;
   }
@@ -95,14 +94,16 @@ int RulePolicy::GroupDecision(const DecisionContext& ctx, int g, const NotchActi
 NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
   const int n = ctx.model.groups();
   NotchAction current;
-  for (int g = 0; g < n; ++g) current.notch[static_cast<size_t>(g)] = ctx.rule_state.group[static_cast<size_t>(g)].notch;
+  for (int g = 0; g < n; ++g)
+    current.notch[static_cast<size_t>(g)] = ctx.rule_state.group[static_cast<size_t>(g)].notch;
   NotchAction a = current;
   if (kind_ == RuleKind::kLcs) {
     // The lead decides on its own speed assuming every group copies it.
     const int k = GroupDecision(ctx, 0, current);
     for (int g = 0; g < n; ++g) a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(k);
   } else {
-    for (int g = 0; g < n; ++g) a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(GroupDecision(ctx, g, current));
+    for (int g = 0; g < n; ++g)
+      a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(GroupDecision(ctx, g, current));
   }
   // A copied notch may be illegal for a follower (its own hold or σ): keep the
   // closest legal action, so the strategy never breaks a rule.
@@ -111,7 +112,8 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
   int best_diff = 1 << 30;
   for (const auto& cand : ctx.allowed) {
     int diff = 0;
-    for (int g = 0; g < n; ++g) diff += cand.notch[static_cast<size_t>(g)] != a.notch[static_cast<size_t>(g)] ? 1 : 0;
+    for (int g = 0; g < n; ++g)
+      diff += cand.notch[static_cast<size_t>(g)] != a.notch[static_cast<size_t>(g)] ? 1 : 0;
     if (diff < best_diff) {
       best_diff = diff;
       best = &cand;

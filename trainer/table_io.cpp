@@ -17,7 +17,8 @@ namespace hhadp {
 namespace {
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 enum class Format { kHdf5, kCsv };
@@ -332,20 +333,32 @@ TableFile ReadCsv(const std::string& path) {
       const auto eq = body.find('=');
       Need(eq != std::string::npos && !header, fmt::format("{}: unexpected comment line", where));
       const std::string key = body.substr(0, eq), val = body.substr(eq + 1);
-      if (key == "format_version") m.format_version = static_cast<int>(ParseU64(val, where));
-      else if (key == "hhadp_version") m.hhadp_version = val;
-      else if (key == "scenario_name") m.scenario_name = val;
-      else if (key == "scenario_hash") m.scenario_hash = val;
-      else if (key == "algorithm") m.algorithm = val;
-      else if (key == "cells") m.cells = ParseU64(val, where);
-      else if (key == "action_count") m.action_count = ParseU64(val, where);
-      else if (key == "table_version") m.table_version = ParseU64(val, where);
-      else if (key == "iterations") m.iterations = ParseU64(val, where);
-      else if (key == "aggregation") m.aggregation_json = val;
-      else throw InputError(fmt::format("{}: unknown header key '{}'", where, key));
+      if (key == "format_version")
+        m.format_version = static_cast<int>(ParseU64(val, where));
+      else if (key == "hhadp_version")
+        m.hhadp_version = val;
+      else if (key == "scenario_name")
+        m.scenario_name = val;
+      else if (key == "scenario_hash")
+        m.scenario_hash = val;
+      else if (key == "algorithm")
+        m.algorithm = val;
+      else if (key == "cells")
+        m.cells = ParseU64(val, where);
+      else if (key == "action_count")
+        m.action_count = ParseU64(val, where);
+      else if (key == "table_version")
+        m.table_version = ParseU64(val, where);
+      else if (key == "iterations")
+        m.iterations = ParseU64(val, where);
+      else if (key == "aggregation")
+        m.aggregation_json = val;
+      else
+        throw InputError(fmt::format("{}: unknown header key '{}'", where, key));
       continue;
     }
-    Need(!first, fmt::format("{}: not an hhadp value table (missing '# hhadp-value-table')", where));
+    Need(!first,
+         fmt::format("{}: not an hhadp value table (missing '# hhadp-value-table')", where));
     if (!header) {
       Need(line.rfind("cell,value_N2,visits", 0) == 0,
            fmt::format("{}: expected the header 'cell,value_N2,visits,...'", where));
@@ -358,9 +371,8 @@ TableFile ReadCsv(const std::string& path) {
          fmt::format("{}: expected at least 3 columns", where));
     const std::uint64_t visits = ParseU64(c2, where + ": visits");
     Need(visits <= 0xffffffffull, fmt::format("{}: visits {} out of range", where, visits));
-    f.entries.push_back(
-        {ParseU64(c0, where + ": cell"), ParseDouble(c1, where + ": value_N2"),
-         static_cast<std::uint32_t>(visits)});
+    f.entries.push_back({ParseU64(c0, where + ": cell"), ParseDouble(c1, where + ": value_N2"),
+                         static_cast<std::uint32_t>(visits)});
   }
   Need(m.format_version == 1,
        fmt::format("{}: table format version {} is not supported (1)", path, m.format_version));
@@ -386,8 +398,8 @@ void Validate(const TableFile& f, const std::string& path) {
   std::uint64_t last = 0;
   for (size_t i = 0; i < f.entries.size(); ++i) {
     const auto& e = f.entries[i];
-    Need(e.cell < m.cells,
-         fmt::format("{}: entry {}: cell {} outside the table of {} cells", path, i, e.cell, m.cells));
+    Need(e.cell < m.cells, fmt::format("{}: entry {}: cell {} outside the table of {} cells", path,
+                                       i, e.cell, m.cells));
     Need(i == 0 || e.cell > last,
          fmt::format("{}: entry {}: cells not strictly ascending (corrupted file?)", path, i));
     Need(std::isfinite(e.value), fmt::format("{}: entry {}: value is not finite", path, i));
@@ -447,8 +459,8 @@ void CheckTableMatches(const TableFile& f, const LearningProblem& problem, Algor
         "config: {}",
         where, m.aggregation_json.substr(0, 400), sig.substr(0, 400)));
   if (m.cells != TableCells(problem, algorithm))
-    throw InputError(fmt::format("{}: the table has {} cells, the problem needs {}", where,
-                                 m.cells, TableCells(problem, algorithm)));
+    throw InputError(fmt::format("{}: the table has {} cells, the problem needs {}", where, m.cells,
+                                 TableCells(problem, algorithm)));
 }
 
 std::unique_ptr<ValueTable> LoadTable(const std::string& path, const LearningProblem& problem,

@@ -20,9 +20,9 @@ struct TableMeta {
   std::string hhadp_version;
   std::string scenario_name;
   std::string scenario_hash;
-  std::string algorithm;         // "adp" (post-decision cells) or "qlearning" (cell × action)
-  std::string aggregation_json;  // Aggregation::Describe(), compact
-  std::uint64_t cells = 0;       // addressable cells of the table
+  std::string algorithm;           // "adp" (post-decision cells) or "qlearning" (cell × action)
+  std::string aggregation_json;    // Aggregation::Describe(), compact
+  std::uint64_t cells = 0;         // addressable cells of the table
   std::uint64_t action_count = 1;  // Q tables: joint actions per state cell
   std::uint64_t table_version = 0;
   std::uint64_t iterations = 0;

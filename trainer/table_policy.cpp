@@ -25,10 +25,10 @@ void TablePolicy::Reset() {
 
 NotchAction TablePolicy::Decide(const DecisionContext& ctx) {
   problem_.EvaluateCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_, candidates_);
-  const std::uint64_t state_cell = algorithm_ == Algorithm::kAdp
-                                       ? 0
-                                       : problem_.aggregation().Index(ctx.state, ctx.rule_state,
-                                                                      ctx.epoch);
+  const std::uint64_t state_cell =
+      algorithm_ == Algorithm::kAdp
+          ? 0
+          : problem_.aggregation().Index(ctx.state, ctx.rule_state, ctx.epoch);
   const Candidate* best = nullptr;
   double best_score = std::numeric_limits<double>::infinity();
   for (const Candidate& c : candidates_) {

@@ -10,9 +10,12 @@ namespace hhadp {
 
 const char* StorageName(TableStorage s) {
   switch (s) {
-    case TableStorage::kAuto: return "auto";
-    case TableStorage::kDense: return "dense";
-    case TableStorage::kHash: return "hash";
+    case TableStorage::kAuto:
+      return "auto";
+    case TableStorage::kDense:
+      return "dense";
+    case TableStorage::kHash:
+      return "hash";
   }
   return "?";
 }
@@ -36,7 +39,8 @@ double ValueTable::HashBytesPerEntry(const TableOptions&) {
 ValueTable::ValueTable(std::uint64_t cells, const TableOptions& options)
     : cells_(cells), options_(options) {
   if (!(options.memory_limit_mb > 0))
-    throw InputError(fmt::format("table.memory_limit_mb = {}: must be > 0", options.memory_limit_mb));
+    throw InputError(
+        fmt::format("table.memory_limit_mb = {}: must be > 0", options.memory_limit_mb));
   const double dense_bytes = DenseBytes(cells, options);
   const double limit = options.memory_limit_mb * kMiB;
   switch (options.storage) {

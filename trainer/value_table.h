@@ -80,8 +80,8 @@ class ValueTable : public TableReader {
   void Set(std::uint64_t cell, double value, std::uint32_t visits);
 
   bool dense() const { return dense_; }
-  std::uint64_t touched() const;  // cells with at least one visit
-  std::size_t bytes() const;      // memory in use by the table
+  std::uint64_t touched() const;   // cells with at least one visit
+  std::size_t bytes() const;       // memory in use by the table
   double bytes_per_entry() const;  // dense: per addressable cell; hash: per stored cell
   // Every visited cell, ascending.
   void Visited(std::vector<CellEntry>& out) const;

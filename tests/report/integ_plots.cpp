@@ -29,7 +29,10 @@ class PlotsRender : public ::testing::Test {
   void SetUp() override {
     if (!GnuplotAvailable())
       GTEST_SKIP() << "gnuplot is not installed (apt-get install gnuplot-nox)";
-    dir_ = fs::temp_directory_path() / "hhadp_plots_integ";
+    // One directory per test: ctest runs the tests of this binary in parallel.
+    dir_ = fs::temp_directory_path() /
+           (std::string("hhadp_plots_integ_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     scenario_ = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case2.toml");

@@ -54,7 +54,7 @@ TEST(Stepsize, BakfFallsOnNoiseAndRisesOnABias) {
 }
 
 TEST(Exploration, VisitDecayEpsilonAndNone) {
-  LearnerOptions o;  // κ = 0.2
+  LearnerOptions o;                              // κ = 0.2
   EXPECT_DOUBLE_EQ(ExplorationRate(o, 0), 0.2);  // n' >= 1
   EXPECT_DOUBLE_EQ(ExplorationRate(o, 1), 0.2);
   EXPECT_DOUBLE_EQ(ExplorationRate(o, 4), 0.05);

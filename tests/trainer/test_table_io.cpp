@@ -76,9 +76,8 @@ TEST(TableIo, RefusesAMismatchedTable) {
   LearningProblem coarse_problem(t.sc, coarser);
   ExpectInputError([&] { LoadTable(p.string(), coarse_problem, Algorithm::kAdp, TableOptions{}); },
                    "aggregation differs");
-  ExpectInputError(
-      [&] { LoadTable(p.string(), t.problem, Algorithm::kQLearning, TableOptions{}); },
-      "expected 'qlearning'");
+  ExpectInputError([&] { LoadTable(p.string(), t.problem, Algorithm::kQLearning, TableOptions{}); },
+                   "expected 'qlearning'");
 }
 
 TEST(TableIo, TruncatedAndCorruptedFilesAreInputErrors) {
