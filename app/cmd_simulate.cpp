@@ -5,6 +5,7 @@
 
 #include "app/cli.h"
 #include "common/error.h"
+#include "common/full_model.h"
 #include "common/group_model.h"
 #include "common/scenario.h"
 #include "common/simulator.h"
@@ -56,8 +57,8 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
     TripOptions topt;
     topt.seed = sc.trip.seed;
     topt.keep_substeps = !o->substeps_out.empty();
-    if (o->model == "full") throw InputError("simulate: --model full is not built yet");
-    const TripSummary s = RunTrip(model, *policy, topt);
+    const TripSummary s = o->model == "full" ? RunTripFull(FullModel(sc), model, *policy, topt)
+                                             : RunTrip(model, *policy, topt);
     if (!o->out.empty()) WriteTrajectoryCsv(o->out, s, sc);
     if (!o->substeps_out.empty()) WriteSubstepCsv(o->substeps_out, s, sc.train.groups());
     std::cout << fmt::format("scenario               {} ({})\n", sc.name, sc.hash.substr(0, 12));

@@ -5,6 +5,7 @@ add_library(hhadp_common STATIC
   brake_rules.cpp
   policy.cpp
   simulator.cpp
+  simulator_full.cpp
   steep.cpp
   progress.cpp
   full_model.cpp
