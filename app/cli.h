@@ -32,6 +32,6 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g);  // cmd_evaluate.cpp
 RunFn SetupTrain(CLI::App& app, GlobalOptions& g);     // cmd_train.cpp
 RunFn SetupExport(CLI::App& app, GlobalOptions& g);
 RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp
-RunFn SetupWorker(CLI::App& app, GlobalOptions& g);       // cmd_distributed.cpp    // cmd_export.cpp
+RunFn SetupWorker(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp    // cmd_export.cpp
 
 }  // namespace hhadp::cli

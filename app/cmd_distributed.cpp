@@ -48,8 +48,10 @@ void AddTransportOptions(CLI::App* sub, DdsArgs& d) {
   sub->add_option("--domain", d.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
   sub->add_option("--run-id", d.run_id, "Run id (DDS partition)");
   sub->add_option("--qos", d.qos_file, "QoS profiles XML (default deploy/dds/qos.xml)");
-  sub->add_option("--participant-profiles", d.participant_profiles_file, "Fast DDS participant XML");
-  sub->add_option("--participant-profile", d.participant_profile, "Fast DDS participant profile name");
+  sub->add_option("--participant-profiles", d.participant_profiles_file,
+                  "Fast DDS participant XML");
+  sub->add_option("--participant-profile", d.participant_profile,
+                  "Fast DDS participant profile name");
   sub->add_option("--cyclone-config", d.cyclone_config_uri, "Cyclone config URI (file://...)");
 }
 
@@ -81,20 +83,20 @@ int RunCoordinator(const CoordinatorArgs& a) {
   TrainConfig tc = a.config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a.config, sc);
   if (a.iterations) tc.learner.iterations = a.iterations;
   if (a.seed_set) tc.learner.seed = a.seed;
-  RunConfig rc{tc.aggregation, tc.learner, tc.table, tc.disturbance_levels};
   CoordinatorOptions co = a.coordinator;
   co.run_id = a.dds.run_id;
   if (co.checkpoint_dir.empty() && !a.out.empty()) co.checkpoint_dir = a.out + "/checkpoint";
   LearningProblem probe(sc, tc.aggregation);
   const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
   ValueTable table(cells, tc.table);
-  std::cerr << fmt::format("[coordinator] run {} on {} domain {}: table {} cells ({}, {:.1f} B/entry), "
-                           "{} mode, {} iterations\n",
-                           co.run_id, a.dds.vendor, a.dds.domain_id, cells,
-                           table.dense() ? "dense" : "hash", table.bytes_per_entry(), co.mode,
-                           tc.learner.iterations);
-  auto transport = MakeTransport(ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator"));
-  Coordinator coord(sc, rc, table, *transport, co);
+  std::cerr << fmt::format(
+      "[coordinator] run {} on {} domain {}: table {} cells ({}, {:.1f} B/entry), "
+      "{} mode, {} iterations\n",
+      co.run_id, a.dds.vendor, a.dds.domain_id, cells, table.dense() ? "dense" : "hash",
+      table.bytes_per_entry(), co.mode, tc.learner.iterations);
+  auto transport =
+      MakeTransport(ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator"));
+  Coordinator coord(sc, tc, table, *transport, co);
   if (a.resume && !coord.Resume())
     throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
   g_coordinator.store(&coord);
@@ -122,7 +124,7 @@ int RunCoordinator(const CoordinatorArgs& a) {
                         {"mode", co.mode},
                         {"dds", a.dds.vendor},
                         {"run_id", co.run_id},
-                        {"config", nlohmann::json::parse(RunConfigToJson(rc))},
+                        {"config", ToJson(tc)},
                         {"paths_applied", s.paths_applied},
                         {"wall_time_s", s.wall_time_s},
                         {"paths_per_s", s.paths_per_s},
@@ -135,8 +137,10 @@ int RunCoordinator(const CoordinatorArgs& a) {
                         {"table_version", s.final_version},
                         {"completed", s.completed}};
     std::ofstream(a.out + "/coordinator_summary.json") << j.dump(2) << "\n";
-    std::cerr << fmt::format("[coordinator] wrote {}/value_table.h5, convergence.csv, "
-                             "coordinator_summary.json\n", a.out);
+    std::cerr << fmt::format(
+        "[coordinator] wrote {}/value_table.h5, convergence.csv, "
+        "coordinator_summary.json\n",
+        a.out);
   }
   return s.completed ? kExitOk : kExitRuntime;
 }
@@ -157,20 +161,30 @@ int RunWorker(const WorkerArgs& a) {
   const WorkerSummary s = worker.Run();
   g_worker.store(nullptr);
   if (!wo.quiet)
-    std::cerr << fmt::format("[worker {}] {} paths, {} observations, {} leases, {} deltas, {} "
-                             "snapshots, {} reconnects, {:.1f} s\n",
-                             wo.worker_id, s.paths_done, s.observations_sent, s.leases_received,
-                             s.deltas_applied, s.snapshots_applied, s.reconnects, s.wall_time_s);
+    std::cerr << fmt::format(
+        "[worker {}] {} paths, {} observations, {} leases, {} deltas, {} "
+        "snapshots, {} reconnects, {:.1f} s\n",
+        wo.worker_id, s.paths_done, s.observations_sent, s.leases_received, s.deltas_applied,
+        s.snapshots_applied, s.reconnects, s.wall_time_s);
   return kExitOk;
 }
 
 int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int workers) {
   std::vector<pid_t> children;
   for (int i = 0; i < workers; ++i) {
-    std::vector<std::string> args = {self, "--quiet", "worker", "--dds", a.dds.vendor, "--domain",
-                                     std::to_string(a.dds.domain_id), "--run-id", a.dds.run_id,
-                                     "--worker-id", fmt::format("local-{}-w{}", getpid(), i + 1),
-                                     "--coordinator-timeout-s", "60"};
+    std::vector<std::string> args = {self,
+                                     "--quiet",
+                                     "worker",
+                                     "--dds",
+                                     a.dds.vendor,
+                                     "--domain",
+                                     std::to_string(a.dds.domain_id),
+                                     "--run-id",
+                                     a.dds.run_id,
+                                     "--worker-id",
+                                     fmt::format("local-{}-w{}", getpid(), i + 1),
+                                     "--coordinator-timeout-s",
+                                     "60"};
     if (!a.dds.qos_file.empty()) args.insert(args.end(), {"--qos", a.dds.qos_file});
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
@@ -206,7 +220,8 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
 
 RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<CoordinatorArgs>();
-  CLI::App* sub = app.add_subcommand("coordinator", "Run the value table of a distributed training run");
+  CLI::App* sub =
+      app.add_subcommand("coordinator", "Run the value table of a distributed training run");
   sub->footer(
       "Example: hhadp coordinator --scenario scenarios/case1.toml --run-id r1 --dds fastdds "
       "--mode async --out runs/r1\n  then on any host: hhadp worker --run-id r1 --dds fastdds");
@@ -214,14 +229,17 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--config", a->config, "Training config TOML")->check(CLI::ExistingFile);
   sub->add_option("--out", a->out, "Output directory (table, convergence, summary, checkpoint)");
   sub->add_option("--iterations", a->iterations, "Sample paths to apply");
-  sub->add_option("--seed", a->seed, "Run seed")->each([a](const std::string&) { a->seed_set = true; });
+  sub->add_option("--seed", a->seed, "Run seed")->each([a](const std::string&) {
+    a->seed_set = true;
+  });
   sub->add_option("--mode", a->coordinator.mode, "sync (bit-reproducible) or async")
       ->check(CLI::IsMember({"sync", "async"}));
   sub->add_option("--round-paths", a->coordinator.round_paths, "Sync: paths per round");
   sub->add_option("--max-staleness", a->coordinator.max_staleness, "Async: versions");
   sub->add_option("--lease-timeout-ms", a->coordinator.lease_timeout_ms, "Lease deadline");
   sub->add_option("--checkpoint-every-s", a->coordinator.checkpoint_every_s, "Checkpoint period");
-  sub->add_option("--checkpoint-every-paths", a->coordinator.checkpoint_every_paths, "Checkpoint period (paths)");
+  sub->add_option("--checkpoint-every-paths", a->coordinator.checkpoint_every_paths,
+                  "Checkpoint period (paths)");
   sub->add_flag("--resume", a->resume, "Continue from the checkpoint in OUT/checkpoint");
   AddTransportOptions(sub, a->dds);
   return [a, &g]() {
@@ -232,7 +250,8 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
 
 RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<WorkerArgs>();
-  CLI::App* sub = app.add_subcommand("worker", "Simulate sample paths for a coordinator found by discovery");
+  CLI::App* sub =
+      app.add_subcommand("worker", "Simulate sample paths for a coordinator found by discovery");
   sub->footer("Example: hhadp worker --dds cyclone --run-id r1");
   sub->add_option("--worker-id", a->worker.worker_id, "Unique id (default host-pid)");
   sub->add_option("--credit", a->worker.credit, "Paths asked for at a time");

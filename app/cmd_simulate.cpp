@@ -26,17 +26,20 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
       "Examples:\n"
       "  hhadp simulate --scenario scenarios/case1.toml --schedule sched.csv --out traj.csv\n"
       "  hhadp simulate --scenario scenarios/case2.toml --rule lcs --model full --seed 7");
-  sub->add_option("--scenario", o->scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
-  auto* sched = sub->add_option("--schedule", o->schedule,
-                                "Notch schedule CSV (time_s,notch_kPa[_gN]...)")
-                    ->check(CLI::ExistingFile);
+  sub->add_option("--scenario", o->scenario, "Scenario TOML file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  auto* sched =
+      sub->add_option("--schedule", o->schedule, "Notch schedule CSV (time_s,notch_kPa[_gN]...)")
+          ->check(CLI::ExistingFile);
   auto* rule = sub->add_option("--rule", o->rule, "Rule strategy instead of a schedule")
                    ->check(CLI::IsMember({"lcs", "ics"}));
   sched->excludes(rule);
   sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
   sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
   sub->add_option("--out", o->out, "Write the per-epoch trajectory CSV here");
-  sub->add_option("--substeps-out", o->substeps_out, "Write the per-sub-step trace CSV here (group model)");
+  sub->add_option("--substeps-out", o->substeps_out,
+                  "Write the per-sub-step trace CSV here (group model)");
   sub->add_flag("--dry-run", g.dry_run, "Print the resolved scenario and exit");
   return [o, sub, &g]() -> int {
     if (o->schedule.empty() && o->rule.empty())

@@ -11,9 +11,10 @@ namespace {
 
 int Main(int argc, char** argv) {
   using namespace hhadp::cli;
-  CLI::App app{"hhadp: approximate dynamic programming for heavy-haul train braking on long "
-               "descents (Wang, Tang & He 2017, and beyond)",
-               "hhadp"};
+  CLI::App app{
+      "hhadp: approximate dynamic programming for heavy-haul train braking on long "
+      "descents (Wang, Tang & He 2017, and beyond)",
+      "hhadp"};
   app.set_version_flag("--version", std::string("hhadp ") + hhadp::kVersion);
   app.require_subcommand(1);
   app.footer(
@@ -24,8 +25,8 @@ int Main(int argc, char** argv) {
   app.add_option("--log-level", global.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   std::map<CLI::App*, RunFn> runs;
-  for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain, SetupExport,
-                     SetupCoordinator, SetupWorker}) {
+  for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain,
+                     SetupExport, SetupCoordinator, SetupWorker}) {
     CLI::App* before = nullptr;
     RunFn run = setup(app, global);
     before = app.get_subcommands({}).back();

@@ -6,15 +6,24 @@ namespace hhadp {
 
 const char* RuleName(Rule r) {
   switch (r) {
-    case Rule::kNone: return "none";
-    case Rule::kUnknownNotch: return "unknown notch";
-    case Rule::kSameNotch: return "same notch for all groups";
-    case Rule::kAirFilledTime: return "air-filled time (Eq 13)";
-    case Rule::kMinHold: return "minimum hold (Eq 14)";
-    case Rule::kGraduatedRelease: return "no graduated release (Eq 15)";
-    case Rule::kMinReleaseSpeed: return "minimum release speed";
-    case Rule::kSpeedLimit: return "speed limit";
-    case Rule::kArrival: return "arrival within T";
+    case Rule::kNone:
+      return "none";
+    case Rule::kUnknownNotch:
+      return "unknown notch";
+    case Rule::kSameNotch:
+      return "same notch for all groups";
+    case Rule::kAirFilledTime:
+      return "air-filled time (Eq 13)";
+    case Rule::kMinHold:
+      return "minimum hold (Eq 14)";
+    case Rule::kGraduatedRelease:
+      return "no graduated release (Eq 15)";
+    case Rule::kMinReleaseSpeed:
+      return "minimum release speed";
+    case Rule::kSpeedLimit:
+      return "speed limit";
+    case Rule::kArrival:
+      return "arrival within T";
   }
   return "?";
 }
@@ -30,7 +39,8 @@ Rule BrakeRules::CheckGroup(const GroupRuleState& g, int notch, double time_s,
   if (g.notch != 0) {
     if (time_s - g.notch_since_s < rules_.min_hold_s - kEps) return Rule::kMinHold;
     if (notch == 0) {
-      if (speed_mps < kmh_to_mps(rules_.min_release_speed_kmh) - kEps) return Rule::kMinReleaseSpeed;
+      if (speed_mps < kmh_to_mps(rules_.min_release_speed_kmh) - kEps)
+        return Rule::kMinReleaseSpeed;
     } else if (notch < g.notch && !rules_.graduated_release) {
       return Rule::kGraduatedRelease;
     }

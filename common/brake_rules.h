@@ -15,22 +15,23 @@ namespace hhadp {
 
 enum class Rule : std::uint8_t {
   kNone = 0,
-  kUnknownNotch,       // notch index outside the scenario's list
-  kSameNotch,          // rules.same_notch_all_groups: every group on one notch (Eq 12 at train level)
-  kAirFilledTime,      // Eq (13): σ after the last braked epoch before re-applying
-  kMinHold,            // Eq (14): an applied notch held ≥ τ before any change
-  kGraduatedRelease,   // Eq (15): from an applied notch only deeper or release
-  kMinReleaseSpeed,    // no release below rules.min_release_speed_kmh
-  kSpeedLimit,         // no group above the limit anywhere it occupies
-  kArrival,            // route travelled within T
+  kUnknownNotch,   // notch index outside the scenario's list
+  kSameNotch,      // rules.same_notch_all_groups: every group on one notch (Eq 12 at train level)
+  kAirFilledTime,  // Eq (13): σ after the last braked epoch before re-applying
+  kMinHold,        // Eq (14): an applied notch held ≥ τ before any change
+  kGraduatedRelease,  // Eq (15): from an applied notch only deeper or release
+  kMinReleaseSpeed,   // no release below rules.min_release_speed_kmh
+  kSpeedLimit,        // no group above the limit anywhere it occupies
+  kArrival,           // route travelled within T
 };
 const char* RuleName(Rule r);
 
 // Brake-rule state of one group: part of the MDP state (MODEL.md §6), so the rules are exact.
 struct GroupRuleState {
-  std::uint8_t notch = 0;                 // notch in force (index; 0 = release)
+  std::uint8_t notch = 0;  // notch in force (index; 0 = release)
   double notch_since_s = -std::numeric_limits<double>::infinity();  // time of the last change
-  double last_braked_epoch_s = -std::numeric_limits<double>::infinity();  // start of last applied epoch
+  double last_braked_epoch_s =
+      -std::numeric_limits<double>::infinity();  // start of last applied epoch
   bool operator==(const GroupRuleState&) const = default;
 };
 

@@ -12,10 +12,11 @@ class InputError : public std::runtime_error {
 };
 
 // A precondition a caller (not a user) broke: a programming error.
-#define HHADP_CHECK(cond, msg)                                                         \
-  do {                                                                                 \
-    if (!(cond)) throw std::logic_error(std::string(__FILE__ ":") + std::to_string(__LINE__) + \
-                                        ": check failed: " #cond ": " + (msg));        \
+#define HHADP_CHECK(cond, msg)                                                      \
+  do {                                                                              \
+    if (!(cond))                                                                    \
+      throw std::logic_error(std::string(__FILE__ ":") + std::to_string(__LINE__) + \
+                             ": check failed: " #cond ": " + (msg));                \
   } while (0)
 
 }  // namespace hhadp

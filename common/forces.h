@@ -13,16 +13,17 @@ namespace hhadp {
 // Per-mass constants of the force law.
 struct MassProperties {
   double mass_kg = 0.0;
-  double braked_mass_kg = 0.0;   // mass under air brake (wagons; locomotives if enabled)
-  double rheostatic_N = 0.0;     // maximum rheostatic brake of the locomotives in this mass
-  double head_offset_m = 0.0;    // distance from the train's head to this mass's head
-  double length_m = 0.0;         // track length the mass occupies
+  double braked_mass_kg = 0.0;  // mass under air brake (wagons; locomotives if enabled)
+  double rheostatic_N = 0.0;    // maximum rheostatic brake of the locomotives in this mass
+  double head_offset_m = 0.0;   // distance from the train's head to this mass's head
+  double length_m = 0.0;        // track length the mass occupies
 };
 
 // Davis running resistance M^R = m (c0 + c1 v + c2 v^2), Eq (3). v ≥ 0 assumed (descent).
 inline double DavisForce_N(const TrainParams& p, double mass_kg, double speed_mps) {
   const double v = std::max(0.0, speed_mps);
-  return mass_kg * (p.davis_c0_N_per_kg + v * (p.davis_c1_Ns_per_m_kg + v * p.davis_c2_Ns2_per_m2_kg));
+  return mass_kg *
+         (p.davis_c0_N_per_kg + v * (p.davis_c1_Ns_per_m_kg + v * p.davis_c2_Ns2_per_m2_kg));
 }
 
 // Grade and curve resistance over the span [tail, head], Eq (4)–(5): m g (grade/1000 + 700/R/1000).

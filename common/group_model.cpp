@@ -10,8 +10,7 @@
 
 namespace hhadp {
 
-GroupModel::GroupModel(const Scenario& scenario)
-    : scenario_(scenario), track_(scenario.track) {
+GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(scenario.track) {
   const auto& tp = scenario_.train;
   const auto& bp = scenario_.brake;
   n_ = tp.groups();
@@ -37,7 +36,8 @@ GroupModel::GroupModel(const Scenario& scenario)
     const double to_middle_m =
         tp.locomotive_length_m + 0.5 * tp.wagons_per_group * (tp.wagon_length_m + tp.coupler_gap_m);
     delay_s_[g] =
-        bp.ecp ? 0.0 : to_middle_m / bp.pipe_propagation_speed_mps + (g > 0 ? bp.radio_delay_s : 0.0);
+        bp.ecp ? 0.0
+               : to_middle_m / bp.pipe_propagation_speed_mps + (g > 0 ? bp.radio_delay_s : 0.0);
   }
 
   // Continuous-time linear part, Eq (18): z = [l_1..l_{n-1}, v_1..v_n, s].
@@ -166,8 +166,8 @@ void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& lev
     const auto& m = mass_[g];
     if (g > 0) stretch += z(g - 1);
     const double head = lead_head - m.head_offset_m - stretch;
-    u(g) = ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head,
-                           level[g], w(g));
+    u(g) =
+        ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head, level[g], w(g));
   }
 }
 
@@ -195,8 +195,7 @@ GroupForces GroupModel::Forces(const GroupState& s) const {
   const auto& bp = scenario_.brake;
   for (int g = 0; g < n_; ++g) {
     const auto& m = mass_[g];
-    f.air_brake_N[g] =
-        AirBrakeForce_N(bp, m.braked_mass_kg, s.speed_mps[g], s.brake[g].level);
+    f.air_brake_N[g] = AirBrakeForce_N(bp, m.braked_mass_kg, s.speed_mps[g], s.brake[g].level);
     f.rheostatic_N[g] = m.rheostatic_N;
   }
   for (int i = 0; i < n_ - 1; ++i) f.coupler_N[i] = CouplerForce_N(s, i);
@@ -219,9 +218,8 @@ void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
   Unpack(z, predicted);
 }
 
-StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action,
-                                  const VecN& w, GroupState& next,
-                                  std::vector<SubstepSample>* trace) const {
+StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
+                                  GroupState& next, std::vector<SubstepSample>* trace) const {
   const auto& bp = scenario_.brake;
   next = state;
   const double t0 = state.time_s;

@@ -113,9 +113,9 @@ class GroupModel {
 
  private:
   struct Discretization {
-    MatZZ phi;      // e^{Ā h}
-    MatZN gamma0;   // ∫ e^{Āτ} dτ B̄            (input held at its start value)
-    MatZN gamma1;   // (1/h)∫ e^{Ā(h−τ)} τ dτ B̄  (input ramp to its end value)
+    MatZZ phi;     // e^{Ā h}
+    MatZN gamma0;  // ∫ e^{Āτ} dτ B̄            (input held at its start value)
+    MatZN gamma1;  // (1/h)∫ e^{Ā(h−τ)} τ dτ B̄  (input ramp to its end value)
     double h_s = 0.0;
   };
   Discretization Discretize(double h_s) const;
@@ -141,9 +141,9 @@ class GroupModel {
   std::vector<double> notch_coefficient_;  // β_c per notch index
   MatZZ A_;
   MatZN B_;
-  Discretization uniform_;               // h = Δt / substeps
+  Discretization uniform_;                     // h = Δt / substeps
   std::map<long long, Discretization> cache_;  // by segment length in ns (brake activations)
-  MatZN disturbance_map_;                // Γ0(Δt) · diag(m)
+  MatZN disturbance_map_;                      // Γ0(Δt) · diag(m)
 };
 
 }  // namespace hhadp

@@ -62,14 +62,15 @@ std::vector<NotchAction> LoadScheduleCsv(const std::string& path, const Scenario
     const auto cells = SplitCsv(line);
     const std::string where = fmt::format("{}:{}", path, line_no);
     if (cells.size() != header.size())
-      throw InputError(fmt::format("{}: expected {} columns, found {}", where, header.size(),
-                                   cells.size()));
+      throw InputError(
+          fmt::format("{}: expected {} columns, found {}", where, header.size(), cells.size()));
     const double t = ParseNumber(cells[0], where + ": time_s");
     const double epochs = t / dt;
     if (t < 0 || std::abs(epochs - std::round(epochs)) > 1e-6)
-      throw InputError(fmt::format("{}: time_s = {}: must be a non-negative multiple of the "
-                                   "decision step {} s",
-                                   where, t, dt));
+      throw InputError(
+          fmt::format("{}: time_s = {}: must be a non-negative multiple of the "
+                      "decision step {} s",
+                      where, t, dt));
     Row row{static_cast<int>(std::lround(epochs)), {}};
     if (!rows.empty() && row.epoch <= rows.back().epoch)
       throw InputError(fmt::format("{}: time_s = {}: rows must be in increasing time", where, t));
@@ -89,7 +90,8 @@ std::vector<NotchAction> LoadScheduleCsv(const std::string& path, const Scenario
   if (rows.empty()) throw InputError(fmt::format("{}: schedule has no rows", path));
   if (rows.front().epoch != 0)
     throw InputError(fmt::format("{}: the first row must be at time_s = 0", path));
-  std::vector<NotchAction> per_epoch(static_cast<size_t>(std::max(rows.back().epoch + 1, sc.epochs())));
+  std::vector<NotchAction> per_epoch(
+      static_cast<size_t>(std::max(rows.back().epoch + 1, sc.epochs())));
   for (size_t r = 0; r < rows.size(); ++r) {
     const int until = r + 1 < rows.size() ? rows[r + 1].epoch : static_cast<int>(per_epoch.size());
     for (int e = rows[r].epoch; e < until; ++e) per_epoch[static_cast<size_t>(e)] = rows[r].action;

@@ -11,9 +11,9 @@
 namespace hhadp {
 
 struct DecisionContext {
-  const GroupModel& model;         // the group-level model (look-ahead, limits)
+  const GroupModel& model;  // the group-level model (look-ahead, limits)
   const BrakeRules& rules;
-  const GroupState& state;         // group-level view of the train now
+  const GroupState& state;  // group-level view of the train now
   const RuleState& rule_state;
   int epoch = 0;
   const std::vector<NotchAction>& allowed;  // legal joint actions now (never empty)

@@ -83,7 +83,8 @@ void Scenario::Validate(const std::string& w) const {
   const auto& b = brake;
   if (b.service_reductions_kPa.empty() ||
       b.service_reductions_kPa.size() != b.service_coefficients.size())
-    Bad(w, "brake.service_coefficients (length)", static_cast<double>(b.service_coefficients.size()),
+    Bad(w, "brake.service_coefficients (length)",
+        static_cast<double>(b.service_coefficients.size()),
         fmt::format("must be non-empty and as long as brake.service_reductions_kPa ({})",
                     b.service_reductions_kPa.size()));
   for (size_t i = 0; i < b.service_reductions_kPa.size(); ++i) {
@@ -92,14 +93,17 @@ void Scenario::Validate(const std::string& w) const {
       Bad(w, fmt::format("brake.service_reductions_kPa[{}]", i), b.service_reductions_kPa[i],
           "must be strictly increasing");
     const double c = b.service_coefficients[i];
-    if (!(c > 0.0 && c <= 1.0)) Bad(w, fmt::format("brake.service_coefficients[{}]", i), c,
-                                    "must be in (0, 1]");
+    if (!(c > 0.0 && c <= 1.0))
+      Bad(w, fmt::format("brake.service_coefficients[{}]", i), c, "must be in (0, 1]");
   }
-  if (b.notches_kPa.size() < 2) Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
-                                    "needs release (0) and at least one brake notch");
-  if (b.notches_kPa.size() > 8) Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
-                                    "at most 8 notches are supported");
-  if (b.notches_kPa[0] != 0.0) Bad(w, "brake.notches_kPa[0]", b.notches_kPa[0], "must be 0 (release)");
+  if (b.notches_kPa.size() < 2)
+    Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
+        "needs release (0) and at least one brake notch");
+  if (b.notches_kPa.size() > 8)
+    Bad(w, "brake.notches_kPa (length)", static_cast<double>(b.notches_kPa.size()),
+        "at most 8 notches are supported");
+  if (b.notches_kPa[0] != 0.0)
+    Bad(w, "brake.notches_kPa[0]", b.notches_kPa[0], "must be 0 (release)");
   for (size_t i = 1; i < b.notches_kPa.size(); ++i) {
     const double n = b.notches_kPa[i];
     const std::string key = fmt::format("brake.notches_kPa[{}]", i);
@@ -202,9 +206,12 @@ class StrictTable {
   void number(std::string_view key, double& out, bool required = false) {
     const toml::node* n = node(key);
     if (!n) return missing(key, required);
-    if (auto v = n->value_exact<double>()) out = *v;
-    else if (auto i = n->value_exact<int64_t>()) out = static_cast<double>(*i);
-    else type_error(key, *n, "a number");
+    if (auto v = n->value_exact<double>())
+      out = *v;
+    else if (auto i = n->value_exact<int64_t>())
+      out = static_cast<double>(*i);
+    else
+      type_error(key, *n, "a number");
   }
   void integer(std::string_view key, int& out) {
     const toml::node* n = node(key);
@@ -242,9 +249,12 @@ class StrictTable {
     if (!arr) type_error(key, *n, "an array of numbers");
     out.clear();
     for (const auto& e : *arr) {
-      if (auto v = e.value_exact<double>()) out.push_back(*v);
-      else if (auto i = e.value_exact<int64_t>()) out.push_back(static_cast<double>(*i));
-      else type_error(key, *n, "an array of numbers");
+      if (auto v = e.value_exact<double>())
+        out.push_back(*v);
+      else if (auto i = e.value_exact<int64_t>())
+        out.push_back(static_cast<double>(*i));
+      else
+        type_error(key, *n, "an array of numbers");
     }
   }
   StrictTable sub(std::string_view key, bool required = false) {
@@ -271,8 +281,8 @@ class StrictTable {
       const toml::node& e = *arr->get(i);
       const std::string item = fmt::format("{}[{}]", key_path(key), i);
       if (!e.is_table())
-        throw InputError(fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", where_, item,
-                                     value_key));
+        throw InputError(
+            fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", where_, item, value_key));
       StrictTable row(e.as_table(), item, where_);
       TrackSection s;
       row.number("from_m", s.from_m, true);
@@ -312,9 +322,8 @@ Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
   try {
     root = toml::parse(toml_text, where);
   } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", where,
-                                 e.source().begin.line, e.source().begin.column,
-                                 e.description()));
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", where, e.source().begin.line,
+                                 e.source().begin.column, e.description()));
   }
   Scenario s;
   StrictTable top(&root, "", where);
@@ -423,7 +432,9 @@ Scenario LoadScenario(const std::string& path) {
 
 namespace {
 
-std::string Num(double v) { return fmt::format("{}", v); }  // shortest round-trip form
+std::string Num(double v) {
+  return fmt::format("{}", v);
+}  // shortest round-trip form
 
 std::string NumList(const std::vector<double>& v) {
   std::vector<std::string> parts;
@@ -435,7 +446,9 @@ std::string Sections(const char* name, const std::vector<TrackSection>& table,
                      const char* value_key, double scale) {
   std::string out;
   // Converted values (m/s -> km/h) are printed to 12 digits so the text round-trips.
-  auto value = [scale](double v) { return scale == 1.0 ? Num(v) : fmt::format("{:.12g}", v * scale); };
+  auto value = [scale](double v) {
+    return scale == 1.0 ? Num(v) : fmt::format("{:.12g}", v * scale);
+  };
   for (const auto& s : table)
     out += fmt::format("[[track.{}]]\nfrom_m = {}\nto_m = {}\n{} = {}\n\n", name, Num(s.from_m),
                        Num(s.to_m), value_key, value(s.value));

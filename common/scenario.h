@@ -65,9 +65,9 @@ struct BrakeParams {
 
 // Air-brake rules of MODEL.md §6 (paper Eq 12–15).
 struct RuleParams {
-  double air_filled_time_s = 130.0;   // σ, Eq (13)
-  double min_hold_s = 60.0;           // τ, Eq (14)
-  bool graduated_release = false;     // Eq (15) forbids it when false
+  double air_filled_time_s = 130.0;  // σ, Eq (13)
+  double min_hold_s = 60.0;          // τ, Eq (14)
+  bool graduated_release = false;    // Eq (15) forbids it when false
   double min_release_speed_kmh = 35.0;
   bool same_notch_all_groups = false;  // Case 1 may tie all groups to one notch
 };

@@ -76,8 +76,7 @@ std::string FormatSummary(const TripSummary& s) {
     const auto& v = s.violations[i];
     out += fmt::format("  epoch {:4d}  {:<32s} {}\n", v.epoch, RuleName(v.rule), v.detail);
   }
-  if (s.violations.size() > 20)
-    out += fmt::format("  ... and {} more\n", s.violations.size() - 20);
+  if (s.violations.size() > 20) out += fmt::format("  ... and {} more\n", s.violations.size() - 20);
   return out;
 }
 

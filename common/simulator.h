@@ -16,8 +16,8 @@ class FullModel;
 
 struct EpochRecord {
   int epoch = 0;
-  double time_s = 0.0;      // at the end of the epoch
-  double distance_m = 0.0;  // lead head travelled, end of epoch
+  double time_s = 0.0;                   // at the end of the epoch
+  double distance_m = 0.0;               // lead head travelled, end of epoch
   std::vector<double> speed_mps;         // per group, end of epoch
   std::vector<int> notch;                // per group, index in force during the epoch
   std::vector<double> air_brake_N;       // per group, end of epoch
@@ -41,21 +41,21 @@ struct TripSummary {
   std::string model;  // "group" or "full"
   std::uint64_t seed = 0;
   std::uint64_t path_id = 0;
-  double objective_N2 = 0.0;           // Σ C_t over the trip (MODEL.md §6)
-  double rms_coupler_N = 0.0;          // sqrt(mean over epochs of C_t)
+  double objective_N2 = 0.0;   // Σ C_t over the trip (MODEL.md §6)
+  double rms_coupler_N = 0.0;  // sqrt(mean over epochs of C_t)
   double peak_coupler_N = 0.0;
   double min_speed_margin_mps = 0.0;
-  int speed_violation_epochs = 0;      // epochs with the limit exceeded somewhere
+  int speed_violation_epochs = 0;  // epochs with the limit exceeded somewhere
   bool arrived = false;
-  double arrival_time_s = 0.0;         // interpolated; trip_time_s + ... if late
+  double arrival_time_s = 0.0;  // interpolated; trip_time_s + ... if late
   int epochs = 0;
   int notch_changes = 0;
-  std::vector<double> notch_share;     // fraction of group-epochs per notch
+  std::vector<double> notch_share;  // fraction of group-epochs per notch
   std::vector<RuleViolation> violations;
   long fallbacks = 0;
   bool stalled = false;
-  std::vector<EpochRecord> records;    // filled when requested
-  std::vector<SubstepSample> substeps; // group model, when requested
+  std::vector<EpochRecord> records;     // filled when requested
+  std::vector<SubstepSample> substeps;  // group model, when requested
 
   bool legal() const { return violations.empty(); }
 };

@@ -23,8 +23,10 @@ class FullSim {
     for (int k = 0; k < m_.groups(); ++k) {
       double braked = 0.0;
       for (int c = 0; c < m_.brake_channels(); ++c)
-        if (m_.group_of(m_.braked_vehicle(c)) == k) braked += m_.vehicle(m_.braked_vehicle(c)).braked_mass_kg;
-      rec.air_brake_N.push_back(AirBrakeForce_N(sc.brake, braked, g.speed_mps[k], g.brake[k].level));
+        if (m_.group_of(m_.braked_vehicle(c)) == k)
+          braked += m_.vehicle(m_.braked_vehicle(c)).braked_mass_kg;
+      rec.air_brake_N.push_back(
+          AirBrakeForce_N(sc.brake, braked, g.speed_mps[k], g.brake[k].level));
       rec.rheostatic_N.push_back(sc.train.rheostatic_brake_max_N);
     }
     rec.coupler_N = m_.CouplerForces_N(s);

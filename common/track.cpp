@@ -109,27 +109,29 @@ void ValidateTrackTable(const std::vector<TrackSection>& table, const std::strin
       throw InputError(fmt::format("{}: values must be finite", at));
     if (s.from_m < 0.0) throw InputError(fmt::format("{}: from_m = {} is negative", at, s.from_m));
     if (s.to_m <= s.from_m)
-      throw InputError(fmt::format("{}: to_m = {} must be greater than from_m = {}", at, s.to_m,
-                                   s.from_m));
+      throw InputError(
+          fmt::format("{}: to_m = {} must be greater than from_m = {}", at, s.to_m, s.from_m));
     if (value_positive && s.value <= 0.0)
       throw InputError(fmt::format("{}: value {} must be > 0", at, s.value));
     if (i > 0) {
       const auto& prev = table[i - 1];
       if (s.from_m < prev.to_m)
-        throw InputError(fmt::format("{}: from_m = {} overlaps or is not sorted after the previous "
-                                     "section ending at {}",
-                                     at, s.from_m, prev.to_m));
+        throw InputError(
+            fmt::format("{}: from_m = {} overlaps or is not sorted after the previous "
+                        "section ending at {}",
+                        at, s.from_m, prev.to_m));
       if (gapless && s.from_m > prev.to_m)
         throw InputError(fmt::format("{}: gap between {} and {} m", at, prev.to_m, s.from_m));
     }
   }
   if (gapless && table.front().from_m > 0.0)
-    throw InputError(fmt::format("{}[0]: table must start at 0 m, starts at {}", where,
-                                 table.front().from_m));
+    throw InputError(
+        fmt::format("{}[0]: table must start at 0 m, starts at {}", where, table.front().from_m));
   if (required_cover_m > 0.0 && table.back().to_m < required_cover_m)
-    throw InputError(fmt::format("{}: track ends at {} m but must cover route + train length = "
-                                 "{} m",
-                                 where, table.back().to_m, required_cover_m));
+    throw InputError(
+        fmt::format("{}: track ends at {} m but must cover route + train length = "
+                    "{} m",
+                    where, table.back().to_m, required_cover_m));
 }
 
 }  // namespace hhadp

@@ -45,12 +45,12 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
     int bad_group = -1;
     const Rule r = rules.Check(rs, a, view.time_s, view.speed_mps, &bad_group);
     if (r != Rule::kNone) {
-      sum.violations.push_back({epoch, bad_group, r,
-                                fmt::format("group {} notch {} kPa at t = {} s", bad_group + 1,
-                                            sc.brake.notches_kPa[std::min<size_t>(
-                                                a.notch[std::max(0, bad_group)],
-                                                sc.brake.notches_kPa.size() - 1)],
-                                            view.time_s)});
+      sum.violations.push_back(
+          {epoch, bad_group, r,
+           fmt::format("group {} notch {} kPa at t = {} s", bad_group + 1,
+                       sc.brake.notches_kPa[std::min<size_t>(a.notch[std::max(0, bad_group)],
+                                                             sc.brake.notches_kPa.size() - 1)],
+                       view.time_s)});
       if (opt.stop_on_violation) break;
     }
     for (int g = 0; g < n; ++g) {
@@ -68,9 +68,9 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
     sum.min_speed_margin_mps = std::min(sum.min_speed_margin_mps, o.min_speed_margin_mps);
     if (o.min_speed_margin_mps < 0.0) {
       ++sum.speed_violation_epochs;
-      sum.violations.push_back({epoch, -1, Rule::kSpeedLimit,
-                                fmt::format("over the limit by {:.2f} km/h",
-                                            mps_to_kmh(-o.min_speed_margin_mps))});
+      sum.violations.push_back(
+          {epoch, -1, Rule::kSpeedLimit,
+           fmt::format("over the limit by {:.2f} km/h", mps_to_kmh(-o.min_speed_margin_mps))});
     }
     sum.stalled = sum.stalled || o.stalled;
     ++sum.epochs;
@@ -102,10 +102,10 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
   if (!sum.arrived) sum.arrival_time_s = sim.View(state).time_s;
   if (!sum.arrived || sum.arrival_time_s > sc.trip.trip_time_s + 1e-9)
     sum.violations.push_back({sum.epochs, -1, Rule::kArrival,
-                              sum.arrived ? fmt::format("arrived at {:.1f} s > T = {} s",
-                                                        sum.arrival_time_s, sc.trip.trip_time_s)
-                                          : fmt::format("not arrived after {:.0f} s",
-                                                        sum.arrival_time_s)});
+                              sum.arrived
+                                  ? fmt::format("arrived at {:.1f} s > T = {} s",
+                                                sum.arrival_time_s, sc.trip.trip_time_s)
+                                  : fmt::format("not arrived after {:.0f} s", sum.arrival_time_s)});
   sum.objective_N2 = cost_sum;
   sum.rms_coupler_N = sum.epochs > 0 ? std::sqrt(cost_sum / sum.epochs) : 0.0;
   const double total = std::max(1.0, static_cast<double>(sum.epochs) * n);

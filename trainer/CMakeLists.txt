@@ -7,7 +7,6 @@ add_library(hhadp_trainer STATIC
   learner.cpp
   exact_dp.cpp
   lease_book.cpp
-  run_config.cpp
   coordinator.cpp
   train_config.cpp
   table_io.cpp

@@ -45,12 +45,15 @@ void CoordinatorOptions::Validate() const {
   if (run_id.empty()) bad("run_id", "\"\"", "must not be empty");
   if (round_paths < 1) bad("round_paths", std::to_string(round_paths), "must be >= 1");
   if (max_lease_paths < 1) bad("max_lease_paths", std::to_string(max_lease_paths), "must be >= 1");
-  if (lease_timeout_ms < 100) bad("lease_timeout_ms", std::to_string(lease_timeout_ms), "must be >= 100");
-  if (!(worker_timeout_s > 0)) bad("worker_timeout_s", fmt::format("{}", worker_timeout_s), "must be > 0");
-  if (!(checkpoint_every_s > 0)) bad("checkpoint_every_s", fmt::format("{}", checkpoint_every_s), "must be > 0");
+  if (lease_timeout_ms < 100)
+    bad("lease_timeout_ms", std::to_string(lease_timeout_ms), "must be >= 100");
+  if (!(worker_timeout_s > 0))
+    bad("worker_timeout_s", fmt::format("{}", worker_timeout_s), "must be > 0");
+  if (!(checkpoint_every_s > 0))
+    bad("checkpoint_every_s", fmt::format("{}", checkpoint_every_s), "must be > 0");
 }
 
-Coordinator::Coordinator(const Scenario& scenario, RunConfig config, ValueTable& table,
+Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTable& table,
                          Transport& transport, CoordinatorOptions options)
     : scenario_(scenario),
       config_(std::move(config)),
@@ -61,9 +64,10 @@ Coordinator::Coordinator(const Scenario& scenario, RunConfig config, ValueTable&
   opt_.Validate();
   problem_.set_disturbance_levels(config_.disturbance_levels);
   scenario_toml_ = ScenarioToToml(scenario_);
-  config_json_ = RunConfigToJson(config_);
-  incarnation_ = static_cast<std::uint64_t>(
-      std::chrono::system_clock::now().time_since_epoch() / std::chrono::microseconds(1));
+  config_toml_ = TrainConfigToToml(config_);
+  config_json_ = ToJson(config_).dump();
+  incarnation_ = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch() /
+                                            std::chrono::microseconds(1));
   next_path_ = config_.learner.first_path_id;
   sync_applied_through_ = next_path_;
   end_path_ = config_.learner.first_path_id + config_.learner.iterations;
@@ -88,7 +92,7 @@ void Coordinator::Announce() {
   a.scenario_hash = scenario_.hash;
   a.scenario_toml = scenario_toml_;
   a.aggregation_json = problem_.aggregation().Describe(scenario_).dump();
-  a.options_json = config_json_;
+  a.training_toml = config_toml_;
   a.table_cells = table_.cells();
   a.coordinator_incarnation = incarnation_;
   a.mode = opt_.mode;
@@ -115,7 +119,8 @@ void Coordinator::HandleRequests() {
     if (r.needs_snapshot) snapshot_requested_ = true;
     if (opt_.mode == "async") {
       // Keep a window of waiting paths a little larger than what workers can take.
-      const std::uint64_t want = 4ull * opt_.max_lease_paths * std::max<std::size_t>(1, workers_.size());
+      const std::uint64_t want =
+          4ull * opt_.max_lease_paths * std::max<std::size_t>(1, workers_.size());
       while (next_path_ < end_path_ && book_.waiting() < want) book_.EnqueueOne(next_path_++);
     }
     const std::uint32_t n = std::min(r.credit, opt_.max_lease_paths);
@@ -192,7 +197,8 @@ void Coordinator::HandleObservations() {
   for (auto& b : obs_buf_) {
     if (!Validate(b)) continue;
     if (opt_.mode == "sync") {
-      if (b.table_version != round_version_ || b.path_id < round_first_ || b.path_id >= round_end_) {
+      if (b.table_version != round_version_ || b.path_id < round_first_ ||
+          b.path_id >= round_end_) {
         // Computed on another round's table: refuse; the path stays leased and is
         // re-issued when its lease expires (or is still waiting for its holder).
         ++sum_.refused.stale;
@@ -230,6 +236,29 @@ void Coordinator::FinishRoundIfComplete() {
   MaybeCheckpoint(false);
 }
 
+void Coordinator::PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
+                                std::uint64_t from_version) {
+  const auto chunks = static_cast<std::uint32_t>(
+      std::max<std::size_t>(1, (entries.size() + kDeltaChunkEntries - 1) / kDeltaChunkEntries));
+  for (std::uint32_t c = 0; c < chunks; ++c) {
+    wire::TableChunk ch;
+    ch.run_id = opt_.run_id;
+    ch.snapshot = snapshot;
+    ch.from_version = from_version;
+    ch.to_version = table_.version();
+    ch.chunk_index = c;
+    ch.chunk_count = chunks;
+    const std::size_t lo = c * kDeltaChunkEntries;
+    const std::size_t hi = std::min(entries.size(), lo + kDeltaChunkEntries);
+    for (std::size_t i = lo; i < hi; ++i) {
+      ch.cells.push_back(entries[i].cell);
+      ch.values.push_back(entries[i].value);
+      ch.visits.push_back(entries[i].visits);
+    }
+    transport_.publish(ch);
+  }
+}
+
 void Coordinator::BroadcastDelta(bool force) {
   const double now = Now_s();
   if (!force && now - last_delta_s_ < opt_.delta_interval_s) return;
@@ -237,24 +266,7 @@ void Coordinator::BroadcastDelta(bool force) {
   if (table_.version() == broadcast_version_) return;
   std::vector<CellEntry> changed;
   table_.ChangedSince(broadcast_version_, changed);
-  const auto chunks = static_cast<std::uint32_t>(
-      std::max<std::size_t>(1, (changed.size() + kDeltaChunkEntries - 1) / kDeltaChunkEntries));
-  for (std::uint32_t c = 0; c < chunks; ++c) {
-    wire::TableChunk ch;
-    ch.run_id = opt_.run_id;
-    ch.from_version = broadcast_version_;
-    ch.to_version = table_.version();
-    ch.chunk_index = c;
-    ch.chunk_count = chunks;
-    const std::size_t lo = c * kDeltaChunkEntries;
-    const std::size_t hi = std::min(changed.size(), lo + kDeltaChunkEntries);
-    for (std::size_t i = lo; i < hi; ++i) {
-      ch.cells.push_back(changed[i].cell);
-      ch.values.push_back(changed[i].value);
-      ch.visits.push_back(changed[i].visits);
-    }
-    transport_.publish(ch);
-  }
+  PublishChunks(changed, false, broadcast_version_);
   ++sum_.deltas_sent;
   broadcast_version_ = table_.version();
 }
@@ -267,25 +279,7 @@ void Coordinator::SendSnapshot() {
   BroadcastDelta(true);  // the snapshot must not skip changes not yet broadcast
   std::vector<CellEntry> all;
   table_.Visited(all);
-  const auto chunks = static_cast<std::uint32_t>(
-      std::max<std::size_t>(1, (all.size() + kDeltaChunkEntries - 1) / kDeltaChunkEntries));
-  for (std::uint32_t c = 0; c < chunks; ++c) {
-    wire::TableChunk ch;
-    ch.run_id = opt_.run_id;
-    ch.snapshot = true;
-    ch.from_version = 0;
-    ch.to_version = table_.version();
-    ch.chunk_index = c;
-    ch.chunk_count = chunks;
-    const std::size_t lo = c * kDeltaChunkEntries;
-    const std::size_t hi = std::min(all.size(), lo + kDeltaChunkEntries);
-    for (std::size_t i = lo; i < hi; ++i) {
-      ch.cells.push_back(all[i].cell);
-      ch.values.push_back(all[i].value);
-      ch.visits.push_back(all[i].visits);
-    }
-    transport_.publish(ch);
-  }
+  PublishChunks(all, true, 0);
   ++sum_.snapshots_sent;
 }
 
@@ -308,7 +302,8 @@ void Coordinator::Progress(bool final) {
   if (opt_.quiet && !final) return;
   const double elapsed = now - start_s_;
   const double rate = elapsed > 0 ? static_cast<double>(sum_.paths_applied) / elapsed : 0.0;
-  const double obs_rate = elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
+  const double obs_rate =
+      elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
   const std::size_t window = std::min<std::size_t>(sum_.objective_N2.size(), 200);
   double avg = 0.0;
   for (std::size_t i = sum_.objective_N2.size() - window; i < sum_.objective_N2.size(); ++i)
@@ -316,9 +311,11 @@ void Coordinator::Progress(bool final) {
   avg = window ? avg / static_cast<double>(window) : 0.0;
   int alive = 0;
   for (const auto& [id, w] : workers_) alive += w.lost ? 0 : 1;
-  const double remaining = static_cast<double>(config_.learner.iterations - std::min(config_.learner.iterations, sum_.paths_applied));
+  const double remaining = static_cast<double>(
+      config_.learner.iterations - std::min(config_.learner.iterations, sum_.paths_applied));
   const double eta = rate > 0 ? remaining / rate : 0.0;
-  const double stale = sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0.0;
+  const double stale =
+      sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0.0;
   std::cerr << fmt::format(
       "[coordinator] {}/{} paths  {:.0f} paths/s  {:.0f} obs/s  objective(ma) {:.4g} kN^2  "
       "workers {}  staleness {:.1f}  v{}  ETA {:.0f} s\n",
@@ -379,10 +376,12 @@ CoordinatorSummary Coordinator::Run() {
     MaybeCheckpoint(true);
   }
   sum_.wall_time_s = Now_s() - start_s_;
-  sum_.paths_per_s = sum_.wall_time_s > 0 ? static_cast<double>(sum_.paths_applied) / sum_.wall_time_s : 0;
+  sum_.paths_per_s =
+      sum_.wall_time_s > 0 ? static_cast<double>(sum_.paths_applied) / sum_.wall_time_s : 0;
   sum_.observations_per_s =
       sum_.wall_time_s > 0 ? static_cast<double>(sum_.observations_applied) / sum_.wall_time_s : 0;
-  sum_.mean_staleness = sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0;
+  sum_.mean_staleness =
+      sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0;
   sum_.final_version = table_.version();
   sum_.paths_reissued = book_.stats().reissued_paths;
   Progress(true);
@@ -488,7 +487,8 @@ bool Coordinator::Resume() {
     in.read(reinterpret_cast<char*>(&c.cell), sizeof c.cell);
     in.read(reinterpret_cast<char*>(&c.value), sizeof c.value);
     in.read(reinterpret_cast<char*>(&c.visits), sizeof c.visits);
-    if (!in || c.cell >= table_.cells()) throw InputError(path + ": truncated or corrupted checkpoint");
+    if (!in || c.cell >= table_.cells())
+      throw InputError(path + ": truncated or corrupted checkpoint");
     table_.Set(c.cell, c.value, c.visits);
   }
   // Restore the version count so staleness and replicas continue consistently.
@@ -508,15 +508,19 @@ std::string CoordinatorSummary::Format() const {
   return fmt::format(
       "paths applied          {}\nobservations applied   {}\nwall time              {:.2f} s\n"
       "throughput             {:.1f} paths/s, {:.0f} observations/s\nleases granted         {}\n"
-      "paths re-issued        {}\nrefused                {} (unknown lease {}, duplicate {}, stale {}, "
-      "bad cell {}, bad value {}, bad length {}, future version {})\nworkers seen / lost    {} / {}\n"
-      "staleness mean / max   {:.2f} / {}\ndeltas / snapshots     {} / {}\ncheckpoints            {}\n"
+      "paths re-issued        {}\nrefused                {} (unknown lease {}, duplicate {}, stale "
+      "{}, "
+      "bad cell {}, bad value {}, bad length {}, future version {})\nworkers seen / lost    {} / "
+      "{}\n"
+      "staleness mean / max   {:.2f} / {}\ndeltas / snapshots     {} / {}\ncheckpoints            "
+      "{}\n"
       "table version          {}\ncompleted              {}{}\n",
       paths_applied, observations_applied, wall_time_s, paths_per_s, observations_per_s,
       leases_granted, paths_reissued, refused.total(), refused.unknown_lease, refused.duplicate,
-      refused.stale, refused.bad_cell, refused.bad_value, refused.bad_length, refused.future_version,
-      workers_seen, workers_lost, mean_staleness, max_staleness_seen, deltas_sent, snapshots_sent,
-      checkpoints_written, final_version, completed ? "yes" : "no", resumed ? " (resumed)" : "");
+      refused.stale, refused.bad_cell, refused.bad_value, refused.bad_length,
+      refused.future_version, workers_seen, workers_lost, mean_staleness, max_staleness_seen,
+      deltas_sent, snapshots_sent, checkpoints_written, final_version, completed ? "yes" : "no",
+      resumed ? " (resumed)" : "");
 }
 
 }  // namespace hhadp

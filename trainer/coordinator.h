@@ -16,24 +16,24 @@
 #include <string>
 #include <vector>
 
-#include "trainer/lease_book.h"
 #include "trainer/learner.h"
-#include "trainer/run_config.h"
+#include "trainer/lease_book.h"
+#include "trainer/train_config.h"
 #include "transport/transport.h"
 
 namespace hhadp {
 
 struct CoordinatorOptions {
   std::string run_id = "hhadp";
-  std::string mode = "sync";          // "sync" or "async"
-  std::uint32_t round_paths = 32;     // sync: paths per round
-  std::uint64_t max_staleness = 64;   // async: versions (= applied paths) behind
+  std::string mode = "sync";         // "sync" or "async"
+  std::uint32_t round_paths = 32;    // sync: paths per round
+  std::uint64_t max_staleness = 64;  // async: versions (= applied paths) behind
   std::int64_t lease_timeout_ms = 15000;
   std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
   double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
   double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
   double announce_interval_s = 1.0;
-  std::string checkpoint_dir;         // empty: no checkpoints
+  std::string checkpoint_dir;  // empty: no checkpoints
   double checkpoint_every_s = 30.0;
   std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
   double progress_every_s = 2.0;
@@ -72,7 +72,7 @@ struct CoordinatorSummary {
   double observations_per_s = 0.0;
   double mean_staleness = 0.0;
   std::uint64_t max_staleness_seen = 0;
-  bool completed = false;     // all iterations applied
+  bool completed = false;  // all iterations applied
   bool resumed = false;
   std::vector<double> objective_N2;  // per applied path, in apply order
   std::string Format() const;
@@ -81,7 +81,7 @@ struct CoordinatorSummary {
 class Coordinator {
  public:
   // `table` must outlive the coordinator; it is the authoritative table.
-  Coordinator(const Scenario& scenario, RunConfig config, ValueTable& table, Transport& transport,
+  Coordinator(const Scenario& scenario, TrainConfig config, ValueTable& table, Transport& transport,
               CoordinatorOptions options);
   ~Coordinator();
 
@@ -110,6 +110,9 @@ class Coordinator {
   void ApplyResult(const wire::ObservationBatch& b);
   void FinishRoundIfComplete();
   void StartRound();
+  // Splits entries into TableChunk samples (delta from from_version, or snapshot).
+  void PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
+                     std::uint64_t from_version);
   void BroadcastDelta(bool force);
   void SendSnapshot();
   void CheckLiveness();
@@ -118,13 +121,14 @@ class Coordinator {
   void Progress(bool final);
 
   Scenario scenario_;
-  RunConfig config_;
+  TrainConfig config_;
   LearningProblem problem_;
   ValueTable& table_;
   Transport& transport_;
   CoordinatorOptions opt_;
   std::string scenario_toml_;
-  std::string config_json_;
+  std::string config_toml_;  // sent to workers
+  std::string config_json_;  // recorded in checkpoints
   std::uint64_t incarnation_ = 0;
   std::atomic<bool> stop_{false};
 

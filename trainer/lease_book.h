@@ -21,11 +21,11 @@ struct LeaseGrant {
 };
 
 struct LeaseStats {
-  std::uint64_t granted = 0;          // leases handed out
-  std::uint64_t reissued_paths = 0;   // paths put back after an expired lease
-  std::uint64_t duplicates = 0;       // results for a path already done
-  std::uint64_t unknown = 0;          // results for a path not leased to that worker
-  std::uint64_t accepted = 0;         // results accepted
+  std::uint64_t granted = 0;         // leases handed out
+  std::uint64_t reissued_paths = 0;  // paths put back after an expired lease
+  std::uint64_t duplicates = 0;      // results for a path already done
+  std::uint64_t unknown = 0;         // results for a path not leased to that worker
+  std::uint64_t accepted = 0;        // results accepted
 };
 
 class LeaseBook {
@@ -66,8 +66,8 @@ class LeaseBook {
     std::uint64_t lease_id;
     std::int64_t deadline_ms;
   };
-  std::set<std::uint64_t> queue_;                  // waiting, ordered
-  std::map<std::uint64_t, Outstanding> owner_;     // path -> who holds it
+  std::set<std::uint64_t> queue_;               // waiting, ordered
+  std::map<std::uint64_t, Outstanding> owner_;  // path -> who holds it
   std::set<std::uint64_t> done_;
   std::uint64_t next_lease_id_ = 1;
   LeaseStats stats_;

@@ -243,4 +243,16 @@ nlohmann::json ToJson(const TrainConfig& c) {
   return j;
 }
 
+std::string TrainConfigToToml(const TrainConfig& config) {
+  // ToJson uses the TOML file's sections, keys and choice names, and a JSON scalar
+  // (number with round-trip precision, string, boolean) is also a TOML value.
+  std::string out;
+  const nlohmann::json doc = ToJson(config);  // items() must not outlive it
+  for (const auto& [section, keys] : doc.items()) {
+    out += "[" + section + "]\n";
+    for (const auto& [key, value] : keys.items()) out += key + " = " + value.dump() + "\n";
+  }
+  return out;
+}
+
 }  // namespace hhadp

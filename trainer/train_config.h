@@ -29,6 +29,9 @@ TrainConfig ParseTrainConfig(const std::string& toml_text, const std::string& wh
                              const Scenario& scenario);
 TrainConfig LoadTrainConfig(const std::string& path, const Scenario& scenario);
 nlohmann::json ToJson(const TrainConfig& config);
+// The configuration as a training TOML file that ParseTrainConfig reads back exactly
+// (what a coordinator sends its workers in the run announcement).
+std::string TrainConfigToToml(const TrainConfig& config);
 nlohmann::json ToJson(const LearnerOptions& options);
 
 }  // namespace hhadp

@@ -61,7 +61,7 @@ void Copy(const Seq& s, std::vector<T>& out) {
 
 hhadp_idl_RunAnnouncement ToC(const wire::RunAnnouncement& m) {
   return {m.schema_version,        Borrow(m.run_id),           Borrow(m.scenario_hash),
-          Borrow(m.scenario_toml), Borrow(m.aggregation_json), Borrow(m.options_json),
+          Borrow(m.scenario_toml), Borrow(m.aggregation_json), Borrow(m.training_toml),
           m.table_cells,           m.coordinator_incarnation,  Borrow(m.mode)};
 }
 void FromC(const hhadp_idl_RunAnnouncement& c, wire::RunAnnouncement& m) {
@@ -70,7 +70,7 @@ void FromC(const hhadp_idl_RunAnnouncement& c, wire::RunAnnouncement& m) {
   m.scenario_hash = Copy(c.scenario_hash);
   m.scenario_toml = Copy(c.scenario_toml);
   m.aggregation_json = Copy(c.aggregation_json);
-  m.options_json = Copy(c.options_json);
+  m.training_toml = Copy(c.training_toml);
   m.table_cells = c.table_cells;
   m.coordinator_incarnation = c.coordinator_incarnation;
   m.mode = Copy(c.mode);
@@ -343,7 +343,9 @@ Guid ToArray(const dds_guid_t& g) {
   return a;
 }
 
-class CycloneTransport final : public Transport {
+class CycloneTransport final : public Dispatching<CycloneTransport> {
+  friend Dispatching<CycloneTransport>;  // calls send() and drain()
+
  public:
   explicit CycloneTransport(const TransportOptions& options)
       : options_(options), qos_file_(ResolvedQosFile(options)) {
@@ -357,22 +359,6 @@ class CycloneTransport final : public Transport {
     }
   }
   ~CycloneTransport() override { Destroy(); }
-
-  void publish(const wire::RunAnnouncement& m) override { send(m); }
-  void publish(const wire::WorkRequest& m) override { send(m); }
-  void publish(const wire::Lease& m) override { send(m); }
-  void publish(const wire::ObservationBatch& m) override { send(m); }
-  void publish(const wire::TableChunk& m) override { send(m); }
-  void publish(const wire::Heartbeat& m) override { send(m); }
-  void publish(const wire::Control& m) override { send(m); }
-
-  void take(std::vector<wire::RunAnnouncement>& out) override { drain(out); }
-  void take(std::vector<wire::WorkRequest>& out) override { drain(out); }
-  void take(std::vector<wire::Lease>& out) override { drain(out); }
-  void take(std::vector<wire::ObservationBatch>& out) override { drain(out); }
-  void take(std::vector<wire::TableChunk>& out) override { drain(out); }
-  void take(std::vector<wire::Heartbeat>& out) override { drain(out); }
-  void take(std::vector<wire::Control>& out) override { drain(out); }
 
   void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
   int matched_peers() const override;

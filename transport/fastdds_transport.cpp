@@ -63,7 +63,7 @@ void ToIdl(const wire::RunAnnouncement& m, gen::RunAnnouncement& d) {
   d.scenario_hash(m.scenario_hash);
   d.scenario_toml(m.scenario_toml);
   d.aggregation_json(m.aggregation_json);
-  d.options_json(m.options_json);
+  d.training_toml(m.training_toml);
   d.table_cells(m.table_cells);
   d.coordinator_incarnation(m.coordinator_incarnation);
   d.mode(m.mode);
@@ -74,7 +74,7 @@ void FromIdl(gen::RunAnnouncement& d, wire::RunAnnouncement& m) {
   m.scenario_hash = std::move(d.scenario_hash());
   m.scenario_toml = std::move(d.scenario_toml());
   m.aggregation_json = std::move(d.aggregation_json());
-  m.options_json = std::move(d.options_json());
+  m.training_toml = std::move(d.training_toml());
   m.table_cells = d.table_cells();
   m.coordinator_incarnation = d.coordinator_incarnation();
   m.mode = std::move(d.mode());
@@ -355,7 +355,9 @@ fdds::DomainParticipantQos ParticipantQos(const TransportOptions& o) {
   return qos;
 }
 
-class FastDdsTransport final : public Transport {
+class FastDdsTransport final : public Dispatching<FastDdsTransport> {
+  friend Dispatching<FastDdsTransport>;  // calls send() and drain()
+
  public:
   explicit FastDdsTransport(const TransportOptions& options)
       : options_(options),
@@ -381,22 +383,6 @@ class FastDdsTransport final : public Transport {
     }
   }
   ~FastDdsTransport() override { Destroy(); }
-
-  void publish(const wire::RunAnnouncement& m) override { send(m); }
-  void publish(const wire::WorkRequest& m) override { send(m); }
-  void publish(const wire::Lease& m) override { send(m); }
-  void publish(const wire::ObservationBatch& m) override { send(m); }
-  void publish(const wire::TableChunk& m) override { send(m); }
-  void publish(const wire::Heartbeat& m) override { send(m); }
-  void publish(const wire::Control& m) override { send(m); }
-
-  void take(std::vector<wire::RunAnnouncement>& out) override { drain(out); }
-  void take(std::vector<wire::WorkRequest>& out) override { drain(out); }
-  void take(std::vector<wire::Lease>& out) override { drain(out); }
-  void take(std::vector<wire::ObservationBatch>& out) override { drain(out); }
-  void take(std::vector<wire::TableChunk>& out) override { drain(out); }
-  void take(std::vector<wire::Heartbeat>& out) override { drain(out); }
-  void take(std::vector<wire::Control>& out) override { drain(out); }
 
   void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
   int matched_peers() const override { return matches_.peers(); }

@@ -65,7 +65,9 @@ class InProcHub {
       durable_;
 };
 
-class InProcTransport final : public Transport {
+class InProcTransport final : public transport_internal::Dispatching<InProcTransport> {
+  friend transport_internal::Dispatching<InProcTransport>;  // calls send() and drain()
+
  public:
   InProcTransport(std::shared_ptr<InProcHub> hub, const TransportOptions& options)
       : hub_(std::move(hub)), options_(options) {
@@ -78,22 +80,6 @@ class InProcTransport final : public Transport {
     hub_->attach(this);
   }
   ~InProcTransport() override { hub_->detach(this); }
-
-  void publish(const wire::RunAnnouncement& m) override { send(m); }
-  void publish(const wire::WorkRequest& m) override { send(m); }
-  void publish(const wire::Lease& m) override { send(m); }
-  void publish(const wire::ObservationBatch& m) override { send(m); }
-  void publish(const wire::TableChunk& m) override { send(m); }
-  void publish(const wire::Heartbeat& m) override { send(m); }
-  void publish(const wire::Control& m) override { send(m); }
-
-  void take(std::vector<wire::RunAnnouncement>& out) override { drain(out); }
-  void take(std::vector<wire::WorkRequest>& out) override { drain(out); }
-  void take(std::vector<wire::Lease>& out) override { drain(out); }
-  void take(std::vector<wire::ObservationBatch>& out) override { drain(out); }
-  void take(std::vector<wire::TableChunk>& out) override { drain(out); }
-  void take(std::vector<wire::Heartbeat>& out) override { drain(out); }
-  void take(std::vector<wire::Control>& out) override { drain(out); }
 
   void wait(std::chrono::milliseconds timeout) override {
     std::unique_lock lock(mutex_);

@@ -14,6 +14,32 @@
 
 namespace hhadp::transport_internal {
 
+// Implements every typed publish/take of Transport by forwarding to the derived
+// class's `template <class M> void send(const M&)` and `void drain(std::vector<M>&)`,
+// so each vendor writes the message plumbing once.
+template <class Derived>
+class Dispatching : public Transport {
+ public:
+  void publish(const wire::RunAnnouncement& m) final { self().send(m); }
+  void publish(const wire::WorkRequest& m) final { self().send(m); }
+  void publish(const wire::Lease& m) final { self().send(m); }
+  void publish(const wire::ObservationBatch& m) final { self().send(m); }
+  void publish(const wire::TableChunk& m) final { self().send(m); }
+  void publish(const wire::Heartbeat& m) final { self().send(m); }
+  void publish(const wire::Control& m) final { self().send(m); }
+
+  void take(std::vector<wire::RunAnnouncement>& out) final { self().drain(out); }
+  void take(std::vector<wire::WorkRequest>& out) final { self().drain(out); }
+  void take(std::vector<wire::Lease>& out) final { self().drain(out); }
+  void take(std::vector<wire::ObservationBatch>& out) final { self().drain(out); }
+  void take(std::vector<wire::TableChunk>& out) final { self().drain(out); }
+  void take(std::vector<wire::Heartbeat>& out) final { self().drain(out); }
+  void take(std::vector<wire::Control>& out) final { self().drain(out); }
+
+ private:
+  Derived& self() { return static_cast<Derived&>(*this); }
+};
+
 enum class Topic : int {
   kRunAnnouncement,
   kWorkRequest,

@@ -17,7 +17,7 @@ struct RunAnnouncement {
   std::string scenario_hash;
   std::string scenario_toml;     // the resolved scenario, so a worker needs no file
   std::string aggregation_json;  // how post-decision states map to table cells
-  std::string options_json;      // learner options (algorithm, stepsize, exploration, ...)
+  std::string training_toml;     // resolved training file: aggregation, learner, table, problem
   std::uint64_t table_cells = 0;
   std::uint64_t coordinator_incarnation = 0;  // bumps on every (re)start of the coordinator
   std::string mode;                           // "sync" or "async"

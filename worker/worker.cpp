@@ -18,7 +18,8 @@ void WorkerOptions::Validate() const {
   if (worker_id.empty()) throw InputError("worker.worker_id: must not be empty");
   if (credit < 1 || credit > 1024)
     throw InputError(fmt::format("worker.credit = {}: must be between 1 and 1024", credit));
-  if (!(heartbeat_s > 0)) throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
+  if (!(heartbeat_s > 0))
+    throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
 }
 
 // Everything that belongs to one coordinator incarnation.
@@ -27,7 +28,7 @@ struct Worker::Run_ {
   std::uint64_t incarnation = 0;
   std::string mode;
   Scenario scenario;
-  RunConfig config;
+  TrainConfig config;
   std::unique_ptr<LearningProblem> problem;
   std::unique_ptr<ValueTable> replica;
   std::uint64_t version = 0;  // replica version
@@ -58,7 +59,7 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   r->scenario = ParseScenario(a.scenario_toml, "run announcement");
   if (r->scenario.hash != a.scenario_hash)
     throw InputError("run announcement: scenario hash does not match its scenario text");
-  r->config = RunConfigFromJson(a.options_json);
+  r->config = ParseTrainConfig(a.training_toml, "run announcement", r->scenario);
   r->problem = std::make_unique<LearningProblem>(r->scenario, r->config.aggregation);
   r->problem->set_disturbance_levels(r->config.disturbance_levels);
   r->replica = std::make_unique<ValueTable>(a.table_cells, r->config.table);
@@ -94,28 +95,29 @@ void Worker::HandleChunks() {
     if (parts.size() < parts.front().chunk_count) continue;
     const bool snapshot = std::get<0>(key);
     const std::uint64_t from = std::get<1>(key), to = std::get<2>(key);
-    if (snapshot && to >= r.version) {
-      r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
+    auto apply_parts = [&] {
       for (const auto& p : parts)
         for (size_t i = 0; i < p.cells.size(); ++i)
           if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
       r.version = to;
+    };
+    if (snapshot && to >= r.version) {
+      r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
+      apply_parts();
       r.have_table = true;
       ++sum_.snapshots_applied;
     } else if (!snapshot && from > r.version) {
       r.have_table = false;  // missed a delta: ask for a snapshot
     } else if (!snapshot && r.have_table && from == r.version) {
-      for (const auto& p : parts)
-        for (size_t i = 0; i < p.cells.size(); ++i)
-          if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
-      r.version = to;
+      apply_parts();
       ++sum_.deltas_applied;
     }
     r.partial.erase(key);
   }
   // Drop assemblies that can no longer apply.
   for (auto it = r.partial.begin(); it != r.partial.end();)
-    it = std::get<2>(it->first) <= r.version && !std::get<0>(it->first) ? r.partial.erase(it) : std::next(it);
+    it = std::get<2>(it->first) <= r.version && !std::get<0>(it->first) ? r.partial.erase(it)
+                                                                        : std::next(it);
 }
 
 void Worker::HandleLeases() {
@@ -239,7 +241,8 @@ WorkerSummary Worker::Run() {
     const bool worked = SimulateOne();
     if (run_ && (run_->work.empty() || !run_->have_table)) RequestWork(false);
     Heartbeat();
-    if (opt_.coordinator_timeout_s > 0 && Now_s() - last_coordinator_s_ > opt_.coordinator_timeout_s)
+    if (opt_.coordinator_timeout_s > 0 &&
+        Now_s() - last_coordinator_s_ > opt_.coordinator_timeout_s)
       break;
     if (!worked) transport_.wait(std::chrono::milliseconds(5));
   }

@@ -12,15 +12,15 @@
 #include <vector>
 
 #include "trainer/learner.h"
-#include "trainer/run_config.h"
+#include "trainer/train_config.h"
 #include "transport/transport.h"
 
 namespace hhadp {
 
 struct WorkerOptions {
-  std::string worker_id;             // unique per process (default: host-pid)
-  std::string run_id;                // empty: join the first run announced
-  std::uint32_t credit = 2;          // paths asked for at a time
+  std::string worker_id;     // unique per process (default: host-pid)
+  std::string run_id;        // empty: join the first run announced
+  std::uint32_t credit = 2;  // paths asked for at a time
   double heartbeat_s = 1.0;
   double request_interval_s = 0.25;  // re-ask for work this often when idle
   double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long

@@ -7,10 +7,16 @@
 
 namespace hhadp::test {
 
-inline std::string SourcePath(const std::string& rel) { return std::string(HHADP_SOURCE_DIR) + "/" + rel; }
+inline std::string SourcePath(const std::string& rel) {
+  return std::string(HHADP_SOURCE_DIR) + "/" + rel;
+}
 
-inline Scenario Case1() { return LoadScenario(SourcePath("scenarios/case1.toml")); }
-inline Scenario Case2() { return LoadScenario(SourcePath("scenarios/case2.toml")); }
+inline Scenario Case1() {
+  return LoadScenario(SourcePath("scenarios/case1.toml"));
+}
+inline Scenario Case2() {
+  return LoadScenario(SourcePath("scenarios/case2.toml"));
+}
 
 // A uniform straight line of `length_m` at `grade_permille`, limit `limit_kmh`.
 inline Scenario Uniform(double grade_permille, double route_m, double trip_s, double v0_kmh,

@@ -83,7 +83,8 @@ TEST(GroupModel, InterGroupCouplerFrequencyAndDamping) {
   }
   std::vector<double> peak_t, peak_f;
   for (size_t i = 1; i + 1 < trace.size(); ++i) {
-    const double f0 = trace[i - 1].coupler_N[0], f1 = trace[i].coupler_N[0], f2 = trace[i + 1].coupler_N[0];
+    const double f0 = trace[i - 1].coupler_N[0], f1 = trace[i].coupler_N[0],
+                 f2 = trace[i + 1].coupler_N[0];
     if (f1 > f0 && f1 >= f2 && f1 > 0) {
       peak_t.push_back(trace[i].time_s);
       peak_f.push_back(f1);
@@ -92,7 +93,8 @@ TEST(GroupModel, InterGroupCouplerFrequencyAndDamping) {
   ASSERT_GE(peak_t.size(), 5u);
   const double period = (peak_t.back() - peak_t.front()) / static_cast<double>(peak_t.size() - 1);
   EXPECT_NEAR(2 * M_PI / period, omega * std::sqrt(1 - zeta * zeta), 0.03 * omega);
-  const double delta = std::log(peak_f.front() / peak_f.back()) / static_cast<double>(peak_f.size() - 1);
+  const double delta =
+      std::log(peak_f.front() / peak_f.back()) / static_cast<double>(peak_f.size() - 1);
   EXPECT_NEAR(delta / std::sqrt(4 * M_PI * M_PI + delta * delta), zeta, 0.003);
 }
 
@@ -110,7 +112,8 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
   };
   auto spring = [&](const GroupState& x) {
     double e = 0;
-    for (int i = 0; i < n - 1; ++i) e += 0.5 * tp.coupler_stiffness_N_per_m * x.elongation_m[i] * x.elongation_m[i];
+    for (int i = 0; i < n - 1; ++i)
+      e += 0.5 * tp.coupler_stiffness_N_per_m * x.elongation_m[i] * x.elongation_m[i];
     return e;
   };
   GroupState st = m.InitialState(), next;
@@ -134,7 +137,8 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
         double tail, head;
         m.Span(x, g, tail, head);
         p += ExternalForce_N(tp, s.brake, m.track(), m.mass(g), x.speed_mps[g], tail, head,
-                             x.brake[g].level, 0.0) * x.speed_mps[g];
+                             x.brake[g].level, 0.0) *
+             x.speed_mps[g];
       }
       diss = 0;
       for (int i = 0; i < n - 1; ++i) {
@@ -148,7 +152,8 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
     GroupState cursor = st;
     for (int g = 0; g < n; ++g)
       if (cursor.commanded_notch[g] != notch) {
-        cursor.brake[g].command(st.time_s, m.brake_delay_s(g), s.brake.service_coefficient(s.brake.notches_kPa[notch]));
+        cursor.brake[g].command(st.time_s, m.brake_delay_s(g),
+                                s.brake.service_coefficient(s.brake.notches_kPa[notch]));
         cursor.commanded_notch[g] = static_cast<std::uint8_t>(notch);
       }
     for (const auto& smp : trace) {
@@ -158,7 +163,8 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
         while (t < smp.time_s - 1e-12) {
           ch.activate_due(t);
           const double t_next = std::min(smp.time_s, ch.next_activation_s());
-          ch.level = ch.level_after(t_next - t, s.brake.apply_time_constant_s, s.brake.release_time_constant_s);
+          ch.level = ch.level_after(t_next - t, s.brake.apply_time_constant_s,
+                                    s.brake.release_time_constant_s);
           t = t_next;
         }
         ch.activate_due(smp.time_s);
@@ -167,8 +173,10 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
       cursor.distance_m = smp.distance_m;
       cursor.speed_mps = smp.speed_mps;
       for (int i = 0; i < n - 1; ++i)
-        cursor.elongation_m[i] = (smp.coupler_N[i] - tp.coupler_damping_Ns_per_m * (smp.speed_mps[i] - smp.speed_mps[i + 1])) /
-                                 tp.coupler_stiffness_N_per_m;
+        cursor.elongation_m[i] =
+            (smp.coupler_N[i] -
+             tp.coupler_damping_Ns_per_m * (smp.speed_mps[i] - smp.speed_mps[i + 1])) /
+            tp.coupler_stiffness_N_per_m;
       double diss;
       const double p = power(cursor, diss);
       const double h = smp.time_s - prev_t;
@@ -193,7 +201,8 @@ TEST(GroupModel, EcpIdenticalGroupsUniformGradeHaveNoCouplerForce) {
   GroupState st = m.InitialState(), next;
   double peak = 0;
   for (int e = 0; e < 150; ++e) {
-    const StepOutcome o = m.Step(st, All(e >= 20 && e < 60 ? 2 : (e >= 60 ? 1 : 0)), VecN::Zero(4), next);
+    const StepOutcome o =
+        m.Step(st, All(e >= 20 && e < 60 ? 2 : (e >= 60 ? 1 : 0)), VecN::Zero(4), next);
     peak = std::max(peak, o.peak_coupler_force_N);
     st = next;
   }

@@ -43,7 +43,8 @@ void ExpectError(const std::string& toml, std::initializer_list<std::string> fra
     const std::string msg = e.what();
     EXPECT_EQ(msg.find('\n'), std::string::npos) << "error must be one line: " << msg;
     EXPECT_EQ(msg.rfind("bad.toml", 0), 0u) << msg;
-    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << f << " not in: " << msg;
+    for (const auto& f : fragments)
+      EXPECT_NE(msg.find(f), std::string::npos) << f << " not in: " << msg;
   }
 }
 
@@ -102,17 +103,20 @@ TEST(Scenario, NonPositiveMassOrLength) {
 }
 
 TEST(Scenario, TrackTables) {
-  const std::string unsorted = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
-      "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -12.0\n"
-      "[[track.grade]]\nfrom_m = 0.0\nto_m = 5000.0\ngrade_permille = -10.0");
+  const std::string unsorted =
+      Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
+              "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -12.0\n"
+              "[[track.grade]]\nfrom_m = 0.0\nto_m = 5000.0\ngrade_permille = -10.0");
   ExpectError(unsorted, {"track.grade[1]", "overlaps or is not sorted"});
-  const std::string overlap = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
-      "[[track.grade]]\nfrom_m = 0.0\nto_m = 6000.0\ngrade_permille = -12.0\n"
-      "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
+  const std::string overlap =
+      Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
+              "[[track.grade]]\nfrom_m = 0.0\nto_m = 6000.0\ngrade_permille = -12.0\n"
+              "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
   ExpectError(overlap, {"track.grade[1]", "from_m = 5000"});
-  const std::string gap = Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
-      "[[track.grade]]\nfrom_m = 0.0\nto_m = 4000.0\ngrade_permille = -12.0\n"
-      "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
+  const std::string gap =
+      Replace(Base(), "[[track.grade]]\nfrom_m = 0.0\nto_m = 13000.0\ngrade_permille = -12.0",
+              "[[track.grade]]\nfrom_m = 0.0\nto_m = 4000.0\ngrade_permille = -12.0\n"
+              "[[track.grade]]\nfrom_m = 5000.0\nto_m = 13000.0\ngrade_permille = -10.0");
   ExpectError(gap, {"track.grade[1]", "gap"});
   ExpectError(Replace(Base(), "to_m = 13000.0\ngrade", "to_m = 12000.0\ngrade"),
               {"track.grade", "must cover route + train length", "12891"});
@@ -121,7 +125,8 @@ TEST(Scenario, TrackTables) {
 }
 
 TEST(Scenario, UnknownNotch) {
-  ExpectError(Base() + "[brake]\nnotches_kPa = [0, 55]\n", {"brake.notches_kPa[1] = 55", "unknown notch"});
+  ExpectError(Base() + "[brake]\nnotches_kPa = [0, 55]\n",
+              {"brake.notches_kPa[1] = 55", "unknown notch"});
   ExpectError(Base() + "[brake]\nnotches_kPa = [10, 50]\n", {"brake.notches_kPa[0]", "release"});
 }
 

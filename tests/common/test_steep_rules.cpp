@@ -94,7 +94,8 @@ class RandomLegal : public Policy {
   std::string name() const override { return "random"; }
   void Reset() override { draws_ = 0; }
   NotchAction Decide(const DecisionContext& ctx) override {
-    const auto i = static_cast<size_t>(stream_.Uniform(draws_++) * static_cast<double>(ctx.allowed.size()));
+    const auto i =
+        static_cast<size_t>(stream_.Uniform(draws_++) * static_cast<double>(ctx.allowed.size()));
     return ctx.allowed[std::min(i, ctx.allowed.size() - 1)];
   }
 

@@ -18,14 +18,14 @@ Scenario ShortCase1() {
   return s;
 }
 
-RunConfig Config(const Scenario& s, std::uint64_t iterations) {
+TrainConfig Config(const Scenario& s, std::uint64_t iterations) {
   TrainConfig tc = DefaultTrainConfig(s);
   tc.learner.iterations = iterations;
   tc.learner.seed = 11;
-  return {tc.aggregation, tc.learner, tc.table, tc.disturbance_levels};
+  return tc;
 }
 
-std::vector<CellEntry> RunDistributed(const Scenario& s, const RunConfig& rc, int workers,
+std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, int workers,
                                       std::uint32_t round_paths, const std::string& mode,
                                       CoordinatorSummary* summary = nullptr) {
   auto hub = MakeInProcHub();
@@ -72,7 +72,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const RunConfig& rc, in
 
 TEST(InProcTraining, SyncRoundOfOneEqualsSerialTrainBitForBit) {
   const Scenario s = ShortCase1();
-  const RunConfig rc = Config(s, 24);
+  const TrainConfig rc = Config(s, 24);
   LearningProblem problem(s, rc.aggregation);
   ValueTable serial(TableCells(problem, rc.learner.algorithm), rc.table);
   Train(problem, rc.learner, serial);
@@ -84,7 +84,7 @@ TEST(InProcTraining, SyncRoundOfOneEqualsSerialTrainBitForBit) {
 
 TEST(InProcTraining, SyncTableIndependentOfWorkerCount) {
   const Scenario s = ShortCase1();
-  const RunConfig rc = Config(s, 48);
+  const TrainConfig rc = Config(s, 48);
   const auto one = RunDistributed(s, rc, 1, 8, "sync");
   const auto three = RunDistributed(s, rc, 3, 8, "sync");
   ASSERT_FALSE(one.empty());
@@ -93,7 +93,7 @@ TEST(InProcTraining, SyncTableIndependentOfWorkerCount) {
 
 TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
   const Scenario s = ShortCase1();
-  const RunConfig rc = Config(s, 40);
+  const TrainConfig rc = Config(s, 40);
   CoordinatorSummary sum;
   RunDistributed(s, rc, 2, 8, "async", &sum);
   EXPECT_EQ(sum.objective_N2.size(), 40u);

@@ -47,3 +47,30 @@ TEST(LeaseBook, DroppedWorkerPathsGoBack) {
 
 }  // namespace
 }  // namespace hhadp
+
+#include <nlohmann/json.hpp>
+
+#include "trainer/train_config.h"
+
+namespace hhadp {
+namespace {
+
+// The coordinator sends its resolved training configuration as TOML: it must
+// come back identical on the worker.
+TEST(TrainConfigToml, RoundTripsThroughParse) {
+  for (const char* name : {"case1", "case2"}) {
+    const Scenario s = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/" + name + ".toml");
+    TrainConfig c = DefaultTrainConfig(s);
+    c.learner.kappa = 0.123456789012345;
+    c.learner.iterations = 777;
+    c.learner.stepsize = StepsizeRule::kBakf;
+    c.table.bakf = true;
+    const TrainConfig back = ParseTrainConfig(TrainConfigToToml(c), "wire", s);
+    EXPECT_EQ(ToJson(back).dump(), ToJson(c).dump()) << name;
+    EXPECT_EQ(back.learner.kappa, c.learner.kappa);
+    EXPECT_TRUE(back.table.bakf);
+  }
+}
+
+}  // namespace
+}  // namespace hhadp

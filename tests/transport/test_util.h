@@ -76,7 +76,7 @@ inline wire::RunAnnouncement MakeAnnouncement(const std::string& run, std::uint6
   m.scenario_hash = "sha256:abcdef0123";
   m.scenario_toml = "[train]\nwagons = 120\nname = \"ore \xc3\xa9t\xc3\xa9\"\n";
   m.aggregation_json = R"({"speed_bins":[0,5,10]})";
-  m.options_json = R"({"algorithm":"td0","stepsize":0.05})";
+  m.training_toml = "[learner]\nstepsize = \"harmonic\"\nharmonic_a = 5.0\n";
   m.table_cells = 1'000'003;
   m.coordinator_incarnation = tag;
   m.mode = "async";
@@ -170,7 +170,7 @@ inline wire::Control MakeControl(const std::string& run, std::uint64_t tag) {
 
 inline auto Fields(const wire::RunAnnouncement& m) {
   return std::tie(m.schema_version, m.run_id, m.scenario_hash, m.scenario_toml, m.aggregation_json,
-                  m.options_json, m.table_cells, m.coordinator_incarnation, m.mode);
+                  m.training_toml, m.table_cells, m.coordinator_incarnation, m.mode);
 }
 inline auto Fields(const wire::WorkRequest& m) {
   return std::tie(m.schema_version, m.run_id, m.worker_id, m.credit, m.table_version,
