@@ -10,9 +10,9 @@
 #include <sstream>
 
 #include <fmt/format.h>
-#include <toml++/toml.h>
 
 #include "common/error.h"
+#include "common/toml_reader.h"
 #include "common/units.h"
 
 namespace hhadp {
@@ -181,152 +181,41 @@ void Scenario::Validate(const std::string& w) const {
 
 namespace {
 
-// Reads one TOML table strictly: every key must be known and of the right type.
-class StrictTable {
- public:
-  StrictTable(const toml::table* table, std::string path, std::string where)
-      : table_(table), path_(std::move(path)), where_(std::move(where)) {}
-
-  std::string key_path(std::string_view key) const {
-    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
-  }
-
-  const toml::node* node(std::string_view key) {
-    seen_.insert(std::string(key));
-    return table_ ? table_->get(key) : nullptr;
-  }
-
-  [[noreturn]] void type_error(std::string_view key, const toml::node& n, const char* want) {
-    std::ostringstream os;
-    n.visit([&os](const auto& v) { os << v; });
-    throw InputError(
-        fmt::format("{}: {} = {}: expected {}", where_, key_path(key), os.str(), want));
-  }
-
-  void number(std::string_view key, double& out, bool required = false) {
-    const toml::node* n = node(key);
-    if (!n) return missing(key, required);
-    if (auto v = n->value_exact<double>())
-      out = *v;
-    else if (auto i = n->value_exact<int64_t>())
-      out = static_cast<double>(*i);
-    else
-      type_error(key, *n, "a number");
-  }
-  void integer(std::string_view key, int& out) {
-    const toml::node* n = node(key);
-    if (!n) return;
-    auto i = n->value_exact<int64_t>();
-    if (!i) type_error(key, *n, "an integer");
-    if (*i < INT32_MIN || *i > INT32_MAX) type_error(key, *n, "a 32-bit integer");
-    out = static_cast<int>(*i);
-  }
-  void uinteger(std::string_view key, std::uint64_t& out) {
-    const toml::node* n = node(key);
-    if (!n) return;
-    auto i = n->value_exact<int64_t>();
-    if (!i || *i < 0) type_error(key, *n, "a non-negative integer");
-    out = static_cast<std::uint64_t>(*i);
-  }
-  void boolean(std::string_view key, bool& out) {
-    const toml::node* n = node(key);
-    if (!n) return;
-    auto b = n->value_exact<bool>();
-    if (!b) type_error(key, *n, "true or false");
-    out = *b;
-  }
-  void string(std::string_view key, std::string& out) {
-    const toml::node* n = node(key);
-    if (!n) return;
-    auto s = n->value_exact<std::string>();
-    if (!s) type_error(key, *n, "a string");
-    out = *s;
-  }
-  void numbers(std::string_view key, std::vector<double>& out) {
-    const toml::node* n = node(key);
-    if (!n) return;
-    const toml::array* arr = n->as_array();
-    if (!arr) type_error(key, *n, "an array of numbers");
-    out.clear();
-    for (const auto& e : *arr) {
-      if (auto v = e.value_exact<double>())
-        out.push_back(*v);
-      else if (auto i = e.value_exact<int64_t>())
-        out.push_back(static_cast<double>(*i));
-      else
-        type_error(key, *n, "an array of numbers");
-    }
-  }
-  StrictTable sub(std::string_view key, bool required = false) {
-    const toml::node* n = node(key);
-    if (!n) {
-      missing(key, required);
-      return StrictTable(nullptr, key_path(key), where_);
-    }
-    if (!n->is_table()) type_error(key, *n, "a table");
-    return StrictTable(n->as_table(), key_path(key), where_);
-  }
-  // Array of tables, each a section {from_m, to_m, <value_key>}.
-  std::vector<TrackSection> sections(std::string_view key, std::string_view value_key,
-                                     double value_scale, bool required) {
-    std::vector<TrackSection> out;
-    const toml::node* n = node(key);
-    if (!n) {
-      missing(key, required);
-      return out;
-    }
-    const toml::array* arr = n->as_array();
-    if (!arr) type_error(key, *n, "an array of tables");
-    for (size_t i = 0; i < arr->size(); ++i) {
-      const toml::node& e = *arr->get(i);
-      const std::string item = fmt::format("{}[{}]", key_path(key), i);
-      if (!e.is_table())
-        throw InputError(
-            fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", where_, item, value_key));
-      StrictTable row(e.as_table(), item, where_);
-      TrackSection s;
-      row.number("from_m", s.from_m, true);
-      row.number("to_m", s.to_m, true);
-      row.number(value_key, s.value, true);
-      s.value *= value_scale;
-      row.finish();
-      out.push_back(s);
-    }
+// Array of tables, each a section {from_m, to_m, <value_key>}, values scaled to SI.
+std::vector<TrackSection> Sections(StrictTomlTable& t, std::string_view key,
+                                   std::string_view value_key, double value_scale, bool required) {
+  std::vector<TrackSection> out;
+  const toml::node* n = t.node(key);
+  if (!n) {
+    if (required) t.missing(key);
     return out;
   }
-
-  void finish() const {
-    if (!table_) return;
-    for (const auto& [k, v] : *table_) {
-      if (!seen_.count(std::string(k.str())))
-        throw InputError(fmt::format("{}: unknown key '{}'", where_, key_path(k.str())));
-    }
+  const toml::array* arr = n->as_array();
+  if (!arr) t.type_error(key, *n, "an array of tables");
+  for (size_t i = 0; i < arr->size(); ++i) {
+    const toml::node& e = *arr->get(i);
+    const std::string item = fmt::format("{}[{}]", t.key_path(key), i);
+    if (!e.is_table())
+      throw InputError(
+          fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", t.where(), item, value_key));
+    StrictTomlTable row(e.as_table(), item, t.where());
+    TrackSection sec;
+    row.number("from_m", sec.from_m, true);
+    row.number("to_m", sec.to_m, true);
+    row.number(value_key, sec.value, true);
+    sec.value *= value_scale;
+    row.finish();
+    out.push_back(sec);
   }
-
- private:
-  void missing(std::string_view key, bool required) const {
-    if (required)
-      throw InputError(fmt::format("{}: missing required key '{}'", where_, key_path(key)));
-  }
-
-  const toml::table* table_;
-  std::string path_;
-  std::string where_;
-  std::set<std::string> seen_;
-};
+  return out;
+}
 
 }  // namespace
 
 Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, where);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", where, e.source().begin.line,
-                                 e.source().begin.column, e.description()));
-  }
+  const toml::table root = ParseTomlText(toml_text, where);
   Scenario s;
-  StrictTable top(&root, "", where);
+  StrictTomlTable top(&root, "", where);
   {
     auto t = top.sub("scenario");
     t.string("name", s.name);
@@ -390,7 +279,7 @@ Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
     t.number("trip_time_s", p.trip_time_s, true);
     t.number("decision_step_s", p.decision_step_s);
     t.number("disturbance_max_mps2", p.disturbance_max_mps2);
-    t.uinteger("seed", p.seed);
+    t.integer("seed", p.seed, 0);
     t.number("violation_penalty_N2", p.violation_penalty_N2);
     t.finish();
   }
@@ -404,9 +293,9 @@ Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
   }
   {
     auto t = top.sub("track", true);
-    s.track.grade_permille = t.sections("grade", "grade_permille", 1.0, true);
-    s.track.speed_limit_mps = t.sections("speed_limit", "speed_limit_kmh", 1.0 / kKmhPerMps, true);
-    s.track.curve_radius_m = t.sections("curve", "radius_m", 1.0, false);
+    s.track.grade_permille = Sections(t, "grade", "grade_permille", 1.0, true);
+    s.track.speed_limit_mps = Sections(t, "speed_limit", "speed_limit_kmh", 1.0 / kKmhPerMps, true);
+    s.track.curve_radius_m = Sections(t, "curve", "radius_m", 1.0, false);
     t.finish();
   }
   top.finish();

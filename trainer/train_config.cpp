@@ -5,10 +5,10 @@
 #include <sstream>
 
 #include <fmt/format.h>
-#include <toml++/toml.h>
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "common/toml_reader.h"
 
 namespace hhadp {
 
@@ -36,85 +36,9 @@ TrainConfig DefaultTrainConfig(const Scenario& sc) {
   return c;
 }
 
-namespace {
-
-class Reader {
- public:
-  Reader(const toml::table* t, std::string path, std::string where)
-      : t_(t), path_(std::move(path)), where_(std::move(where)) {}
-  std::string key(std::string_view k) const { return path_ + "." + std::string(k); }
-  const toml::node* node(std::string_view k) {
-    seen_.insert(std::string(k));
-    return t_ ? t_->get(k) : nullptr;
-  }
-  [[noreturn]] void bad(std::string_view k, const toml::node& n, const std::string& want) const {
-    std::ostringstream os;
-    n.visit([&os](const auto& v) { os << v; });
-    throw InputError(fmt::format("{}: {} = {}: expected {}", where_, key(k), os.str(), want));
-  }
-  void number(std::string_view k, double& out) {
-    const toml::node* n = node(k);
-    if (!n) return;
-    if (auto v = n->value_exact<double>())
-      out = *v;
-    else if (auto i = n->value_exact<int64_t>())
-      out = static_cast<double>(*i);
-    else
-      bad(k, *n, "a number");
-  }
-  template <class Int>
-  void integer(std::string_view k, Int& out, std::int64_t lo) {
-    const toml::node* n = node(k);
-    if (!n) return;
-    auto i = n->value_exact<int64_t>();
-    if (!i) bad(k, *n, "an integer");
-    if (*i < lo) bad(k, *n, fmt::format("an integer >= {}", lo));
-    out = static_cast<Int>(*i);
-  }
-  void boolean(std::string_view k, bool& out) {
-    const toml::node* n = node(k);
-    if (!n) return;
-    auto b = n->value_exact<bool>();
-    if (!b) bad(k, *n, "true or false");
-    out = *b;
-  }
-  // A string from a fixed list; returns its position or -1 if absent.
-  int choice(std::string_view k, const std::vector<std::string>& names) {
-    const toml::node* n = node(k);
-    if (!n) return -1;
-    auto s = n->value_exact<std::string>();
-    std::string list;
-    for (const auto& nm : names) list += (list.empty() ? "" : ", ") + ("\"" + nm + "\"");
-    if (!s) bad(k, *n, "one of " + list);
-    for (size_t i = 0; i < names.size(); ++i)
-      if (*s == names[i]) return static_cast<int>(i);
-    bad(k, *n, "one of " + list);
-  }
-  void finish() const {
-    if (!t_) return;
-    for (const auto& [k, v] : *t_)
-      if (!seen_.count(std::string(k.str())))
-        throw InputError(fmt::format("{}: unknown key '{}'", where_, key(k.str())));
-  }
-
- private:
-  const toml::table* t_;
-  std::string path_;
-  std::string where_;
-  std::set<std::string> seen_;
-};
-
-}  // namespace
-
 TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
                              const Scenario& sc) {
-  toml::table root;
-  try {
-    root = toml::parse(text, where);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: {}", where, e.source().begin.line,
-                                 e.source().begin.column, e.description()));
-  }
+  const toml::table root = ParseTomlText(text, where);
   TrainConfig c = DefaultTrainConfig(sc);
   for (const auto& [k, v] : root) {
     const std::string name(k.str());
@@ -124,7 +48,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     if (!v.is_table()) throw InputError(fmt::format("{}: '{}' must be a table", where, name));
   }
   {
-    Reader r(root["aggregation"].as_table(), "aggregation", where);
+    StrictTomlTable r(root["aggregation"].as_table(), "aggregation", where);
     auto& a = c.aggregation;
     r.integer("epoch_width", a.epoch_width, 0);
     r.number("distance_width_m", a.distance_width_m);
@@ -144,7 +68,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     a.Validate(where);
   }
   {
-    Reader r(root["learner"].as_table(), "learner", where);
+    StrictTomlTable r(root["learner"].as_table(), "learner", where);
     auto& l = c.learner;
     const int alg = r.choice("algorithm", {"adp", "qlearning"});
     if (alg >= 0) l.algorithm = static_cast<Algorithm>(alg);
@@ -170,7 +94,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     }
   }
   {
-    Reader r(root["table"].as_table(), "table", where);
+    StrictTomlTable r(root["table"].as_table(), "table", where);
     const int st = r.choice("storage", {"auto", "dense", "hash"});
     if (st >= 0) c.table.storage = static_cast<TableStorage>(st);
     r.number("dense_max_mb", c.table.dense_max_mb);
@@ -181,7 +105,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
                                    c.table.memory_limit_mb));
   }
   {
-    Reader r(root["problem"].as_table(), "problem", where);
+    StrictTomlTable r(root["problem"].as_table(), "problem", where);
     r.integer("disturbance_levels", c.disturbance_levels, 0);
     r.finish();
     if (c.disturbance_levels > 16)

@@ -51,10 +51,10 @@ struct ObservationBatch {
   std::string worker_id;
   std::uint64_t lease_id = 0;
   std::uint64_t path_id = 0;
-  std::uint64_t table_version = 0;    // table version the path was computed on
-  std::vector<std::uint64_t> cells;   // table cell of each observation (in path order)
-  std::vector<double> values;         // observed value v̂ for that cell (N²)
-  double path_objective_N2 = 0.0;     // Σ C_t along the path
+  std::uint64_t table_version = 0;   // table version the path was computed on
+  std::vector<std::uint64_t> cells;  // table cell of each observation (in path order)
+  std::vector<double> values;        // observed value v̂ for that cell (N²)
+  double path_objective_N2 = 0.0;    // Σ C_t along the path
   std::uint32_t explored_steps = 0;
 };
 
@@ -69,7 +69,7 @@ struct TableChunk {
   std::uint32_t chunk_index = 0;
   std::uint32_t chunk_count = 0;
   bool snapshot = false;
-  std::uint64_t first_cell = 0;      // snapshot only
+  std::uint64_t first_cell = 0;       // snapshot only
   std::vector<std::uint64_t> cells;   // cell of each entry (same length as values)
   std::vector<double> values;         // V̄(cell), N²
   std::vector<std::uint32_t> visits;  // n'(cell): workers need it for exploration κ/n'
