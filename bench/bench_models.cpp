@@ -83,12 +83,15 @@ void BM_GroupPredict(benchmark::State& bench) {
 }
 BENCHMARK(BM_GroupPredict)->ArgName("case")->Arg(1)->Arg(2);
 
-// One whole trip of the full model; args: case, internal step in ms.
+// One whole trip of the full model; args: case, internal step in ms, scheme (0 = the
+// default 2-stage Gauss–Legendre, 1 = trapezoidal).
 void BM_FullTrip(benchmark::State& bench) {
   const int which = static_cast<int>(bench.range(0));
   Scenario sc = Case(which);
   sc.sim.full_model_step_s = 1e-3 * static_cast<double>(bench.range(1));
-  const FullModel model(sc);
+  FullModelOptions options;
+  if (bench.range(2) != 0) options.scheme = FullModelScheme::kTrapezoidal;
+  const FullModel model(sc, options);
   const auto schedule = Schedule(which, sc.epochs());
   const VecN w = VecN::Constant(model.groups(), 0.5 * sc.trip.disturbance_max_mps2);
   const FullState start = model.InitialState();
@@ -109,11 +112,13 @@ void BM_FullTrip(benchmark::State& bench) {
                          benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_FullTrip)
-    ->ArgNames({"case", "step_ms"})
-    ->Args({1, 50})
-    ->Args({1, 25})
-    ->Args({1, 10})
-    ->Args({2, 50})
+    ->ArgNames({"case", "step_ms", "trapezoidal"})
+    ->Args({1, 50, 0})
+    ->Args({2, 50, 0})
+    ->Args({1, 100, 0})
+    ->Args({1, 50, 1})
+    ->Args({1, 25, 1})
+    ->Args({1, 10, 1})
     ->Unit(benchmark::kMillisecond);
 
 // The reference integrator (dopri5, rel. tol 1e-9) over a whole Case 1 trip.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
 
 #include <fmt/format.h>
@@ -43,6 +44,22 @@ double AdvanceChannelExact(BrakeChannel& ch, double t0_s, double t1_s, double ap
     ch.activate_due(next_activation);
   }
   return integral / (t1_s - t0_s);
+}
+
+// Level of a copy of `ch` advanced from t0 to t1 through any activations inside.
+double LevelAt(BrakeChannel ch, double t0_s, double t1_s, double apply_tc_s, double release_tc_s) {
+  double cur = t0_s;
+  for (;;) {
+    const double next_activation = ch.next_activation_s();
+    const double seg_end = std::min(t1_s, next_activation);
+    if (seg_end > cur) {
+      ch.level = ch.level_after(seg_end - cur, apply_tc_s, release_tc_s);
+      cur = seg_end;
+    }
+    if (next_activation > t1_s + kActivationTolerance_s) break;
+    ch.activate_due(next_activation);
+  }
+  return ch.level;
 }
 
 // The chain's S is tridiagonal: in natural order (identity permutation, no fill-in)
@@ -85,11 +102,22 @@ struct FullModel::Workspace {
         accel(n),
         rhs(n),
         coupler(n > 0 ? n - 1 : 0),
-        level_mean(channels) {}
+        level_mean(channels),
+        head_pred2(n),
+        speed_pred2(n),
+        force_last(n),
+        xr(n),
+        xi(n),
+        level_node1(channels),
+        level_node2(channels) {}
   std::vector<double> head, head_pred, speed_pred;  // m, m, m/s
   std::vector<double> force, force_pred;            // non-brake external force, N
   std::vector<double> brake_unit, brake_unit_pred;  // air-brake force per unit level, N
   std::vector<double> accel, rhs, coupler, level_mean;
+  // Gauss–Legendre: second node's predicted state, external force (brake included) at
+  // the last node evaluated (the predictor's slope), complex stage solution, node levels.
+  std::vector<double> head_pred2, speed_pred2, force_last, xr, xi;
+  std::vector<double> level_node1, level_node2;
 };
 
 FullModel::FullModel(const Scenario& scenario, const FullModelOptions& options)
@@ -99,6 +127,7 @@ FullModel::FullModel(const Scenario& scenario, const FullModelOptions& options)
   if (groups_ > kMaxGroups)
     throw InputError("train.locomotives: the full model supports at most 8 groups");
   HHADP_CHECK(options.within_group_coupler_factor > 0.0, "coupler factor must be > 0");
+  scheme_ = options.scheme;
   vehicles_per_group_ = 1 + tp.wagons_per_group;
   dt_s_ = scenario_.trip.decision_step_s;
   steps_ = std::max(1, static_cast<int>(std::ceil(dt_s_ / scenario_.sim.full_model_step_s - 1e-9)));
@@ -111,9 +140,19 @@ FullModel::FullModel(const Scenario& scenario, const FullModelOptions& options)
   apply_mean_ = (bp.apply_time_constant_s / h_s_) * (1.0 - apply_decay_);
   release_mean_ = (bp.release_time_constant_s / h_s_) * (1.0 - release_decay_);
 
+  for (int j = 0; j < 2; ++j) {
+    node_c_[j] = 0.5 + (j == 0 ? -1.0 : 1.0) * std::sqrt(3.0) / 6.0;
+    apply_node_decay_[j] = std::exp(-node_c_[j] * h_s_ / bp.apply_time_constant_s);
+    release_node_decay_[j] = std::exp(-node_c_[j] * h_s_ / bp.release_time_constant_s);
+  }
+
   BuildVehicles();
   BuildCouplers(options);
-  Factorize();
+  for (const auto& v : vehicle_) inv_mass_.push_back(1.0 / v.mass_kg);
+  if (scheme_ == FullModelScheme::kGauss4)
+    FactorizeGauss();
+  else
+    Factorize();
 
   // Stretches of constant grade and curvature for the fast span means.
   break_m_ = track_.profile_breaks_m();
@@ -231,6 +270,190 @@ void FullModel::Solve(std::vector<double>& b) const {
   for (int j = 0; j < n; ++j) b[j] = y = b[j] * diag_inv_[j] - forward_[j] * y;
   double x = 0.0;
   for (int j = n - 1; j >= 0; --j) b[j] = x = b[j] * diag_inv_[j] - backward_[j] * x;
+}
+
+// 2-stage Gauss–Legendre (MODEL.md §4). Butcher matrix A = [[1/4, 1/4 − √3/6],
+// [1/4 + √3/6, 1/4]], b = (1/2, 1/2). With A = T diag(λ, λ̄) T⁻¹, T = [x, x̄], the
+// stage system (I − h A ⊗ J) K = R becomes (I − hλ J) X = w1 R1 + w2 R2 (first row of
+// T⁻¹) and y_{n+1} = y_n + h Re((x1 + x2) X); x is scaled so that x1 + x2 = 1. For
+// the chain, the velocity block of (I − hλ J) X = R is S X_v = M R_v − hλ Bᵀ k R_l,
+// S = M + hλ D + (hλ)² K, complex symmetric tridiagonal: S = L diag(D) Lᵀ.
+namespace {
+void GaussConstants(double h, std::complex<double>& mu, std::complex<double> w[2],
+                    std::complex<double>& omega) {
+  using C = std::complex<double>;
+  const double r3 = std::sqrt(3.0);
+  const double a[2][2] = {{0.25, 0.25 - r3 / 6.0}, {0.25 + r3 / 6.0, 0.25}};
+  const C lambda(0.25, r3 / 12.0);
+  const C rho = (lambda - a[0][0]) / a[0][1];
+  const C x1 = 1.0 / (1.0 + rho), x2 = rho * x1;
+  const C det = x1 * std::conj(x2) - std::conj(x1) * x2;
+  w[0] = std::conj(x2) / det;
+  w[1] = -std::conj(x1) / det;
+  omega = w[0] + w[1];
+  // Checks: A x = λ x, T⁻¹ T = I, Re(w1 + w2) = 1 (constant input integrated exactly).
+  const double e1 = std::abs(a[0][0] * x1 + a[0][1] * x2 - lambda * x1) +
+                    std::abs(a[1][0] * x1 + a[1][1] * x2 - lambda * x2);
+  const double e2 =
+      std::abs(w[0] * x1 + w[1] * x2 - 1.0) + std::abs(w[0] * std::conj(x1) + w[1] * std::conj(x2));
+  HHADP_CHECK(e1 < 1e-14 && e2 < 1e-14 && std::abs(omega.real() - 1.0) < 1e-14,
+              "Gauss–Legendre eigen-decomposition of the Butcher matrix");
+  mu = h * lambda;
+}
+}  // namespace
+
+void FullModel::FactorizeGauss() {
+  using C = std::complex<double>;
+  C mu, w[2], omega;
+  GaussConstants(h_s_, mu, w, omega);
+  mu_re_ = mu.real();
+  mu_im_ = mu.imag();
+  for (int j = 0; j < 2; ++j) {
+    w_re_[j] = w[j].real();
+    w_im_[j] = w[j].imag();
+  }
+  omega_re_ = omega.real();
+  omega_im_ = omega.imag();
+  const int n = vehicles();
+  std::vector<C> diag(n), off(n > 0 ? n - 1 : 0);
+  for (int i = 0; i < n; ++i) diag[i] = vehicle(i).mass_kg;
+  for (int c = 0; c + 1 < n; ++c) {
+    const C sigma = mu * damping_[c] + mu * mu * stiffness_[c];
+    diag[c] += sigma;
+    diag[c + 1] += sigma;
+    off[c] = -sigma;
+  }
+  // Twisted LDLᵀ without pivoting (Re S = M + Re(hλ) D + Re((hλ)²) K is SPD:
+  // Re(hλ) = h/4, Re((hλ)²) = h²/24 > 0): eliminated from both ends towards the
+  // middle row m, so the solve runs two independent recurrences of half the length.
+  const int m = (n - 1) / 2;
+  twist_ = m;
+  gl_re_.assign(n, 0.0);
+  gl_im_.assign(n, 0.0);
+  gu_re_.assign(n, 0.0);
+  gu_im_.assign(n, 0.0);
+  gdinv_re_.assign(n, 0.0);
+  gdinv_im_.assign(n, 0.0);
+  std::vector<C> dp(n), dm(n);
+  dp[0] = diag[0];
+  for (int j = 0; j < m; ++j) {  // top: L_{j+1,j} = off_j / d⁺_j
+    const C l = off[j] / dp[j];
+    gl_re_[j + 1] = l.real();
+    gl_im_[j + 1] = l.imag();
+    dp[j + 1] = diag[j + 1] - l * off[j];
+  }
+  dm[n - 1] = diag[n - 1];
+  for (int j = n - 1; j > m; --j) {  // bottom: U_{j−1,j} = off_{j−1} / d⁻_j
+    const C u = off[j - 1] / dm[j];
+    gu_re_[j - 1] = u.real();
+    gu_im_[j - 1] = u.imag();
+    dm[j - 1] = diag[j - 1] - u * off[j - 1];
+  }
+  for (int j = 0; j < n; ++j) {
+    const C d = j < m ? dp[j] : j > m ? dm[j] : dp[m] + dm[m] - diag[m];
+    HHADP_CHECK(std::abs(d) > 0.0, "Gauss–Legendre factor: zero pivot");
+    const C dinv = 1.0 / d;
+    gdinv_re_[j] = dinv.real();
+    gdinv_im_[j] = dinv.imag();
+  }
+  // Verify: residual of S x = b for a fixed complex right-hand side.
+  std::vector<double> br(n), bi(n), xr(n), xi(n);
+  for (int i = 0; i < n; ++i) {
+    br[i] = xr[i] = 1e6 * std::sin(0.7 * i + 0.3);
+    bi[i] = xi[i] = 1e6 * std::cos(0.4 * i + 0.1);
+  }
+  SolveGauss(xr.data(), xi.data());
+  double worst = 0.0;
+  for (int i = 0; i < n; ++i) {
+    C r = diag[i] * C(xr[i], xi[i]) - C(br[i], bi[i]);
+    if (i > 0) r += off[i - 1] * C(xr[i - 1], xi[i - 1]);
+    if (i + 1 < n) r += off[i] * C(xr[i + 1], xi[i + 1]);
+    worst = std::max(worst, std::abs(r));
+  }
+  HHADP_CHECK(worst < 1e-6, fmt::format("Gauss–Legendre factor residual {} N", worst));
+}
+
+// S x = b in place with the twisted factor, complex arithmetic written out (no library
+// complex multiply): the top recurrence y_j = b_j − L_{j,j−1} y_{j−1} and the bottom
+// one y_j = b_j − U_{j,j+1} y_{j+1} run interleaved down to the twist row m, whose
+// x_m = y_m / γ_m starts x_j = y_j / d_j − L_{j+1,j} x_{j+1} (top) and
+// x_j = y_j / d_j − U_{j−1,j} x_{j−1} (bottom), again interleaved.
+void FullModel::SolveGauss(double* xr, double* xi) const {
+  const int n = vehicles();
+  const int m = twist_;
+  const double* lr = gl_re_.data();
+  const double* li = gl_im_.data();
+  const double* ur = gu_re_.data();
+  const double* ui = gu_im_.data();
+  const double* dr = gdinv_re_.data();
+  const double* di = gdinv_im_.data();
+  // Forward: top rows 1 .. m−1, bottom rows n−2 .. m+1.
+  const int top = m - 1, bottom = n - 2 - m;
+  double tr = xr[0], ti = xi[0], br = xr[n - 1], bi = xi[n - 1];
+  int k = 0;
+  for (; k < top && k < bottom; ++k) {
+    const int jt = 1 + k, jb = n - 2 - k;
+    const double ntr = xr[jt] - (lr[jt] * tr - li[jt] * ti);
+    const double nti = xi[jt] - (lr[jt] * ti + li[jt] * tr);
+    const double nbr = xr[jb] - (ur[jb] * br - ui[jb] * bi);
+    const double nbi = xi[jb] - (ur[jb] * bi + ui[jb] * br);
+    xr[jt] = tr = ntr;
+    xi[jt] = ti = nti;
+    xr[jb] = br = nbr;
+    xi[jb] = bi = nbi;
+  }
+  for (int kt = k; kt < top; ++kt) {
+    const int jt = 1 + kt;
+    const double ntr = xr[jt] - (lr[jt] * tr - li[jt] * ti);
+    const double nti = xi[jt] - (lr[jt] * ti + li[jt] * tr);
+    xr[jt] = tr = ntr;
+    xi[jt] = ti = nti;
+  }
+  for (int kb = k; kb < bottom; ++kb) {
+    const int jb = n - 2 - kb;
+    const double nbr = xr[jb] - (ur[jb] * br - ui[jb] * bi);
+    const double nbi = xi[jb] - (ur[jb] * bi + ui[jb] * br);
+    xr[jb] = br = nbr;
+    xi[jb] = bi = nbi;
+  }
+  // Twist row.
+  double yr = xr[m], yi = xi[m];
+  if (m > 0) {
+    yr -= lr[m] * xr[m - 1] - li[m] * xi[m - 1];
+    yi -= lr[m] * xi[m - 1] + li[m] * xr[m - 1];
+  }
+  if (m + 1 < n) {
+    yr -= ur[m] * xr[m + 1] - ui[m] * xi[m + 1];
+    yi -= ur[m] * xi[m + 1] + ui[m] * xr[m + 1];
+  }
+  const double xmr = yr * dr[m] - yi * di[m], xmi = yr * di[m] + yi * dr[m];
+  xr[m] = xmr;
+  xi[m] = xmi;
+  // Backward: top rows m−1 .. 0, bottom rows m+1 .. n−1.
+  tr = br = xmr;
+  ti = bi = xmi;
+  const int up = m, down = n - 1 - m;
+  k = 0;
+  auto top_row = [&](int j) {
+    const double zr = xr[j] * dr[j] - xi[j] * di[j], zi = xr[j] * di[j] + xi[j] * dr[j];
+    const double ntr = zr - (lr[j + 1] * tr - li[j + 1] * ti);
+    const double nti = zi - (lr[j + 1] * ti + li[j + 1] * tr);
+    xr[j] = tr = ntr;
+    xi[j] = ti = nti;
+  };
+  auto bottom_row = [&](int j) {
+    const double zr = xr[j] * dr[j] - xi[j] * di[j], zi = xr[j] * di[j] + xi[j] * dr[j];
+    const double nbr = zr - (ur[j - 1] * br - ui[j - 1] * bi);
+    const double nbi = zi - (ur[j - 1] * bi + ui[j - 1] * br);
+    xr[j] = br = nbr;
+    xi[j] = bi = nbi;
+  };
+  for (; k < up && k < down; ++k) {
+    top_row(m - 1 - k);
+    bottom_row(m + 1 + k);
+  }
+  for (int kt = k; kt < up; ++kt) top_row(m - 1 - kt);
+  for (int kb = k; kb < down; ++kb) bottom_row(m + 1 + kb);
 }
 
 double FullModel::total_mass_kg() const {
@@ -417,6 +640,112 @@ void FullModel::InternalStep(FullState& s, const VecN& w, Workspace& ws) const {
   Accelerations(s, ws);
 }
 
+void FullModel::CouplerForcesInto(const FullState& s, Workspace& ws) const {
+  for (int c = 0; c + 1 < vehicles(); ++c) ws.coupler[c] = CouplerForce_N(s, c);
+}
+
+// Exact brake levels at the two Gauss nodes of the step starting at s.time_s, and
+// every channel advanced to the step's end (the exact law of brake_channel.h).
+void FullModel::AdvanceBrakesWithNodes(FullState& s, Workspace& ws) const {
+  const auto& bp = scenario_.brake;
+  const double t0 = s.time_s, t_end = t0 + h_s_;
+  const double node1[2] = {release_node_decay_[0], apply_node_decay_[0]};
+  const double node2[2] = {release_node_decay_[1], apply_node_decay_[1]};
+  const double end[2] = {release_decay_, apply_decay_};
+  for (int c = 0; c < brake_channels(); ++c) {
+    BrakeChannel& ch = s.brake[c];
+    if (ch.pending_count > 0 && ch.pending[0].activation_time_s <= t_end + kActivationTolerance_s) {
+      const double tc_apply = bp.apply_time_constant_s, tc_release = bp.release_time_constant_s;
+      ws.level_node1[c] = LevelAt(ch, t0, t0 + node_c_[0] * h_s_, tc_apply, tc_release);
+      ws.level_node2[c] = LevelAt(ch, t0, t0 + node_c_[1] * h_s_, tc_apply, tc_release);
+      AdvanceChannelExact(ch, t0, t_end, tc_apply, tc_release);
+    } else if (ch.level == ch.target) {
+      ws.level_node1[c] = ws.level_node2[c] = ch.level;
+    } else {
+      const int rising = ch.target > ch.level ? 1 : 0;
+      const double gap = ch.level - ch.target;
+      ws.level_node1[c] = ch.target + gap * node1[rising];
+      ws.level_node2[c] = ch.target + gap * node2[rising];
+      ch.level = ch.target + gap * end[rising];
+    }
+  }
+}
+
+// One 2-stage Gauss–Legendre step of h (see FactorizeGauss). With a_j the stage
+// accelerations from the node forces F_j and the start-of-step coupler forces, the
+// transformed stage right-hand side is, per vehicle,
+//   b_i = w1 F1_i + w2 F2_i + ω (φ_{i−1} − φ_i),  φ_c = f_c + hλ k_c (v_c − v_{c+1}),
+// S X = b, and v += h Re X, l_c += h Re(ω Δv_c + hλ (X_c − X_{c+1})).
+void FullModel::InternalStepGauss(FullState& s, const VecN& w, Workspace& ws) const {
+  const int n = vehicles();
+  const double h = h_s_;
+  const double t_end = s.time_s + h;
+  AdvanceBrakesWithNodes(s, ws);
+  // The non-brake forces and the brake force per unit level change slowly within a
+  // step (speed-dependent resistance and friction, line forces): one evaluation at the
+  // second-order predicted mid-step state serves both nodes; the brake levels, which
+  // carry the fast time dependence, are exact at each node.
+  const double half = 0.5 * h;
+  for (int i = 0; i < n; ++i) {
+    double f = ws.force_last[i];
+    if (i > 0) f += ws.coupler[i - 1];
+    if (i + 1 < n) f -= ws.coupler[i];
+    const double a = f * inv_mass_[i];
+    const double v = s.speed_mps[i];
+    ws.speed_pred[i] = v + half * a;
+    ws.head_pred[i] = ws.head[i] + half * v + 0.5 * half * half * a;
+  }
+  EvaluateForces(ws.head_pred, ws.speed_pred, w, ws.force, ws.brake_unit);
+  double prev_re = 0.0, prev_im = 0.0;  // ω φ of the coupler in front of vehicle i
+  for (int i = 0; i < n; ++i) {
+    double f1 = ws.force[i], f2 = ws.force[i];
+    const int ch = channel_of_[i];
+    if (ch >= 0) {
+      f1 -= ws.brake_unit[i] * ws.level_node1[ch];
+      f2 -= ws.brake_unit[i] * ws.level_node2[ch];
+    }
+    double op_re = 0.0, op_im = 0.0;
+    if (i + 1 < n) {
+      const double g = stiffness_[i] * (s.speed_mps[i] - s.speed_mps[i + 1]);
+      const double phi_re = ws.coupler[i] + mu_re_ * g, phi_im = mu_im_ * g;
+      op_re = omega_re_ * phi_re - omega_im_ * phi_im;
+      op_im = omega_re_ * phi_im + omega_im_ * phi_re;
+    }
+    ws.xr[i] = w_re_[0] * f1 + w_re_[1] * f2 + prev_re - op_re;
+    ws.xi[i] = w_im_[0] * f1 + w_im_[1] * f2 + prev_im - op_im;
+    prev_re = op_re;
+    prev_im = op_im;
+    ws.force_last[i] = f2;
+  }
+  SolveGauss(ws.xr.data(), ws.xi.data());
+  // Update, with the heads (as Heads) and coupler forces (as CouplerForce_N) of the new
+  // state in the same sweep.
+  const double* xr = ws.xr.data();
+  const double* xi = ws.xi.data();
+  double v_front_old = s.speed_mps[0];
+  double v_front = v_front_old + h * xr[0];
+  s.distance_m += h * (omega_re_ * v_front_old + mu_re_ * xr[0] - mu_im_ * xi[0]);
+  s.speed_mps[0] = v_front;
+  const double lead_head = train_length_m() + s.distance_m;
+  ws.head[0] = lead_head - vehicle_[0].head_offset_m;
+  double stretch = 0.0;
+  for (int i = 1; i < n; ++i) {
+    const int c = i - 1;
+    const double v_old = s.speed_mps[i];
+    const double v_new = v_old + h * xr[i];
+    const double l = s.elongation_m[c] + h * (omega_re_ * (v_front_old - v_old) +
+                                              mu_re_ * (xr[c] - xr[i]) - mu_im_ * (xi[c] - xi[i]));
+    s.elongation_m[c] = l;
+    s.speed_mps[i] = v_new;
+    ws.coupler[c] = stiffness_[c] * l + damping_[c] * (v_front - v_new);
+    stretch += l;
+    ws.head[i] = lead_head - vehicle_[i].head_offset_m - stretch;
+    v_front_old = v_old;
+    v_front = v_new;
+  }
+  s.time_s = t_end;
+}
+
 // Cost, peak force, speed margins at an internal step end (MODEL.md §6).
 void FullModel::Measure(const FullState& s, Workspace& ws, StepOutcome& out,
                         std::vector<FullSubstepSample>* trace) const {
@@ -484,11 +813,23 @@ StepOutcome FullModel::Step(const FullState& state, const NotchAction& action, c
   Workspace ws(vehicles(), brake_channels());
   Heads(next, ws.head);
   EvaluateForces(ws.head, next.speed_mps, w, ws.force, ws.brake_unit);
-  Accelerations(next, ws);
+  const bool gauss = scheme_ == FullModelScheme::kGauss4;
+  if (gauss) {
+    CouplerForcesInto(next, ws);
+    for (int i = 0; i < vehicles(); ++i) {
+      const int ch = channel_of_[i];
+      ws.force_last[i] = ws.force[i] - (ch >= 0 ? ws.brake_unit[i] * next.brake[ch].level : 0.0);
+    }
+  } else {
+    Accelerations(next, ws);
+  }
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
   for (int k = 0; k < steps_; ++k) {
-    InternalStep(next, w, ws);
+    if (gauss)
+      InternalStepGauss(next, w, ws);
+    else
+      InternalStep(next, w, ws);
     next.time_s = t0 + (k + 1) * h_s_;  // no drift of the epoch grid
     Measure(next, ws, out, trace);
   }

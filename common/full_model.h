@@ -3,23 +3,31 @@
 // per vehicle, 219 couplers f_i = k l_i + d (v_i − v_{i+1}) (Eq 3), rheostatic brake
 // on the locomotives, one air-brake channel with its own delay per braked vehicle.
 //
-// Integration (MODEL.md §4): Newmark average acceleration (the trapezoidal rule,
-// A-stable, second order) in velocity-increment form,
-//   (M + h/2 D + h²/4 K) Δv = h [F̄ − K(u_n + h/2 v_n) − D v_n],
-// with the SPD tridiagonal matrix factorized once per step size by CHOLMOD. The
-// nonlinear external forces (resistance, grade, curve, brake) enter explicitly as
-// the trapezoid F̄ = (F_n + F_{n+1}^pred)/2 with F_{n+1}^pred evaluated at the
-// second-order predicted end-of-step state (v + h a, x + h v + h²/2 a). Brake levels
-// follow the exact law of brake_channel.h; the air brake enters F̄ as
-// c̄ · ℓ̄ with c̄ the trapezoid mean of φ_h(v) ϑ_h m g and ℓ̄ the exact mean of the
-// developed level over the step, so a delay activation inside a step is handled by
-// exact sub-interval averaging (no step splitting, one factorization).
+// Integration (MODEL.md §4), FullModelScheme::kGauss4 (default): the 2-stage
+// Gauss–Legendre collocation method (implicit Runge–Kutta, order 4, A-stable,
+// symmetric: no numerical damping, relative period error (ωh)⁴/720 against the
+// trapezoidal rule's (ωh)²/12). The linear coupler part is implicit: the Butcher
+// matrix's complex eigenvalue pair λ, λ̄ reduces the 2×440 stage system to ONE
+// complex symmetric tridiagonal solve with S = M + hλ D + (hλ)² K per step, whose
+// LDLᵀ factor is computed once per step size (no pivoting: Re S is SPD) and checked
+// by its residual. The external forces are explicit: resistance, grade, curve and the
+// brake force per unit level, which change slowly, at one second-order predicted
+// mid-step state; the brake levels exactly at both Gauss nodes t_n + (1/2 ∓ √3/6) h
+// (brake_channel.h, delay activations inside a step included). Order 4 because the
+// lightly damped train modes rung by the paper's unstressed start are what the
+// trapezoidal rule's phase error spoilt (docs/PERFORMANCE.md "Train models").
 //
-// The model is immutable; Step() is a pure function and thread-safe: CHOLMOD analyzes
-// and factorizes S once at construction (natural order: the chain's tridiagonal S has
-// a bidiagonal factor, checked), the factor is copied into plain arrays and each call
-// solves with it read-only and its own workspace (cholmod_solve would write to a
-// shared cholmod_common, so it is not used concurrently).
+// FullModelScheme::kTrapezoidal (kept for comparison and as a fallback): Newmark
+// average acceleration in velocity-increment form,
+//   (M + h/2 D + h²/4 K) Δv = h [F̄ − K(u_n + h/2 v_n) − D v_n],
+// with the SPD tridiagonal matrix factorized once per step size by CHOLMOD; F̄ the
+// trapezoid of the external forces at a second-order predicted end state, the air
+// brake with the exact mean level over the step (exact sub-interval averaging).
+//
+// The model is immutable; Step() is a pure function and thread-safe: factors are
+// computed once at construction and kept in plain arrays (CHOLMOD's bidiagonal factor
+// of the chain's tridiagonal S is copied, so cholmod_solve, which writes to a shared
+// cholmod_common, is never called concurrently).
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -32,8 +40,14 @@
 
 namespace hhadp {
 
+enum class FullModelScheme {
+  kGauss4,       // 2-stage Gauss–Legendre, order 4 (default)
+  kTrapezoidal,  // Newmark average acceleration (trapezoidal rule), order 2
+};
+
 // Options of the evaluation model that are not scenario physics (tests, studies).
 struct FullModelOptions {
+  FullModelScheme scheme = FullModelScheme::kGauss4;
   // Multiplies k and d of the couplers inside each group (not the inter-group ones):
   // large values approach the rigid groups of the group model (MODEL.md §2).
   double within_group_coupler_factor = 1.0;
@@ -83,6 +97,7 @@ class FullModel {
   int braked_vehicle(int c) const { return braked_vehicle_[static_cast<size_t>(c)]; }
   double brake_delay_s(int c) const { return delay_s_[static_cast<size_t>(c)]; }
   double notch_coefficient(int notch) const { return notch_coefficient_[notch]; }
+  FullModelScheme scheme() const { return scheme_; }
   double step_s() const { return h_s_; }
   int steps_per_decision() const { return steps_; }
   double decision_step_s() const { return dt_s_; }
@@ -114,7 +129,9 @@ class FullModel {
   struct Workspace;
   void BuildVehicles();
   void BuildCouplers(const FullModelOptions& options);
-  void Factorize();
+  void Factorize();       // trapezoidal: CHOLMOD LLᵀ of M + h/2 D + h²/4 K
+  void FactorizeGauss();  // Gauss: complex LDLᵀ of M + hλ D + (hλ)² K
+  void SolveGauss(double* xr, double* xi) const;  // S x = b in place (re, im parts)
   // S x = b with the factor of S = M + h/2 D + h²/4 K (in place on b).
   void Solve(std::vector<double>& b) const;
   void Heads(const FullState& s, std::vector<double>& head_m) const;
@@ -128,17 +145,22 @@ class FullModel {
   void Accelerations(const FullState& s, Workspace& ws) const;
   void AdvanceBrakes(FullState& s, double t_end_s, Workspace& ws) const;
   void InternalStep(FullState& s, const VecN& w, Workspace& ws) const;
+  void InternalStepGauss(FullState& s, const VecN& w, Workspace& ws) const;
+  void AdvanceBrakesWithNodes(FullState& s, Workspace& ws) const;
+  void CouplerForcesInto(const FullState& s, Workspace& ws) const;
   void Measure(const FullState& s, Workspace& ws, StepOutcome& out,
                std::vector<FullSubstepSample>* trace) const;
 
   Scenario scenario_;
   Track track_;
+  FullModelScheme scheme_ = FullModelScheme::kGauss4;
   int groups_ = 0;
   int vehicles_per_group_ = 0;
   double dt_s_ = 2.0;
   double h_s_ = 0.05;
   int steps_ = 40;
   std::vector<MassProperties> vehicle_;
+  std::vector<double> inv_mass_;
   std::vector<int> group_of_;
   std::vector<double> stiffness_;  // per coupler
   std::vector<double> damping_;
@@ -156,6 +178,17 @@ class FullModel {
   std::vector<double> diag_inv_;
   std::vector<double> forward_;
   std::vector<double> backward_;
+  // Gauss–Legendre: nodes c_j, hλ = mu, the weights (w1, w2) of the stage right-hand
+  // sides in the transformed system and their sum omega (Re omega = 1); decay factors
+  // of the brake law from t_n to each node; complex twisted factor of S (see
+  // FactorizeGauss): L_{j,j−1} (rows ≤ twist), U_{j,j+1} (rows ≥ twist), 1/pivot.
+  double node_c_[2] = {0.0, 0.0};
+  double mu_re_ = 0.0, mu_im_ = 0.0;
+  double w_re_[2] = {0.0, 0.0}, w_im_[2] = {0.0, 0.0};
+  double omega_re_ = 1.0, omega_im_ = 0.0;
+  double apply_node_decay_[2] = {0.0, 0.0}, release_node_decay_[2] = {0.0, 0.0};
+  int twist_ = 0;  // row where the two eliminations meet
+  std::vector<double> gl_re_, gl_im_, gu_re_, gu_im_, gdinv_re_, gdinv_im_;
 };
 
 }  // namespace hhadp

@@ -133,51 +133,72 @@ TEST(GroupModelVsReference, Case2WholeTrip) {
   EXPECT_LT(err.force_N, kForceTolerance_N);
 }
 
-// (b) Full model, whole Case 1 trip from the paper's unstressed start. The start
-// (323 kN of rheostatic brake on each locomotive against free wagons) rings every
-// train mode; the trapezoidal rule needs h = 0.01 s to hold 1 kN there.
-TEST(FullModelVsReference, Case1WholeTripUnstressedStart) {
-  Scenario sc = Case("case1.toml");
-  sc.sim.full_model_step_s = 0.01;
+// (b) Full model, whole Case 1 trip with the DEFAULT settings: the paper's unstressed
+// start (323 kN of rheostatic brake on each locomotive against free wagons rings every
+// train mode, the lowest with ζ ≈ 0.002 for the whole trip), the default step and the
+// default scheme (2-stage Gauss–Legendre, order 4).
+TEST(FullModelVsReference, Case1WholeTripDefaultSettings) {
+  const Scenario sc = Case("case1.toml");
+  ASSERT_FALSE(sc.sim.initial_equilibrium);
   const FullModel model(sc);
+  ASSERT_EQ(model.scheme(), FullModelScheme::kGauss4);
+  ASSERT_LE(model.step_s(), 0.05);
   const auto schedule = Case1Schedule(sc.epochs());
   const Error err = FullVsReference(model, schedule, ReferenceFullTrip(model, schedule));
-  Report("full model h = 0.01 s, unstressed start", err);
+  Report("full model (Gauss 4, default h), unstressed start", err);
   EXPECT_LT(err.speed_kmh, kSpeedTolerance_kmh);
   EXPECT_LT(err.force_N, kForceTolerance_N);
 }
 
-// From the quasi-static start h = 0.025 s holds the tolerance over the whole trip.
+// The same from the quasi-static start.
 TEST(FullModelVsReference, Case1WholeTripEquilibriumStart) {
   Scenario sc = Case("case1.toml");
   sc.sim.initial_equilibrium = true;
-  sc.sim.full_model_step_s = 0.025;
   const FullModel model(sc);
   const auto schedule = Case1Schedule(sc.epochs());
   const Error err = FullVsReference(model, schedule, ReferenceFullTrip(model, schedule));
-  Report("full model h = 0.025 s, equilibrium start", err);
+  Report("full model (Gauss 4, default h), equilibrium start", err);
   EXPECT_LT(err.speed_kmh, kSpeedTolerance_kmh);
   EXPECT_LT(err.force_N, kForceTolerance_N);
 }
 
-// The default step h = 0.05 s: second-order convergence (error ratio ≈ 4 per halving)
-// and the error it leaves, bounded here so that a regression shows.
-TEST(FullModelVsReference, DefaultStepIsSecondOrder) {
+// Varying grades and curves (Case 2 track, no disturbance): vehicles crossing grade
+// breaks feel kinked line forces.
+TEST(FullModelVsReference, Case2WholeTrip) {
+  const Scenario sc = Case("case2.toml");
+  const FullModel model(sc);
+  const auto schedule = Case2Schedule(sc.epochs());
+  const Error err = FullVsReference(model, schedule, ReferenceFullTrip(model, schedule));
+  Report("full model (Gauss 4, default h), Case 2", err);
+  EXPECT_LT(err.speed_kmh, kSpeedTolerance_kmh);
+  EXPECT_LT(err.force_N, kForceTolerance_N);
+}
+
+// Convergence of both schemes from the unstressed start: the Gauss–Legendre error
+// falls about 16 times per halving of h (order 4), the trapezoidal rule's 4 times
+// (order 2), which is why the trapezoidal rule needed h = 0.01 s to hold 1 kN.
+TEST(FullModelVsReference, ConvergenceOrders) {
   Scenario sc = Case("case1.toml");
   const auto schedule = Case1Schedule(sc.epochs());
   const FullModel probe(sc);
   const ReferenceTrip ref = ReferenceFullTrip(probe, schedule);
-  Error err[2];
-  for (int k = 0; k < 2; ++k) {
-    sc.sim.full_model_step_s = 0.05 / (1 << k);
-    err[k] = FullVsReference(FullModel(sc), schedule, ref);
+  const double steps[] = {0.1, 0.05, 0.025};
+  Error gauss[3], trapezoid[3];
+  for (int k = 0; k < 3; ++k) {
+    sc.sim.full_model_step_s = steps[k];
+    FullModelOptions options;
+    gauss[k] = FullVsReference(FullModel(sc, options), schedule, ref);
+    options.scheme = FullModelScheme::kTrapezoidal;
+    trapezoid[k] = FullVsReference(FullModel(sc, options), schedule, ref);
+    std::cout << "h = " << steps[k] << " s: ";
+    Report("Gauss 4", gauss[k]);
+    std::cout << "h = " << steps[k] << " s: ";
+    Report("trapezoidal", trapezoid[k]);
   }
-  Report("full model h = 0.05 s, unstressed start", err[0]);
-  Report("full model h = 0.025 s, unstressed start", err[1]);
-  EXPECT_NEAR(err[0].force_N / err[1].force_N, 4.0, 0.6);
-  EXPECT_NEAR(err[0].speed_kmh / err[1].speed_kmh, 4.0, 0.8);
-  EXPECT_LT(err[0].force_N, 20e3);
-  EXPECT_LT(err[0].speed_kmh, 0.02);
+  EXPECT_GT(gauss[0].force_N / gauss[1].force_N, 10.0);
+  EXPECT_NEAR(trapezoid[1].force_N / trapezoid[2].force_N, 4.0, 0.6);
+  EXPECT_NEAR(trapezoid[1].speed_kmh / trapezoid[2].speed_kmh, 4.0, 0.8);
+  EXPECT_LT(gauss[1].force_N, 0.1 * trapezoid[1].force_N);
 }
 
 // (c) Stiff couplers inside the groups: the 220-vehicle model's inter-group forces

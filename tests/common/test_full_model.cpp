@@ -1,10 +1,13 @@
 // Unit tests of the 220-vehicle model (MODEL.md §2–§4): layout, exact brake timing,
-// quasi-static coupler forces, random legal schedules, GroupView, purity.
+// quasi-static coupler forces, the integrators' linear part against the exact modal
+// solution, random legal schedules, GroupView, purity.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <iostream>
 #include <thread>
+
+#include <Eigen/Dense>
 
 #include "common/brake_rules.h"
 #include "common/full_model.h"
@@ -162,6 +165,122 @@ TEST(FullModel, UniformEcpBrakeGivesQuasiStaticForces) {
   check(braked, 8e3);
   // Braked wagons push the locomotives less: the lead coupler's compression falls.
   EXPECT_GT(m.CouplerForce_N(braked, 0), m.CouplerForce_N(released, 0) + 20e3);
+}
+
+struct ChainError {
+  double force_N = 0.0;
+  double speed_mps = 0.0;
+};
+
+Scenario FreeVibrationScenario(double step_s) {
+  Scenario sc = Case("case1.toml");
+  sc.train.davis_c0_N_per_kg = 0.0;
+  sc.train.davis_c1_Ns_per_m_kg = 0.0;
+  sc.train.davis_c2_Ns2_per_m2_kg = 0.0;
+  sc.train.rheostatic_brake_max_N = 0.0;
+  sc.sim.full_model_step_s = step_s;
+  return sc;
+}
+
+FullState StretchedState(const FullModel& m) {
+  FullState s = m.InitialState();
+  for (int c = 0; c < m.couplers(); ++c)
+    s.elongation_m[c] = 2e-3 * std::sin(0.05 * c) + (c == 60 ? 3e-3 : 0.0);
+  for (int i = 0; i < m.vehicles(); ++i) s.speed_mps[i] += 0.05 * std::cos(0.3 * i);
+  return s;
+}
+
+// Exact coupler forces and speeds after t_s from s0 (modal solution).
+void ExactFreeVibration(const FullModel& m, const FullState& s0, double t_s,
+                        std::vector<double>& force_N, std::vector<double>& speed_mps) {
+  const int n = m.vehicles();
+  Eigen::MatrixXd mass = Eigen::MatrixXd::Zero(n, n), stiff = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < n; ++i) mass(i, i) = m.vehicle(i).mass_kg;
+  for (int c = 0; c + 1 < n; ++c) {
+    const double k = m.coupler_stiffness_N_per_m(c);
+    stiff(c, c) += k;
+    stiff(c + 1, c + 1) += k;
+    stiff(c, c + 1) -= k;
+    stiff(c + 1, c) -= k;
+  }
+  const double ratio = m.coupler_damping_Ns_per_m(0) / m.coupler_stiffness_N_per_m(0);
+  for (int c = 0; c + 1 < n; ++c)
+    EXPECT_NEAR(m.coupler_damping_Ns_per_m(c) / m.coupler_stiffness_N_per_m(c), ratio, 1e-15);
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(stiff, mass);
+  const Eigen::MatrixXd phi = eig.eigenvectors();  // Φᵀ M Φ = I
+  Eigen::VectorXd u0(n), v0(n);
+  u0(0) = 0.0;
+  for (int i = 0; i + 1 < n; ++i) u0(i + 1) = u0(i) - s0.elongation_m[i];
+  for (int i = 0; i < n; ++i) v0(i) = s0.speed_mps[i];
+  const Eigen::VectorXd q0 = phi.transpose() * (mass * u0), p0 = phi.transpose() * (mass * v0);
+  Eigen::VectorXd q(n), p(n);
+  for (int j = 0; j < n; ++j) {
+    const double w2 = eig.eigenvalues()(j);
+    if (w2 < 1e-8) {  // rigid mode (its grade force is added below)
+      q(j) = q0(j) + p0(j) * t_s;
+      p(j) = p0(j);
+      continue;
+    }
+    const double w = std::sqrt(w2), zeta = 0.5 * ratio * w;
+    const double wd = w * std::sqrt(1 - zeta * zeta);
+    const double e = std::exp(-zeta * w * t_s), cs = std::cos(wd * t_s), sn = std::sin(wd * t_s);
+    const double b = (p0(j) + zeta * w * q0(j)) / wd;
+    q(j) = e * (q0(j) * cs + b * sn);
+    p(j) = e * (-zeta * w * (q0(j) * cs + b * sn) + wd * (b * cs - q0(j) * sn));
+  }
+  const double accel = kGravity_mps2 * 12e-3;  // −12 ‰ everywhere, force ∝ mass
+  const Eigen::VectorXd u = phi * q, v = (phi * p).array() + accel * t_s;
+  force_N.assign(n - 1, 0.0);
+  speed_mps.assign(n, 0.0);
+  for (int c = 0; c + 1 < n; ++c)
+    force_N[c] = m.coupler_stiffness_N_per_m(c) * (u(c) - u(c + 1)) +
+                 m.coupler_damping_Ns_per_m(c) * (v(c) - v(c + 1));
+  for (int i = 0; i < n; ++i) speed_mps[i] = v(i);
+}
+
+ChainError FreeVibrationError(double step_s, FullModelScheme scheme, double t_s,
+                              const std::vector<double>& force_N,
+                              const std::vector<double>& speed_mps) {
+  FullModelOptions options;
+  options.scheme = scheme;
+  const FullModel m(FreeVibrationScenario(step_s), options);
+  FullState s = StretchedState(m), next;
+  const int epochs = static_cast<int>(std::lround(t_s / m.decision_step_s()));
+  for (int e = 0; e < epochs; ++e) {
+    m.Step(s, NotchAction{}, VecN::Zero(m.groups()), next);
+    s = next;
+  }
+  ChainError err;
+  for (int c = 0; c < m.couplers(); ++c)
+    err.force_N = std::max(err.force_N, std::abs(m.CouplerForce_N(s, c) - force_N[c]));
+  for (int i = 0; i < m.vehicles(); ++i)
+    err.speed_mps = std::max(err.speed_mps, std::abs(s.speed_mps[i] - speed_mps[i]));
+  return err;
+}
+
+// Free vibration of the 220-mass chain (no resistance, no brakes, a uniform grade whose
+// force is proportional to mass): the exact solution is modal. D = (d/k) K, so the
+// undamped modes K φ = ω² M φ decouple the damped system into 220 oscillators
+// q̈ + (d/k) ω² q̇ + ω² q = 0 plus the rigid mode, which accelerates at g·0.012.
+TEST(FullModel, LinearPartMatchesExactModalSolution) {
+  const double t_s = 20.0;
+  const FullModel probe(FreeVibrationScenario(0.05));
+  std::vector<double> force_N, speed_mps;
+  ExactFreeVibration(probe, StretchedState(probe), t_s, force_N, speed_mps);
+  ChainError gauss[2], trapezoid[2];
+  for (int k = 0; k < 2; ++k) {
+    const double h = 0.05 / (1 << k);
+    gauss[k] = FreeVibrationError(h, FullModelScheme::kGauss4, t_s, force_N, speed_mps);
+    trapezoid[k] = FreeVibrationError(h, FullModelScheme::kTrapezoidal, t_s, force_N, speed_mps);
+    std::cout << "free vibration, 20 s, h = " << h << " s: Gauss 4 " << gauss[k].force_N << " N / "
+              << gauss[k].speed_mps << " m/s, trapezoidal " << trapezoid[k].force_N << " N / "
+              << trapezoid[k].speed_mps << " m/s\n";
+  }
+  // Order 4 against order 2 (error ratio per halving of h ≈ 16 against ≈ 4).
+  EXPECT_GT(gauss[0].force_N / gauss[1].force_N, 12.0);
+  EXPECT_NEAR(trapezoid[0].force_N / trapezoid[1].force_N, 4.0, 1.0);
+  EXPECT_LT(gauss[0].force_N, 0.02 * trapezoid[0].force_N);
+  EXPECT_LT(gauss[0].force_N, 10.0);
 }
 
 TEST(FullModel, RandomLegalScheduleStaysFinite) {
