@@ -31,6 +31,7 @@ RunFn SetupReport(CLI::App& app, GlobalOptions& g);    // cmd_report.cpp
 RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g);  // cmd_evaluate.cpp
 RunFn SetupTrain(CLI::App& app, GlobalOptions& g);     // cmd_train.cpp
 RunFn SetupExport(CLI::App& app, GlobalOptions& g);
+RunFn SetupDrive(CLI::App& app, GlobalOptions& g);        // cmd_drive.cpp
 RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp
 RunFn SetupWorker(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp    // cmd_export.cpp
 

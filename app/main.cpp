@@ -26,7 +26,7 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   std::map<CLI::App*, RunFn> runs;
   for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain,
-                     SetupExport, SetupCoordinator, SetupWorker}) {
+                     SetupDrive, SetupExport, SetupCoordinator, SetupWorker}) {
     CLI::App* before = nullptr;
     RunFn run = setup(app, global);
     before = app.get_subcommands({}).back();

@@ -11,7 +11,8 @@ add_library(hhadp_trainer STATIC
   train_config.cpp
   table_io.cpp
   table_policy.cpp
+  products.cpp
 )
 add_library(hhadp::trainer ALIAS hhadp_trainer)
 target_link_libraries(hhadp_trainer PUBLIC hhadp::common hhadp::transport nlohmann_json::nlohmann_json
-                      PRIVATE hhadp_flags tomlplusplus::tomlplusplus hdf5::hdf5)
+                      PRIVATE hhadp_flags tomlplusplus::tomlplusplus hdf5::hdf5 hhadp::report)

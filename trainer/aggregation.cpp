@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "common/track.h"
 #include "common/units.h"
 
 namespace hhadp {
@@ -28,6 +29,8 @@ const char* FeatureName(Feature f) {
       return "notch";
     case Feature::kRuleTimer:
       return "timer";
+    case Feature::kTimeSlack:
+      return "slack";
   }
   return "?";
 }
@@ -47,6 +50,10 @@ void AggregationConfig::Validate(const std::string& where) const {
   nonneg("spread_width_kmh", spread_width_kmh);
   nonneg("coupler_width_kN", coupler_width_kN);
   nonneg("timer_width_s", timer_width_s);
+  nonneg("slack_width_s", slack_width_s);
+  if (slack_width_s > 0 && !(slack_max_s > slack_min_s))
+    throw InputError(fmt::format("{}: aggregation.slack_max_s = {}: must exceed slack_min_s = {}",
+                                 where, slack_max_s, slack_min_s));
   if (speed_width_kmh > 0 && !(speed_max_kmh > speed_min_kmh))
     throw InputError(
         fmt::format("{}: aggregation.speed_max_kmh = {}: must exceed speed_min_kmh = {}", where,
@@ -64,6 +71,7 @@ std::string Axis::name() const {
     case Feature::kEpoch:
     case Feature::kDistance:
     case Feature::kSpeedSpread:
+    case Feature::kTimeSlack:
       return FeatureName(feature);
     case Feature::kCouplerForce:
       return fmt::format("coupler_c{}", index + 1);
@@ -86,6 +94,7 @@ std::string Axis::unit() const {
     case Feature::kNotch:
       return "kPa";
     case Feature::kRuleTimer:
+    case Feature::kTimeSlack:
       return "s";
   }
   return "";
@@ -118,6 +127,22 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   const int n = scenario.train.groups();
   const auto& rp = scenario.rules;
   groups_ = n;
+  {
+    // Time at the limit from each 10 m point to the route end (the train occupies
+    // [d, d + length] after travelling d; the binding limit is the lowest over it).
+    const Track track(scenario.track);
+    const double route = scenario.trip.route_length_m;
+    const double length = scenario.train.train_length_m();
+    trip_time_s_ = scenario.trip.trip_time_s;
+    const auto points = static_cast<size_t>(std::ceil(route / slack_step_m_)) + 1;
+    time_to_go_at_limit_s_.assign(points, 0.0);
+    for (size_t k = points - 1; k-- > 0;) {
+      const double x = static_cast<double>(k) * slack_step_m_;
+      const double step = std::min(slack_step_m_, route - x);
+      const double v = std::max(0.1, track.min_speed_limit_mps(x, x + length));
+      time_to_go_at_limit_s_[k] = time_to_go_at_limit_s_[k + 1] + step / v;
+    }
+  }
   hold_cap_s_ = rp.min_hold_s;
   fill_cap_s_ = rp.air_filled_time_s;
   k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m;
@@ -148,6 +173,10 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   if (config_.distance_width_m > 0)
     add(Feature::kDistance, 0, 0.0, config_.distance_width_m,
         UniformBins(scenario.trip.route_length_m, config_.distance_width_m), 0.0);
+  if (config_.slack_width_s > 0) {
+    add(Feature::kTimeSlack, 0, config_.slack_min_s, config_.slack_width_s,
+        UniformBins(config_.slack_max_s - config_.slack_min_s, config_.slack_width_s), 0.0);
+  }
   if (config_.speed_width_kmh > 0) {
     const double lo = kmh_to_mps(config_.speed_min_kmh);
     const double w = kmh_to_mps(config_.speed_width_kmh);
@@ -188,6 +217,18 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   }
 }
 
+double Aggregation::TimeSlack_s(const GroupState& s) const {
+  if (time_to_go_at_limit_s_.empty()) return 0.0;
+  const double u = std::max(0.0, s.distance_m) / slack_step_m_;
+  const auto k = static_cast<size_t>(u);
+  double to_go = 0.0;
+  if (k + 1 < time_to_go_at_limit_s_.size()) {
+    const double f = u - static_cast<double>(k);
+    to_go = (1.0 - f) * time_to_go_at_limit_s_[k] + f * time_to_go_at_limit_s_[k + 1];
+  }
+  return (trip_time_s_ - s.time_s) - to_go;
+}
+
 std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleState& r,
                                int epoch) const {
   auto uniform = [&](double x) -> std::uint32_t {
@@ -224,6 +265,8 @@ std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleSta
       x = std::min(x, a.cap);
       return uniform(x);
     }
+    case Feature::kTimeSlack:
+      return uniform(TimeSlack_s(s));
   }
   return 0;
 }

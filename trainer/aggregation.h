@@ -30,6 +30,8 @@ enum class Feature : std::uint8_t {
   kNotch,         // notch in force for one group (categorical)
   kRuleTimer,     // per group: applied → time since the last change, clamped at τ;
                   // released → time since the last braked epoch, clamped at σ (s)
+  kTimeSlack,     // remaining trip time minus the time the rest of the route takes at
+                  // the speed limit over the train: (T − t) − Σ ds / v_lim, s
 };
 const char* FeatureName(Feature f);
 
@@ -47,6 +49,11 @@ struct AggregationConfig {
   double coupler_max_kN = 300.0;
   bool notch = true;           // notch per group (per train when groups are tied)
   double timer_width_s = 2.0;  // rule timer bins
+  // Time slack bins over [slack_min_s, slack_max_s] (0 = off): makes lateness
+  // attributable without the epoch axis (docs/LEARNING.md "Time slack").
+  double slack_width_s = 0.0;
+  double slack_min_s = -20.0;
+  double slack_max_s = 120.0;
   // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
   // all groups to one notch, which makes their rule states identical). Default: auto.
   enum class PerGroup { kAuto, kYes, kNo } per_group_rules = PerGroup::kAuto;
@@ -74,6 +81,8 @@ class Aggregation {
   // Cell of a post-decision state: `state` after Predict (time = t+Δt), `rules`
   // after Advance at t, `epoch` = t+1. Also used for pre-decision states (Q-learning).
   std::uint64_t Index(const GroupState& state, const RuleState& rules, int epoch) const;
+  // Time slack of a state (Feature::kTimeSlack), s; positive = ahead of the limit run.
+  double TimeSlack_s(const GroupState& state) const;
   // Bin per axis of a state (same order as axes()).
   void Bins(const GroupState& state, const RuleState& rules, int epoch,
             std::vector<std::uint32_t>& bins) const;
@@ -103,6 +112,10 @@ class Aggregation {
   double fill_cap_s_ = 0.0;  // σ
   double k_N_per_m_ = 0.0;
   double d_Ns_per_m_ = 0.0;
+  // Time slack: T, and the time at the limit from distance k·slack_step_m_ to the route end.
+  double trip_time_s_ = 0.0;
+  double slack_step_m_ = 10.0;
+  std::vector<double> time_to_go_at_limit_s_;
 };
 
 }  // namespace hhadp

@@ -8,10 +8,12 @@
 #include <fmt/format.h>
 
 #include "common/error.h"
+#include "common/full_model.h"
 #include "common/group_model.h"
 #include "common/progress.h"
 #include "common/units.h"
 #include "trainer/rule_policies.h"
+#include "trainer/table_policy.h"
 
 namespace hhadp {
 namespace {
@@ -44,15 +46,15 @@ double kN2(double value_N2) {
 }
 
 // ---- The one place that picks the train model of an evaluation trip. ----
-// The 220-vehicle model (MODEL.md §2) is not in this build yet; when it is, build
-// it once per Evaluate() and call RunTripFull here.
-TripSummary RunEvaluationTrip(EvaluationModel model, const GroupModel& group_model, Policy& policy,
-                              const TripOptions& trip) {
+// The 220-vehicle model (MODEL.md §2) is built once per Evaluate(); policies see its
+// group-level view (RunTripFull).
+TripSummary RunEvaluationTrip(EvaluationModel model, const GroupModel& group_model,
+                              const FullModel* full, Policy& policy, const TripOptions& trip) {
   switch (model) {
     case EvaluationModel::kGroup:
       return RunTrip(group_model, policy, trip);
     case EvaluationModel::kFull:
-      throw InputError("full model not available in this build");
+      return RunTripFull(*full, group_model, policy, trip);
   }
   throw std::logic_error("RunEvaluationTrip: unknown model");
 }
@@ -144,6 +146,7 @@ void RegisterBuiltinPolicies(PolicyFactory& factory) {
         return std::make_unique<SchedulePolicy>(LoadScheduleCsv(file, sc), "schedule");
       },
       "schedule:FILE");
+  RegisterTablePolicies(factory);  // adp:DIR, q:DIR (trainer/table_policy.h)
 }
 
 std::vector<std::string> SplitPolicySpecs(const std::string& list) {
@@ -241,6 +244,8 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
   for (const auto& spec : specs) policies.push_back(factory.Make(spec, scenario));
   const std::vector<std::string> labels = PolicyLabels(specs);
   const GroupModel group_model(scenario);
+  std::unique_ptr<FullModel> full;
+  if (options.model == EvaluationModel::kFull) full = std::make_unique<FullModel>(scenario);
   EvaluationResult result;
   result.scenario_name = scenario.name;
   result.options = options;
@@ -252,7 +257,7 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
       trip.seed = options.seed;
       trip.path_id = options.first_path_id + static_cast<std::uint64_t>(r);
       trip.keep_records = options.keep_first_trajectory && r == 0;
-      TripSummary s = RunEvaluationTrip(options.model, group_model, *policies[p], trip);
+      TripSummary s = RunEvaluationTrip(options.model, group_model, full.get(), *policies[p], trip);
       s.policy = labels[p];
       runs.push_back(ToRun(labels[p], r, s));
       if (trip.keep_records) result.first_trips.push_back(std::move(s));

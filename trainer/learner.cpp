@@ -16,6 +16,9 @@ namespace hhadp {
 const char* AlgorithmName(Algorithm a) {
   return a == Algorithm::kAdp ? "adp" : "qlearning";
 }
+const char* InitialValueName(InitialValueRule r) {
+  return r == InitialValueRule::kZero ? "zero" : "heuristic";
+}
 const char* StepsizeName(StepsizeRule s) {
   switch (s) {
     case StepsizeRule::kHarmonic:
@@ -124,11 +127,19 @@ struct Workspace {
   }
 };
 
-// Value of a candidate under the table: ADP: C_t + V̄(S^x_t); Q: Q(s_t, x).
-double Score(Algorithm alg, const LearningProblem& p, const TableReader& t, const Candidate& c,
-             std::uint64_t state_cell) {
-  if (alg == Algorithm::kAdp) return c.cost_N2 + (c.terminal ? 0.0 : t.value(c.cell));
-  return t.value(p.QCell(state_cell, c.action));
+// Value of a candidate under the table: ADP: C_t + V̄(S^x_t); Q: Q(s_t, x). With the
+// heuristic initial value an unvisited cell reads PriorValue_N2 (Q: C_t + prior).
+double Score(const LearnerOptions& o, const LearningProblem& p, const TableReader& t,
+             const Candidate& c, std::uint64_t state_cell) {
+  const bool prior = o.initial_value == InitialValueRule::kHeuristic;
+  if (o.algorithm == Algorithm::kAdp) {
+    if (c.terminal) return c.cost_N2;
+    if (prior && t.visits(c.cell) == 0) return c.cost_N2 + p.PriorValue_N2(c.post);
+    return c.cost_N2 + t.value(c.cell);
+  }
+  const std::uint64_t q = p.QCell(state_cell, c.action);
+  if (prior && t.visits(q) == 0) return c.cost_N2 + (c.terminal ? 0.0 : p.PriorValue_N2(c.post));
+  return t.value(q);
 }
 
 std::uint64_t GreedyVisitsCell(Algorithm alg, const LearningProblem& p, const Candidate& c,
@@ -183,7 +194,7 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     size_t best = 0;
     double best_score = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < cand.size(); ++i) {
-      const double sc = Score(alg, problem, table, cand[i], state_cell);
+      const double sc = Score(opt, problem, table, cand[i], state_cell);
       if (sc < best_score) {
         best_score = sc;
         best = i;
@@ -254,8 +265,7 @@ double InitialValue(const LearningProblem& problem, const TableReader& table,
   const std::uint64_t state_cell =
       opt.algorithm == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, 0);
   double best = std::numeric_limits<double>::infinity();
-  for (const auto& c : cand)
-    best = std::min(best, Score(opt.algorithm, problem, table, c, state_cell));
+  for (const auto& c : cand) best = std::min(best, Score(opt, problem, table, c, state_cell));
   return best;
 }
 

@@ -28,7 +28,14 @@ enum class ExplorationRule {
   kEpsilonGreedy,  // η = ε fixed
   kNone,
 };
+// Value of a cell before its first observation (only the greedy choice reads it: the
+// first update has α = 1 under every stepsize rule).
+enum class InitialValueRule {
+  kZero,       // V̄^0 = 0 (Algorithm 1 step 1)
+  kHeuristic,  // LearningProblem::PriorValue_N2 (docs/LEARNING.md "Initial values")
+};
 const char* AlgorithmName(Algorithm a);
+const char* InitialValueName(InitialValueRule r);
 const char* StepsizeName(StepsizeRule s);
 const char* ExplorationName(ExplorationRule e);
 
@@ -47,6 +54,7 @@ struct LearnerOptions {
   ExplorationRule exploration = ExplorationRule::kVisitDecay;
   double kappa = 0.2;  // paper: κ = 0.2
   double epsilon = 0.05;
+  InitialValueRule initial_value = InitialValueRule::kZero;
   int moving_average_window = 1000;  // of the convergence curve
   void Validate() const;             // throws InputError naming the field
 };

@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "common/random.h"
 #include "common/simulator.h"
+#include "trainer/rule_policies.h"
 
 namespace hhadp {
 
@@ -119,6 +120,34 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     count = k;
   }
   out.resize(count);
+}
+
+double LearningProblem::prior_cost_per_m_N2() const {
+  std::call_once(prior_once_, [this] {
+    RulePolicy lcs(RuleKind::kLcs, RulePolicyOptions{});
+    TripOptions o;
+    o.seed = scenario().trip.seed;
+    o.path_id = 0;
+    o.keep_records = false;
+    const TripSummary s = RunTrip(model_, lcs, o);
+    prior_per_m_N2_ = s.objective_N2 / std::max(1.0, route_m_);
+    GroupState start = model_.InitialState();
+    start.time_s = 0.0;
+    const double at_limit_s = scenario().trip.trip_time_s - aggregation_.TimeSlack_s(start);
+    prior_pace_ = s.arrived && s.arrival_time_s > 0.0
+                      ? std::clamp(at_limit_s / s.arrival_time_s, 0.1, 1.0)
+                      : 1.0;
+  });
+  return prior_per_m_N2_;
+}
+
+double LearningProblem::PriorValue_N2(const GroupState& post) const {
+  const double remaining = std::max(0.0, route_m_ - post.distance_m);
+  double v = prior_cost_per_m_N2() * remaining;
+  const double left_s = scenario().trip.trip_time_s - post.time_s;
+  const double at_limit_s = left_s - aggregation_.TimeSlack_s(post);
+  if (left_s * prior_pace_ < at_limit_s) v += 2.0 * penalty_N2_;
+  return v;
 }
 
 int LearningProblem::ActionCode(const NotchAction& a) const {

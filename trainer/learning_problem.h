@@ -16,6 +16,7 @@
 // violation_penalty_N2 · (1 + remaining distance / route length).
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "common/brake_rules.h"
@@ -81,6 +82,16 @@ class LearningProblem {
   }
   std::uint64_t q_cells() const;
 
+  // Heuristic value of a post-decision state no observation has reached yet
+  // (learner.initial_value = "heuristic", docs/LEARNING.md "Initial values"):
+  //   c̄ · remaining route (m) + 2 · violation_penalty_N2 if behind the LCS pace,
+  // c̄ = the LCS trip's objective per metre on disturbance path 0; "behind the pace":
+  // (T − t) · p < the rest of the route's time at the limit, p = (route time at the
+  // limit) / (LCS trip time) ≤ 1. Computed once on first use (thread safe and
+  // deterministic: every worker agrees).
+  double PriorValue_N2(const GroupState& post) const;
+  double prior_cost_per_m_N2() const;
+
   // Worst-case one-step speed gain of group g from w = w_max on every group.
   double worst_speed_gain_mps(int g) const { return worst_gain_mps_[static_cast<size_t>(g)]; }
 
@@ -96,6 +107,9 @@ class LearningProblem {
   int action_count_ = 1;
   std::array<double, kMaxGroups> worst_gain_mps_{};
   std::shared_ptr<const AggregatedMdp> mdp_;
+  mutable std::once_flag prior_once_;
+  mutable double prior_per_m_N2_ = 0.0;
+  mutable double prior_pace_ = 1.0;
 };
 
 }  // namespace hhadp

@@ -1,9 +1,15 @@
 #include "trainer/table_policy.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <limits>
 
+#include <fmt/format.h>
+
 #include "common/error.h"
+#include "trainer/evaluation.h"
+#include "trainer/rule_policies.h"
+#include "trainer/table_io.h"
 
 namespace hhadp {
 
@@ -55,6 +61,54 @@ NotchAction TablePolicy::Decide(const DecisionContext& ctx) {
     return best->action;
   ++fallbacks_;
   return fallback_->Decide(ctx);
+}
+
+LoadedTablePolicy::LoadedTablePolicy(const std::string& dir, const Scenario& scenario,
+                                     std::optional<Algorithm> expect, std::string label) {
+  namespace fs = std::filesystem;
+  const fs::path d(dir);
+  const fs::path table_path = d / "value_table.h5";
+  const fs::path config_path = d / "train.toml";
+  if (!fs::is_directory(d))
+    throw InputError(fmt::format("policy {}: not a directory (give the --out DIR of train)", dir));
+  if (!fs::is_regular_file(table_path))
+    throw InputError(fmt::format("policy {}: no value_table.h5 in it", dir));
+  if (!fs::is_regular_file(config_path))
+    throw InputError(fmt::format("policy {}: no train.toml in it", dir));
+  config_ = LoadTrainConfig(config_path.string(), scenario);
+  const TableFile file = ReadTableFile(table_path.string());
+  if (file.meta.scenario_hash != scenario.hash)
+    throw InputError(
+        fmt::format("policy {}: learned for scenario '{}' (hash {}), not for '{}' (hash {})", dir,
+                    file.meta.scenario_name, file.meta.scenario_hash.substr(0, 12), scenario.name,
+                    scenario.hash.substr(0, 12)));
+  algorithm_ = file.meta.algorithm == "qlearning" ? Algorithm::kQLearning : Algorithm::kAdp;
+  if (expect && *expect != algorithm_)
+    throw InputError(fmt::format("policy {}: holds a {} table, not {}", dir,
+                                 AlgorithmName(algorithm_), AlgorithmName(*expect)));
+  config_.learner.algorithm = algorithm_;
+  problem_ = std::make_unique<LearningProblem>(scenario, config_.aggregation);
+  problem_->set_disturbance_levels(config_.disturbance_levels);
+  TableOptions topt = config_.table;
+  topt.bakf = false;
+  table_ = LoadTable(table_path.string(), *problem_, algorithm_, topt);
+  policy_ = std::make_unique<TablePolicy>(
+      *problem_, *table_, algorithm_,
+      std::make_unique<RulePolicy>(RuleKind::kLcs, RulePolicyOptions{}),
+      label.empty() ? std::string(algorithm_ == Algorithm::kAdp ? "adp" : "q") : std::move(label));
+}
+
+void RegisterTablePolicies(PolicyFactory& factory) {
+  auto maker = [](Algorithm alg, const char* name) {
+    return [alg, name](const std::string& dir, const Scenario& sc) -> std::unique_ptr<Policy> {
+      if (dir.empty()) throw InputError(fmt::format("policy '{}': give {}:DIR", name, name));
+      return std::make_unique<LoadedTablePolicy>(dir, sc, alg, name);
+    };
+  };
+  factory.Register("adp", maker(Algorithm::kAdp, "adp"),
+                   "adp:DIR  ADP value table of `hhadp train --out DIR`");
+  factory.Register("q", maker(Algorithm::kQLearning, "q"),
+                   "q:DIR  Q-learning table of `hhadp train --algorithm qlearning --out DIR`");
 }
 
 }  // namespace hhadp

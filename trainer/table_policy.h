@@ -8,10 +8,14 @@
 // allowed set differs), the fallback policy (LCS by default) decides and the
 // decision is counted in fallbacks().
 #include <memory>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "common/policy.h"
+#include "common/scenario.h"
 #include "trainer/learner.h"
+#include "trainer/train_config.h"
 
 namespace hhadp {
 
@@ -34,5 +38,35 @@ class TablePolicy : public Policy {
   std::vector<NotchAction> allowed_;
   std::vector<Candidate> candidates_;
 };
+
+// A policy directory of `hhadp train` (value_table.h5 + train.toml) loaded for a
+// scenario: owns its problem and table. Loading refuses a table learned for another
+// scenario (hash), another aggregation or another algorithm than `expect` with a
+// one-line InputError naming the directory and the mismatch.
+class LoadedTablePolicy : public Policy {
+ public:
+  LoadedTablePolicy(const std::string& dir, const Scenario& scenario,
+                    std::optional<Algorithm> expect, std::string label = "");
+  std::string name() const override { return policy_->name(); }
+  void Reset() override { policy_->Reset(); }
+  NotchAction Decide(const DecisionContext& ctx) override { return policy_->Decide(ctx); }
+  long fallbacks() const override { return policy_->fallbacks(); }
+
+  const LearningProblem& problem() const { return *problem_; }
+  const ValueTable& table() const { return *table_; }
+  const TrainConfig& config() const { return config_; }
+  Algorithm algorithm() const { return algorithm_; }
+
+ private:
+  TrainConfig config_;
+  Algorithm algorithm_ = Algorithm::kAdp;
+  std::unique_ptr<LearningProblem> problem_;
+  std::unique_ptr<ValueTable> table_;
+  std::unique_ptr<TablePolicy> policy_;
+};
+
+class PolicyFactory;
+// Adds "adp:DIR" and "q:DIR" (LoadedTablePolicy, LCS fallback) to `factory`.
+void RegisterTablePolicies(PolicyFactory& factory);
 
 }  // namespace hhadp

@@ -19,7 +19,13 @@ TrainConfig DefaultTrainConfig(const Scenario& sc) {
   a.distance_width_m = 100.0;
   a.notch = true;
   if (sc.rules.same_notch_all_groups || sc.train.groups() == 1) {
-    // One decision for the train: fine bins are affordable (about 1e6 cells, dense).
+    // One decision for the train: fine bins are affordable (about 1.4e6 cells, dense).
+    // The time slack carries the progress along the route (Case 1: one grade, one
+    // limit); set distance_width_m for a route whose grade or limits change.
+    a.distance_width_m = 0.0;
+    a.slack_width_s = 2.0;
+    a.slack_min_s = -20.0;
+    a.slack_max_s = 120.0;
     a.speed_width_kmh = 0.5;
     a.speed_min_kmh = std::max(0.0, sc.rules.min_release_speed_kmh);
     a.speed_max_kmh = 85.0;
@@ -33,6 +39,8 @@ TrainConfig DefaultTrainConfig(const Scenario& sc) {
     c.table.storage = TableStorage::kAuto;
   }
   c.learner.resample_every = 1;
+  // Departure from Algorithm 1 step 1 (V̄⁰ = 0), docs/LEARNING.md "Initial values".
+  c.learner.initial_value = InitialValueRule::kHeuristic;
   return c;
 }
 
@@ -62,6 +70,9 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     r.number("coupler_max_kN", a.coupler_max_kN);
     r.boolean("notch", a.notch);
     r.number("timer_width_s", a.timer_width_s);
+    r.number("slack_width_s", a.slack_width_s);
+    r.number("slack_min_s", a.slack_min_s);
+    r.number("slack_max_s", a.slack_max_s);
     const int pg = r.choice("per_group_rules", {"auto", "yes", "no"});
     if (pg >= 0) a.per_group_rules = static_cast<AggregationConfig::PerGroup>(pg);
     r.finish();
@@ -85,6 +96,8 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     if (ex >= 0) l.exploration = static_cast<ExplorationRule>(ex);
     r.number("kappa", l.kappa);
     r.number("epsilon", l.epsilon);
+    const int iv = r.choice("initial_value", {"zero", "heuristic"});
+    if (iv >= 0) l.initial_value = static_cast<InitialValueRule>(iv);
     r.integer("moving_average_window", l.moving_average_window, 1);
     r.finish();
     try {
@@ -138,6 +151,7 @@ nlohmann::json ToJson(const LearnerOptions& l) {
   j["exploration"] = ExplorationName(l.exploration);
   j["kappa"] = l.kappa;
   j["epsilon"] = l.epsilon;
+  j["initial_value"] = InitialValueName(l.initial_value);
   j["moving_average_window"] = l.moving_average_window;
   return j;
 }
@@ -158,6 +172,9 @@ nlohmann::json ToJson(const TrainConfig& c) {
                       {"coupler_max_kN", a.coupler_max_kN},
                       {"notch", a.notch},
                       {"timer_width_s", a.timer_width_s},
+                      {"slack_width_s", a.slack_width_s},
+                      {"slack_min_s", a.slack_min_s},
+                      {"slack_max_s", a.slack_max_s},
                       {"per_group_rules", kPerGroup[static_cast<int>(a.per_group_rules)]}};
   j["learner"] = ToJson(c.learner);
   j["table"] = {{"storage", StorageName(c.table.storage)},

@@ -7,3 +7,8 @@ if(TRAINER_SLOW_SOURCES)
   hhadp_test(NAME trainer_slow_tests LABEL integration SOURCES ${TRAINER_SLOW_SOURCES}
              LIBS hhadp::trainer TIMEOUT 1800)
 endif()
+# examples/read_table.py on a freshly trained table, drive and evaluate adp:DIR.
+add_test(NAME cli_table_example
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_table_example.sh $<TARGET_FILE:hhadp>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_table_example)
+set_tests_properties(cli_table_example PROPERTIES LABELS integration TIMEOUT 600)

@@ -1,0 +1,102 @@
+// `hhadp drive`: the online controller (paper "online part"). A learned table drives
+// one trip in closed loop with the simulator: at every decision epoch the action is
+// looked up from the table (TablePolicy: greedy over the legal candidates whose cells
+// were visited in training); a state outside the table falls back to LCS and is
+// counted (docs/LEARNING.md "Driving with a table").
+#include <filesystem>
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "app/cli.h"
+#include "common/error.h"
+#include "common/full_model.h"
+#include "common/scenario.h"
+#include "common/simulator.h"
+#include "report/plots.h"
+#include "trainer/evaluation.h"
+#include "trainer/table_policy.h"
+
+namespace hhadp::cli {
+
+RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
+  struct Opts {
+    std::string policy, scenario, model = "group", out;
+    std::uint64_t seed = 0, path_id = kEvaluationPathBase;
+    bool no_plots = false;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand(
+      "drive", "Drive one trip with a learned table (online controller, closed loop)");
+  sub->footer(
+      "Each epoch the greedy action of the table is taken; when no legal candidate leads to\n"
+      "a visited cell the LCS rule decides (a fallback, counted and reported).\n"
+      "The table must have been learned for this scenario (hash) with its train.toml.\n"
+      "Writes DIR/trajectory.csv and the plots trajectory.png, couplers.png (+ .svg).\n"
+      "Example:\n"
+      "  hhadp drive --policy runs/case1 --scenario scenarios/case1.toml --model full --out "
+      "drive1");
+  sub->add_option("--policy", o->policy, "Policy directory (the --out DIR of `hhadp train`)")
+      ->required();
+  sub->add_option("--scenario", o->scenario, "Scenario TOML file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
+  sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
+  sub->add_option("--path-id", o->path_id,
+                  "Disturbance path id (default 2^40: the first held-out evaluation path)");
+  sub->add_option("--out", o->out, "Output directory (default: DIR/drive_<model>)");
+  sub->add_flag("--no-plots", o->no_plots, "Skip the plots (no gnuplot needed)");
+  return [o, sub, &g]() -> int {
+    namespace fs = std::filesystem;
+    Scenario sc = LoadScenario(o->scenario);
+    if (sub->count("--seed")) sc.trip.seed = o->seed;
+    LoadedTablePolicy policy(o->policy, sc, std::nullopt);
+    const fs::path out =
+        o->out.empty() ? fs::path(o->policy) / ("drive_" + o->model) : fs::path(o->out);
+    if (g.dry_run) {
+      std::cout << fmt::format("policy {} ({}), scenario {}, model {}, seed {}, path {}, out {}\n",
+                               o->policy, AlgorithmName(policy.algorithm()), sc.name, o->model,
+                               sc.trip.seed, o->path_id, out.string());
+      return kExitOk;
+    }
+    fs::create_directories(out);
+    TripOptions topt;
+    topt.seed = sc.trip.seed;
+    topt.path_id = o->path_id;
+    const GroupModel model(sc);
+    TripSummary s = o->model == "full" ? RunTripFull(FullModel(sc), model, policy, topt)
+                                       : RunTrip(model, policy, topt);
+    s.policy = policy.name();
+    const fs::path csv = out / "trajectory.csv";
+    WriteTrajectoryCsv(csv.string(), s, sc);
+    std::cout << fmt::format("scenario               {} ({})\n", sc.name, sc.hash.substr(0, 12));
+    std::cout << fmt::format("policy                 {} ({} table, {} visited cells)\n", o->policy,
+                             AlgorithmName(policy.algorithm()), policy.table().touched());
+    std::cout << FormatSummary(s);
+    std::cout << fmt::format("fallbacks              {} of {} decisions (LCS decided)\n",
+                             s.fallbacks, s.epochs);
+    if (!o->no_plots) {
+      report::PlotOptions po;
+      po.out_dir = out.string();
+      po.scenario_name = sc.name;
+      auto attempt = [&](report::PlotKind kind, const std::string& stem, const std::string& what) {
+        po.stem = stem;
+        po.title =
+            fmt::format("{} — {} table driving ({} model): {}", sc.name, s.policy, o->model, what);
+        try {
+          report::MakePlot(kind, {csv.string()}, &sc, po);
+        } catch (const std::exception& e) {
+          std::cerr << fmt::format("hhadp: warning: {}.png not drawn: {}\n", stem, e.what());
+        }
+      };
+      attempt(report::PlotKind::kTrajectory, "trajectory", "speed, grade and notches");
+      attempt(report::PlotKind::kCouplers, "couplers", "coupler forces");
+    }
+    std::cout << fmt::format("wrote                  {}/trajectory.csv{}\n", out.string(),
+                             o->no_plots ? "" : ", trajectory.png, couplers.png");
+    return kExitOk;
+  };
+}
+
+}  // namespace hhadp::cli

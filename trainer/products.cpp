@@ -1,0 +1,270 @@
+#include "trainer/products.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <ostream>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/simulator.h"
+#include "common/version.h"
+#include "report/plots.h"
+#include "trainer/rule_policies.h"
+#include "trainer/table_io.h"
+#include "trainer/table_policy.h"
+
+namespace hhadp {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Counts the greedy action per pre-decision cell (the policy table).
+class Recorder : public Policy {
+ public:
+  Recorder(TablePolicy& inner, const LearningProblem& problem) : inner_(inner), problem_(problem) {}
+  std::string name() const override { return inner_.name(); }
+  void Reset() override { inner_.Reset(); }
+  long fallbacks() const override { return inner_.fallbacks(); }
+  NotchAction Decide(const DecisionContext& ctx) override {
+    const NotchAction a = inner_.Decide(ctx);
+    ++seen_[problem_.aggregation().Index(ctx.state, ctx.rule_state, ctx.epoch)]
+           [problem_.ActionCode(a)];
+    return a;
+  }
+  const std::map<std::uint64_t, std::map<int, long>>& seen() const { return seen_; }
+
+ private:
+  TablePolicy& inner_;
+  const LearningProblem& problem_;
+  std::map<std::uint64_t, std::map<int, long>> seen_;  // cell -> action code -> decisions
+};
+
+std::ofstream OpenOut(const fs::path& path) {
+  std::ofstream out(path);
+  if (!out) throw InputError(fmt::format("{}: cannot write", path.string()));
+  return out;
+}
+
+// `trips` greedy trips on disturbance paths 0.. of the scenario's seed; trip 0 with
+// records into `first` (if not null).
+GreedyCheck RunTrips(const LearningProblem& problem, int trips, Recorder& rec, TripSummary* first) {
+  const Scenario& sc = problem.scenario();
+  GreedyCheck g;
+  g.trips = trips;
+  g.objective_min_N2 = std::numeric_limits<double>::infinity();
+  g.notch_share.assign(sc.brake.notches_kPa.size(), 0.0);
+  double sum = 0.0;
+  for (int r = 0; r < trips; ++r) {
+    TripOptions topt;
+    topt.seed = sc.trip.seed;
+    topt.path_id = static_cast<std::uint64_t>(r);
+    topt.keep_records = r == 0 && first != nullptr;
+    TripSummary s = RunTrip(problem.model(), rec, topt);
+    sum += s.objective_N2;
+    g.objective_max_N2 = std::max(g.objective_max_N2, s.objective_N2);
+    g.objective_min_N2 = std::min(g.objective_min_N2, s.objective_N2);
+    g.latest_arrival_s = std::max(g.latest_arrival_s, s.arrival_time_s);
+    g.rule_violations += static_cast<long>(s.violations.size());
+    g.speed_violation_epochs += s.speed_violation_epochs;
+    g.fallbacks += s.fallbacks;
+    for (size_t k = 0; k < g.notch_share.size() && k < s.notch_share.size(); ++k)
+      g.notch_share[k] += s.notch_share[k] / trips;
+    if (r == 0 && first != nullptr) *first = std::move(s);
+  }
+  g.objective_mean_N2 = trips > 0 ? sum / trips : 0.0;
+  return g;
+}
+
+void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const Recorder& rec,
+                    int trips) {
+  const Scenario& sc = problem.scenario();
+  std::ofstream pc = OpenOut(path);
+  const auto& axes = problem.aggregation().axes();
+  pc << "# greedy policy over pre-decision cells met in " << trips << " greedy trips\n";
+  pc << "cell,decisions";
+  for (const auto& a : axes) pc << "," << a.name() << "_" << a.unit();
+  for (int gi = 1; gi <= sc.train.groups(); ++gi) pc << ",notch_kPa_g" << gi;
+  pc << "\n";
+  std::vector<std::vector<double>> edges;
+  for (const auto& a : axes) edges.push_back(a.edges_export(sc));
+  const int notches = static_cast<int>(sc.brake.notches_kPa.size());
+  for (const auto& [cell, actions] : rec.seen()) {
+    int best = 0;
+    long best_n = -1, total = 0;
+    for (const auto& [code, n] : actions) {
+      total += n;
+      if (n > best_n) {
+        best_n = n;
+        best = code;
+      }
+    }
+    pc << cell << "," << total;
+    const auto bins = problem.aggregation().Decompose(cell);
+    for (size_t i = 0; i < axes.size(); ++i) pc << "," << edges[i][bins[i]];
+    int code = best;
+    for (int gi = 0; gi < sc.train.groups(); ++gi) {
+      const int k = sc.rules.same_notch_all_groups ? best : code % notches;
+      code /= notches;
+      pc << "," << sc.brake.notches_kPa[static_cast<size_t>(k)];
+    }
+    pc << "\n";
+  }
+}
+
+nlohmann::json ToJson(const GreedyCheck& g) {
+  return {{"trips", g.trips},
+          {"objective_mean_kN2", g.objective_mean_N2 * 1e-6},
+          {"objective_max_kN2", g.objective_max_N2 * 1e-6},
+          {"objective_min_kN2", g.objective_min_N2 * 1e-6},
+          {"rule_violations", g.rule_violations},
+          {"speed_violation_epochs", g.speed_violation_epochs},
+          {"latest_arrival_s", g.latest_arrival_s},
+          {"fallbacks", g.fallbacks},
+          {"notch_share", g.notch_share}};
+}
+
+std::unique_ptr<TablePolicy> MakeGreedy(const LearningProblem& problem, const ValueTable& table,
+                                        Algorithm algorithm) {
+  return std::make_unique<TablePolicy>(
+      problem, table, algorithm, std::make_unique<RulePolicy>(RuleKind::kLcs, RulePolicyOptions{}));
+}
+
+}  // namespace
+
+void WriteConvergenceCsv(const std::string& path, const std::vector<double>& objective_N2,
+                         int window) {
+  std::ofstream cc = OpenOut(path);
+  const auto w = static_cast<size_t>(std::max(1, window));
+  cc << "iteration,objective_kN2,moving_average_kN2\n";
+  double sum = 0.0;
+  for (size_t i = 0; i < objective_N2.size(); ++i) {
+    sum += objective_N2[i];
+    if (i >= w) sum -= objective_N2[i - w];
+    const double avg = sum / static_cast<double>(std::min(w, i + 1));
+    cc << fmt::format("{},{:.8g},{:.8g}\n", i + 1, objective_N2[i] * 1e-6, avg * 1e-6);
+  }
+  if (!cc) throw InputError(fmt::format("{}: write failed", path));
+}
+
+GreedyCheck RunGreedyTrips(const LearningProblem& problem, const ValueTable& table,
+                           Algorithm algorithm, int trips) {
+  auto greedy = MakeGreedy(problem, table, algorithm);
+  Recorder rec(*greedy, problem);
+  return RunTrips(problem, trips, rec, nullptr);
+}
+
+GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc,
+                                  const TrainConfig& cfg, const LearningProblem& problem,
+                                  const ValueTable& table, const std::vector<double>& objective_N2,
+                                  const nlohmann::json& summary_extra, const ProductOptions& opt) {
+  const Algorithm alg = cfg.learner.algorithm;
+  HHADP_CHECK(table.cells() == TableCells(problem, alg), "table sized for the problem");
+  HHADP_CHECK(sc.hash == problem.scenario().hash, "products of the problem's scenario");
+  const fs::path dir(out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create: {}", out_dir, ec.message()));
+  const std::uint64_t iterations =
+      opt.iterations > 0 ? opt.iterations : static_cast<std::uint64_t>(objective_N2.size());
+  const int window =
+      opt.moving_average_window > 0 ? opt.moving_average_window : cfg.learner.moving_average_window;
+
+  // Table, convergence curve, training file.
+  const TableFile file = MakeTableFile(problem, alg, table, iterations);
+  WriteTableFile((dir / "value_table.h5").string(), file);
+  if (opt.csv) WriteTableFile((dir / "value_table.csv").string(), file);
+  WriteConvergenceCsv((dir / "convergence.csv").string(), objective_N2, window);
+  OpenOut(dir / "train.toml") << (opt.config_text.empty() ? TrainConfigToToml(cfg)
+                                                          : opt.config_text);
+
+  // Greedy trips with the learned table: the policy table and a final check.
+  const bool stochastic = sc.trip.disturbance_max_mps2 > 0.0;
+  const int trips = opt.eval_trips > 0 ? opt.eval_trips : (stochastic ? 20 : 1);
+  auto greedy = MakeGreedy(problem, table, alg);
+  Recorder rec(*greedy, problem);
+  TripSummary first;
+  const GreedyCheck check = RunTrips(problem, trips, rec, &first);
+  WriteTrajectoryCsv((dir / "greedy_trajectory.csv").string(), first, sc);
+  WritePolicyCsv(dir / "policy.csv", problem, rec, trips);
+
+  nlohmann::json j;
+  j["hhadp_version"] = kVersion;
+  j["scenario"] = {{"name", sc.name}, {"hash", sc.hash}, {"path", opt.scenario_path}};
+  j["aggregation"] = problem.aggregation().Describe(sc);
+  j["config"] = ToJson(cfg);
+  j["options"] = ToJson(cfg.learner);
+  j["algorithm"] = AlgorithmName(alg);
+  j["iterations"] = iterations;
+  nlohmann::json training = {
+      {"cells_touched", table.touched()},
+      {"table_cells", table.cells()},
+      {"table_bytes", table.bytes()},
+      {"bytes_per_entry", table.bytes_per_entry()},
+      {"storage", table.dense() ? "dense" : "hash"},
+      {"table_version", table.version()},
+      {"initial_value_kN2", InitialValue(problem, table, cfg.learner) * 1e-6}};
+  if (!objective_N2.empty()) {
+    training["first_objective_kN2"] = objective_N2.front() * 1e-6;
+    training["final_objective_kN2"] = objective_N2.back() * 1e-6;
+    const size_t w = std::min(objective_N2.size(), static_cast<size_t>(std::max(1, window)));
+    double tail = 0.0;
+    for (size_t i = objective_N2.size() - w; i < objective_N2.size(); ++i) tail += objective_N2[i];
+    training["final_moving_average_kN2"] = tail / static_cast<double>(w) * 1e-6;
+  }
+  if (summary_extra.is_object())
+    for (const auto& [k, v] : summary_extra.items()) training[k] = v;
+  j["training"] = training;
+  j["greedy"] = ToJson(check);
+  OpenOut(dir / "summary.json") << j.dump(2) << "\n";
+
+  if (opt.plots) {
+    report::PlotOptions po;
+    po.out_dir = dir.string();
+    po.scenario_name = sc.name;
+    auto attempt = [&](report::PlotKind kind, const fs::path& csv, const std::string& stem,
+                       const std::string& title, const std::vector<std::string>& labels) {
+      po.stem = stem;
+      po.title = title;
+      try {
+        report::MakePlot(kind, {csv.string()}, &sc, po, labels);
+      } catch (const std::exception& e) {
+        if (opt.log != nullptr)
+          *opt.log << fmt::format("hhadp: warning: {}.png not drawn: {}\n", stem, e.what());
+      }
+    };
+    const std::string label = alg == Algorithm::kAdp ? "ADP" : "Q-learning";
+    attempt(report::PlotKind::kTrajectory, dir / "greedy_trajectory.csv", "trajectory",
+            fmt::format("{} — greedy {} policy: speed, grade and notches", sc.name, label), {});
+    attempt(report::PlotKind::kCouplers, dir / "greedy_trajectory.csv", "couplers",
+            fmt::format("{} — greedy {} policy: coupler forces", sc.name, label), {});
+    po.log_y = true;
+    attempt(report::PlotKind::kConvergence, dir / "convergence.csv", "convergence",
+            fmt::format("{} — {} objective per iteration", sc.name, label), {label});
+  }
+
+  if (opt.log != nullptr) {
+    std::string shares;
+    for (size_t k = 0; k < check.notch_share.size(); ++k)
+      shares += fmt::format("{}{} kPa {:.1f}%", k ? ", " : "", sc.brake.notches_kPa[k],
+                            100.0 * check.notch_share[k]);
+    *opt.log << fmt::format(
+        "greedy trips           {}: objective mean {:.6g} / max {:.6g} / min {:.6g} kN^2, rule "
+        "violations {}, speed-violation epochs {}, latest arrival {:.1f} s, fallbacks {}\n",
+        check.trips, check.objective_mean_N2 * 1e-6, check.objective_max_N2 * 1e-6,
+        check.objective_min_N2 * 1e-6, check.rule_violations, check.speed_violation_epochs,
+        check.latest_arrival_s, check.fallbacks);
+    *opt.log << fmt::format("greedy notch shares    {}\n", shares);
+    *opt.log << fmt::format(
+        "wrote                  {}/{{value_table.h5,policy.csv,convergence.csv,summary.json,"
+        "greedy_trajectory.csv,train.toml{}}}\n",
+        out_dir, opt.plots ? ",trajectory.png,couplers.png,convergence.png" : "");
+  }
+  return check;
+}
+
+}  // namespace hhadp
