@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
@@ -19,6 +20,7 @@
 #include "common/error.h"
 #include "common/version.h"
 #include "trainer/coordinator.h"
+#include "trainer/products.h"
 #include "trainer/table_io.h"
 #include "trainer/train_config.h"
 #include "worker/worker.h"
@@ -104,43 +106,45 @@ int RunCoordinator(const CoordinatorArgs& a) {
   const CoordinatorSummary s = coord.Run();
   g_coordinator.store(nullptr);
   std::cout << s.Format();
+  if (co.crash_after_paths && s.paths_applied >= co.crash_after_paths && !s.completed) {
+    // The crash hook emulates a kill: no products, only what the checkpoints hold.
+    std::cerr << "[coordinator] crash hook fired: exiting without products\n";
+    return kExitRuntime;
+  }
   if (!a.out.empty()) {
+    nlohmann::json j = s.ToJson();
+    j["hhadp_version"] = kVersion;
+    j["scenario"] = sc.name;
+    j["scenario_hash"] = sc.hash;
+    j["mode"] = co.mode;
+    j["dds"] = a.dds.vendor;
+    j["run_id"] = co.run_id;
+    j["iterations"] = tc.learner.iterations;
+    j["config"] = ToJson(tc);
     std::filesystem::create_directories(a.out);
-    WriteTableFile(a.out + "/value_table.h5",
-                   MakeTableFile(coord.problem(), tc.learner.algorithm, table, s.paths_applied));
-    std::ofstream conv(a.out + "/convergence.csv");
-    conv << "iteration,objective_kN2,moving_average_kN2\n";
-    double window_sum = 0.0;
-    const std::size_t w = static_cast<std::size_t>(std::max(1, tc.learner.moving_average_window));
-    for (std::size_t i = 0; i < s.objective_N2.size(); ++i) {
-      window_sum += s.objective_N2[i];
-      if (i >= w) window_sum -= s.objective_N2[i - w];
-      conv << fmt::format("{},{:.6g},{:.6g}\n", i + 1, s.objective_N2[i] * 1e-6,
-                          window_sum / static_cast<double>(std::min(i + 1, w)) * 1e-6);
-    }
-    nlohmann::json j = {{"hhadp_version", kVersion},
-                        {"scenario", sc.name},
-                        {"scenario_hash", sc.hash},
-                        {"mode", co.mode},
-                        {"dds", a.dds.vendor},
-                        {"run_id", co.run_id},
-                        {"config", ToJson(tc)},
-                        {"paths_applied", s.paths_applied},
-                        {"wall_time_s", s.wall_time_s},
-                        {"paths_per_s", s.paths_per_s},
-                        {"observations_per_s", s.observations_per_s},
-                        {"refused", s.refused.total()},
-                        {"paths_reissued", s.paths_reissued},
-                        {"workers_seen", s.workers_seen},
-                        {"workers_lost", s.workers_lost},
-                        {"mean_staleness", s.mean_staleness},
-                        {"table_version", s.final_version},
-                        {"completed", s.completed}};
     std::ofstream(a.out + "/coordinator_summary.json") << j.dump(2) << "\n";
-    std::cerr << fmt::format(
-        "[coordinator] wrote {}/value_table.h5, convergence.csv, "
-        "coordinator_summary.json\n",
-        a.out);
+    // The same products as serial `hhadp train`; the coordinator's figures go into
+    // summary.json's "training" object.
+    nlohmann::json extra = s.ToJson();
+    extra["workers"] = s.workers_seen;
+    extra["mode"] = co.mode;
+    extra["dds"] = a.dds.vendor;
+    ProductOptions po;
+    po.csv = a.csv;
+    po.plots = !a.no_plots;
+    po.eval_trips = a.eval_trips;
+    po.scenario_path = a.scenario;
+    if (!a.config.empty()) {
+      std::ifstream in(a.config);
+      std::stringstream text;
+      text << in.rdbuf();
+      po.config_text = text.str();
+    }
+    po.iterations = s.paths_applied;
+    po.log = &std::cout;
+    WriteTrainingProducts(a.out, sc, tc, coord.problem(), table, s.objective_N2, extra, po);
+    std::cerr << fmt::format("[coordinator] wrote {} (products, coordinator_summary.json)\n",
+                             a.out);
   }
   return s.completed ? kExitOk : kExitRuntime;
 }
@@ -186,6 +190,11 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
                                      "--coordinator-timeout-s",
                                      "60"};
     if (!a.dds.qos_file.empty()) args.insert(args.end(), {"--qos", a.dds.qos_file});
+    if (!a.dds.participant_profiles_file.empty())
+      args.insert(args.end(), {"--participant-profiles", a.dds.participant_profiles_file,
+                               "--participant-profile", a.dds.participant_profile});
+    if (!a.dds.cyclone_config_uri.empty())
+      args.insert(args.end(), {"--cyclone-config", a.dds.cyclone_config_uri});
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     argv.push_back(nullptr);
@@ -240,7 +249,22 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--checkpoint-every-s", a->coordinator.checkpoint_every_s, "Checkpoint period");
   sub->add_option("--checkpoint-every-paths", a->coordinator.checkpoint_every_paths,
                   "Checkpoint period (paths)");
+  sub->add_option("--max-lease-paths", a->coordinator.max_lease_paths,
+                  "Paths per lease at most, whatever credit a worker asks");
+  sub->add_option("--worker-timeout-s", a->coordinator.worker_timeout_s,
+                  "A worker unheard for this long is lost; its paths are re-issued");
+  sub->add_option("--delta-interval-s", a->coordinator.delta_interval_s,
+                  "Async: period of table deltas to the workers");
+  sub->add_option("--progress-every-s", a->coordinator.progress_every_s,
+                  "Period of the progress line");
+  sub->add_option("--crash-after-paths", a->coordinator.crash_after_paths,
+                  "Test hook: stop as if killed (no final checkpoint) after N applied paths")
+      ->group("Testing");
   sub->add_flag("--resume", a->resume, "Continue from the checkpoint in OUT/checkpoint");
+  sub->add_flag("--csv", a->csv, "Also write OUT/value_table.csv");
+  sub->add_flag("--no-plots", a->no_plots, "Skip the plots (no gnuplot needed)");
+  sub->add_option("--eval-trips", a->eval_trips,
+                  "Greedy trips for the policy table (default: 1 without disturbance, 20 with)");
   AddTransportOptions(sub, a->dds);
   return [a, &g]() {
     a->coordinator.quiet = g.quiet;
@@ -257,6 +281,7 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--credit", a->worker.credit, "Paths asked for at a time");
   sub->add_option("--coordinator-timeout-s", a->worker.coordinator_timeout_s,
                   "Exit if no coordinator is heard for this long (0: wait forever)");
+  sub->add_option("--heartbeat-s", a->worker.heartbeat_s, "Heartbeat period");
   AddTransportOptions(sub, a->dds);
   return [a, &g]() {
     a->worker.quiet = a->worker.quiet || g.quiet;

@@ -24,6 +24,10 @@ struct CoordinatorArgs {
   std::uint64_t seed = 0;
   bool seed_set = false;
   bool resume = false;
+  // Products, as `hhadp train` (trainer/products.h).
+  bool csv = false;
+  bool no_plots = false;
+  int eval_trips = 0;  // 0: 1 without disturbance, 20 with
   CoordinatorOptions coordinator;
   DdsArgs dds;
 };

@@ -3,3 +3,11 @@ find_package(benchmark REQUIRED)
 add_executable(hhadp_bench_models bench_models.cpp)
 target_link_libraries(hhadp_bench_models PRIVATE hhadp::common hhadp_flags benchmark::benchmark)
 target_compile_definitions(hhadp_bench_models PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Benchmarks of the distributed trainer (docs/PERFORMANCE.md, "Distributed trainer").
+if(HHADP_WITH_DDS)
+  add_executable(hhadp_bench_distributed bench_distributed.cpp)
+  target_link_libraries(hhadp_bench_distributed PRIVATE hhadp::trainer hhadp::transport
+                                                        nlohmann_json::nlohmann_json hhadp_flags)
+  target_compile_definitions(hhadp_bench_distributed PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                             HHADP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+endif()

@@ -19,17 +19,7 @@
 namespace hhadp {
 namespace {
 
-constexpr std::size_t kDeltaChunkEntries = 2000;  // 2000 × 20 B ≈ 40 KB < 64 KB per sample
 constexpr std::size_t kMaxObservationsPerPath = 100000;
-
-PathResult ToPathResult(const wire::ObservationBatch& b) {
-  PathResult r;
-  r.path_id = b.path_id;
-  r.objective_N2 = b.path_objective_N2;
-  r.observations.reserve(b.cells.size());
-  for (size_t i = 0; i < b.cells.size(); ++i) r.observations.push_back({b.cells[i], b.values[i]});
-  return r;
-}
 
 }  // namespace
 
@@ -116,7 +106,16 @@ void Coordinator::HandleRequests() {
     w.last_seen_s = Now_s();
     w.lost = false;
     w.table_version = r.table_version;
-    if (r.needs_snapshot) snapshot_requested_ = true;
+    if (r.needs_snapshot) {
+      snapshot_requested_ = true;
+      // A worker (re)joining this incarnation starts with an empty replica and
+      // asks for a snapshot first. Until then, requests come from a worker still
+      // serving a previous incarnation of this coordinator: a lease granted to it
+      // would be thrown away when it notices the new announcement and would hold
+      // its paths (in sync mode the whole round) until the lease deadline.
+      w.joined = true;
+    }
+    if (!w.joined) continue;
     if (opt_.mode == "async") {
       // Keep a window of waiting paths a little larger than what workers can take.
       const std::uint64_t want =
@@ -151,7 +150,19 @@ void Coordinator::HandleHeartbeats() {
   }
 }
 
+void Coordinator::HandleControl() {
+  std::vector<wire::Control> ctl;
+  transport_.take(ctl);
+  for (const auto& c : ctl) {
+    // An operator tool may ask for a checkpoint now. "stop" is for workers: the
+    // coordinator is stopped by a signal, so a stray sample cannot end a run.
+    if (c.command == "checkpoint") MaybeCheckpoint(true);
+  }
+}
+
 bool Coordinator::Validate(const wire::ObservationBatch& b) {
+  // Cheapest checks first; nothing here allocates. Every refusal is counted by
+  // reason and the sample is dropped: a bad sample never reaches the table.
   if (b.cells.size() != b.values.size() || b.cells.size() > kMaxObservationsPerPath) {
     ++sum_.refused.bad_length;
     return false;
@@ -185,9 +196,24 @@ void Coordinator::ApplyResult(const wire::ObservationBatch& b) {
   const std::uint64_t staleness = table_.version() - std::min(table_.version(), b.table_version);
   staleness_sum_ += static_cast<double>(staleness);
   sum_.max_staleness_seen = std::max(sum_.max_staleness_seen, staleness);
-  ApplyObservations(table_, ToPathResult(b), config_.learner);
+  // One reused PathResult: the ingest path allocates nothing per batch once the
+  // buffer has grown to the longest path (see docs/PERFORMANCE.md, ingest).
+  apply_buf_.path_id = b.path_id;
+  apply_buf_.objective_N2 = b.path_objective_N2;
+  apply_buf_.observations.resize(b.cells.size());
+  for (std::size_t i = 0; i < b.cells.size(); ++i)
+    apply_buf_.observations[i] = {b.cells[i], b.values[i]};
+  ApplyObservations(table_, apply_buf_, config_.learner);
+  dirty_.insert(dirty_.end(), b.cells.begin(), b.cells.end());
   ++sum_.paths_applied;
+  ++sum_.paths_by_worker[b.worker_id];
   sum_.observations_applied += b.cells.size();
+  last_apply_s_ = Now_s();
+  if (first_apply_s_ < 0) {  // the first applied path opens the interval of the active rates
+    first_apply_s_ = last_apply_s_;
+    paths_at_first_apply_ = sum_.paths_applied;
+    obs_at_first_apply_ = sum_.observations_applied;
+  }
   sum_.objective_N2.push_back(b.path_objective_N2);
 }
 
@@ -196,28 +222,24 @@ void Coordinator::HandleObservations() {
   transport_.take(obs_buf_);
   for (auto& b : obs_buf_) {
     if (!Validate(b)) continue;
-    if (opt_.mode == "sync") {
-      if (b.table_version != round_version_ || b.path_id < round_first_ ||
-          b.path_id >= round_end_) {
-        // Computed on another round's table: refuse; the path stays leased and is
-        // re-issued when its lease expires (or is still waiting for its holder).
-        ++sum_.refused.stale;
-        continue;
-      }
-      if (!book_.Accept(b.worker_id, b.path_id)) {
-        ++sum_.refused.unknown_lease;
-        continue;
-      }
-      round_results_.emplace(b.path_id, std::move(b));
-      continue;
-    }
-    if (table_.version() - b.table_version > opt_.max_staleness) {
-      if (book_.Accept(b.worker_id, b.path_id)) book_.Requeue(b.path_id);
+    const bool stale = opt_.mode == "sync"
+                           // Sync: only the current round's table counts, whatever the worker.
+                           ? b.table_version != round_version_ || b.path_id < round_first_ ||
+                                 b.path_id >= round_end_
+                           : table_.version() - b.table_version > opt_.max_staleness;
+    if (stale) {
+      // If the sample's lease still holds the path, hand it out again now rather
+      // than at the deadline; otherwise it already went back (or is done).
+      book_.Release(b.worker_id, b.lease_id, b.path_id);
       ++sum_.refused.stale;
       continue;
     }
-    if (!book_.Accept(b.worker_id, b.path_id)) {
+    if (!book_.Accept(b.worker_id, b.lease_id, b.path_id)) {
       ++sum_.refused.unknown_lease;
+      continue;
+    }
+    if (opt_.mode == "sync") {
+      round_results_.emplace(b.path_id, std::move(b));
       continue;
     }
     ApplyResult(b);
@@ -236,27 +258,37 @@ void Coordinator::FinishRoundIfComplete() {
   MaybeCheckpoint(false);
 }
 
-void Coordinator::PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
-                                std::uint64_t from_version) {
+void PublishTableChunks(Transport& transport, const std::string& run_id,
+                        const std::vector<CellEntry>& entries, bool snapshot,
+                        std::uint64_t from_version, std::uint64_t to_version) {
   const auto chunks = static_cast<std::uint32_t>(
-      std::max<std::size_t>(1, (entries.size() + kDeltaChunkEntries - 1) / kDeltaChunkEntries));
+      std::max<std::size_t>(1, (entries.size() + kTableChunkEntries - 1) / kTableChunkEntries));
+  wire::TableChunk ch;  // reused: its vectors keep their capacity from chunk to chunk
+  ch.run_id = run_id;
+  ch.snapshot = snapshot;
+  ch.from_version = from_version;
+  ch.to_version = to_version;
+  ch.chunk_count = chunks;
   for (std::uint32_t c = 0; c < chunks; ++c) {
-    wire::TableChunk ch;
-    ch.run_id = opt_.run_id;
-    ch.snapshot = snapshot;
-    ch.from_version = from_version;
-    ch.to_version = table_.version();
     ch.chunk_index = c;
-    ch.chunk_count = chunks;
-    const std::size_t lo = c * kDeltaChunkEntries;
-    const std::size_t hi = std::min(entries.size(), lo + kDeltaChunkEntries);
+    const std::size_t lo = c * kTableChunkEntries;
+    const std::size_t hi = std::min(entries.size(), lo + kTableChunkEntries);
+    ch.first_cell = snapshot && lo < hi ? entries[lo].cell : 0;
+    ch.cells.clear();
+    ch.values.clear();
+    ch.visits.clear();
     for (std::size_t i = lo; i < hi; ++i) {
       ch.cells.push_back(entries[i].cell);
       ch.values.push_back(entries[i].value);
       ch.visits.push_back(entries[i].visits);
     }
-    transport_.publish(ch);
+    transport.publish(ch);
   }
+}
+
+void Coordinator::PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
+                                std::uint64_t from_version) {
+  PublishTableChunks(transport_, opt_.run_id, entries, snapshot, from_version, table_.version());
 }
 
 void Coordinator::BroadcastDelta(bool force) {
@@ -264,9 +296,16 @@ void Coordinator::BroadcastDelta(bool force) {
   if (!force && now - last_delta_s_ < opt_.delta_interval_s) return;
   last_delta_s_ = now;
   if (table_.version() == broadcast_version_) return;
-  std::vector<CellEntry> changed;
-  table_.ChangedSince(broadcast_version_, changed);
-  PublishChunks(changed, false, broadcast_version_);
+  // The cells applied since the last delta, collected in ApplyResult: the cost is
+  // that of the change, not of the table (ValueTable::ChangedSince scans all of a
+  // dense table, 2 million cells on Case 1, which every 20 ms would take a core).
+  std::sort(dirty_.begin(), dirty_.end());
+  dirty_.erase(std::unique(dirty_.begin(), dirty_.end()), dirty_.end());
+  delta_buf_.clear();
+  delta_buf_.reserve(dirty_.size());
+  for (std::uint64_t c : dirty_) delta_buf_.push_back({c, table_.value(c), table_.visits(c)});
+  dirty_.clear();
+  PublishChunks(delta_buf_, false, broadcast_version_);
   ++sum_.deltas_sent;
   broadcast_version_ = table_.version();
 }
@@ -343,6 +382,7 @@ CoordinatorSummary Coordinator::Run() {
       transport_.publish(hb);
     }
     HandleHeartbeats();
+    HandleControl();
     HandleObservations();
     if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) break;
     if (opt_.mode == "sync") {
@@ -366,14 +406,21 @@ CoordinatorSummary Coordinator::Run() {
   }
   if (!(opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths)) {
     BroadcastDelta(true);
+    MaybeCheckpoint(true);
     if (sum_.completed) {
+      // The transports do not wait for acknowledgements when the process ends, so a
+      // single stop published just before exit can be lost; a few copies over
+      // stop_linger_s reach every worker (it acts on the first, ignores the rest).
       wire::Control stop;
       stop.run_id = opt_.run_id;
-      stop.sequence = 1;
       stop.command = "stop";
-      transport_.publish(stop);
+      const double linger_end = Now_s() + opt_.stop_linger_s;
+      do {
+        ++stop.sequence;
+        transport_.publish(stop);
+        transport_.wait(std::chrono::milliseconds(200));
+      } while (Now_s() < linger_end);
     }
-    MaybeCheckpoint(true);
   }
   sum_.wall_time_s = Now_s() - start_s_;
   sum_.paths_per_s =
@@ -382,8 +429,16 @@ CoordinatorSummary Coordinator::Run() {
       sum_.wall_time_s > 0 ? static_cast<double>(sum_.observations_applied) / sum_.wall_time_s : 0;
   sum_.mean_staleness =
       sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0;
+  if (first_apply_s_ >= 0 && last_apply_s_ > first_apply_s_) {
+    const double span = last_apply_s_ - first_apply_s_;
+    sum_.active_paths_per_s =
+        static_cast<double>(sum_.paths_applied - paths_at_first_apply_) / span;
+    sum_.active_observations_per_s =
+        static_cast<double>(sum_.observations_applied - obs_at_first_apply_) / span;
+  }
   sum_.final_version = table_.version();
   sum_.paths_reissued = book_.stats().reissued_paths;
+  sum_.transport = transport_.stats();
   Progress(true);
   return sum_;
 }
@@ -498,10 +553,51 @@ bool Coordinator::Resume() {
   for (std::uint64_t p : meta.at("pending").get<std::vector<std::uint64_t>>()) book_.EnqueueOne(p);
   sum_.paths_applied = meta.at("paths_applied").get<std::uint64_t>();
   sum_.objective_N2 = meta.at("objective_N2").get<std::vector<double>>();
-  broadcast_version_ = 0;  // replicas must reload: ask them via a new incarnation
+  paths_at_checkpoint_ = sum_.paths_applied;
+  // Replicas start over from a snapshot of this incarnation (workers rejoin on the new
+  // incarnation); deltas continue from the restored version.
+  broadcast_version_ = table_.version();
   snapshot_requested_ = true;
   sum_.resumed = true;
   return true;
+}
+
+nlohmann::json CoordinatorSummary::ToJson() const {
+  return {{"paths_applied", paths_applied},
+          {"observations_applied", observations_applied},
+          {"leases_granted", leases_granted},
+          {"paths_reissued", paths_reissued},
+          {"refused",
+           {{"total", refused.total()},
+            {"unknown_lease", refused.unknown_lease},
+            {"duplicate", refused.duplicate},
+            {"stale", refused.stale},
+            {"bad_cell", refused.bad_cell},
+            {"bad_value", refused.bad_value},
+            {"bad_length", refused.bad_length},
+            {"future_version", refused.future_version}}},
+          {"transport",
+           {{"received", transport.received},
+            {"published", transport.published},
+            {"rejected_foreign_run", transport.rejected_foreign_run},
+            {"rejected_schema", transport.rejected_schema},
+            {"publish_failures", transport.publish_failures}}},
+          {"workers_seen", workers_seen},
+          {"workers_lost", workers_lost},
+          {"snapshots_sent", snapshots_sent},
+          {"deltas_sent", deltas_sent},
+          {"checkpoints_written", checkpoints_written},
+          {"table_version", final_version},
+          {"wall_time_s", wall_time_s},
+          {"paths_per_s", paths_per_s},
+          {"observations_per_s", observations_per_s},
+          {"active_paths_per_s", active_paths_per_s},
+          {"active_observations_per_s", active_observations_per_s},
+          {"mean_staleness", mean_staleness},
+          {"max_staleness_seen", max_staleness_seen},
+          {"paths_by_worker", paths_by_worker},
+          {"completed", completed},
+          {"resumed", resumed}};
 }
 
 std::string CoordinatorSummary::Format() const {

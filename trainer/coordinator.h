@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "trainer/learner.h"
 #include "trainer/lease_book.h"
 #include "trainer/train_config.h"
@@ -37,6 +39,7 @@ struct CoordinatorOptions {
   double checkpoint_every_s = 30.0;
   std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
   double progress_every_s = 2.0;
+  double stop_linger_s = 1.0;  // after completion: keep re-sending "stop" this long
   bool quiet = false;
   // Test hook: stop (as if killed) after this many applied paths; 0 = never.
   std::uint64_t crash_after_paths = 0;
@@ -70,13 +73,31 @@ struct CoordinatorSummary {
   double wall_time_s = 0.0;
   double paths_per_s = 0.0;
   double observations_per_s = 0.0;
+  // Between the first and the last applied path: without discovery and start-up,
+  // the figure the benchmarks report.
+  double active_paths_per_s = 0.0;
+  double active_observations_per_s = 0.0;
   double mean_staleness = 0.0;
   std::uint64_t max_staleness_seen = 0;
   bool completed = false;  // all iterations applied
   bool resumed = false;
-  std::vector<double> objective_N2;  // per applied path, in apply order
+  std::vector<double> objective_N2;  // per applied path, in apply order (Σ C_t + penalties)
+  TransportStats transport;          // what the transport itself dropped (foreign run, schema)
+  std::map<std::string, std::uint64_t> paths_by_worker;  // applied paths per worker id
   std::string Format() const;
+  // The machine-readable form written to OUT/coordinator_summary.json (tests read it).
+  nlohmann::json ToJson() const;
 };
+
+// Entries per TableChunk sample: 2000 × (8 + 8 + 4) B ≈ 40 KB, well under 64 KB.
+inline constexpr std::size_t kTableChunkEntries = 2000;
+
+// Publishes `entries` as the TableChunk samples of one delta (from_version → to_version)
+// or one snapshot (snapshot = true, from_version = 0). The coordinator's only chunk
+// publisher; the table-sync benchmark uses it too.
+void PublishTableChunks(Transport& transport, const std::string& run_id,
+                        const std::vector<CellEntry>& entries, bool snapshot,
+                        std::uint64_t from_version, std::uint64_t to_version);
 
 class Coordinator {
  public:
@@ -99,6 +120,7 @@ class Coordinator {
     double last_seen_s = 0.0;
     std::uint64_t table_version = 0;
     bool lost = false;
+    bool joined = false;  // asked for a snapshot of this incarnation's table
   };
   double Now_s() const;
   std::int64_t NowUnix_ms() const;
@@ -106,6 +128,7 @@ class Coordinator {
   void HandleRequests();
   void HandleHeartbeats();
   void HandleObservations();
+  void HandleControl();
   bool Validate(const wire::ObservationBatch& b);
   void ApplyResult(const wire::ObservationBatch& b);
   void FinishRoundIfComplete();
@@ -149,8 +172,13 @@ class Coordinator {
   CoordinatorSummary sum_;
   double staleness_sum_ = 0.0;
   double start_s_ = 0.0;
+  double first_apply_s_ = -1.0, last_apply_s_ = 0.0;
+  std::uint64_t paths_at_first_apply_ = 0, obs_at_first_apply_ = 0;
   double moving_sum_ = 0.0;
   std::vector<wire::ObservationBatch> obs_buf_;
+  PathResult apply_buf_;
+  std::vector<std::uint64_t> dirty_;  // cells applied since the last delta (with repeats)
+  std::vector<CellEntry> delta_buf_;
 };
 
 }  // namespace hhadp

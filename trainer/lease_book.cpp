@@ -27,7 +27,8 @@ LeaseGrant LeaseBook::Grant(const std::string& worker_id, std::uint32_t max_path
   return g;
 }
 
-bool LeaseBook::Accept(const std::string& worker_id, std::uint64_t path_id) {
+bool LeaseBook::Accept(const std::string& worker_id, std::uint64_t lease_id,
+                       std::uint64_t path_id) {
   if (done_.count(path_id)) {
     ++stats_.duplicates;
     return false;
@@ -39,17 +40,28 @@ bool LeaseBook::Accept(const std::string& worker_id, std::uint64_t path_id) {
     ++stats_.unknown;
     return false;
   }
+  if (it->second.lease_id != lease_id) {
+    // The worker was granted the path again under a newer lease (its old one
+    // expired), or the sample is forged: only the live lease's result counts.
+    ++stats_.wrong_lease;
+    return false;
+  }
   owner_.erase(it);
   done_.insert(path_id);
   ++stats_.accepted;
   return true;
 }
 
-void LeaseBook::Requeue(std::uint64_t path_id) {
-  done_.erase(path_id);
-  owner_.erase(path_id);
+bool LeaseBook::Release(const std::string& worker_id, std::uint64_t lease_id,
+                        std::uint64_t path_id) {
+  const auto it = owner_.find(path_id);
+  if (it == owner_.end() || it->second.worker_id != worker_id || it->second.lease_id != lease_id)
+    return false;
+  owner_.erase(it);
   queue_.insert(path_id);
+  ++stats_.released;
   ++stats_.reissued_paths;
+  return true;
 }
 
 std::vector<std::uint64_t> LeaseBook::ExpireLeases(std::int64_t now_ms) {

@@ -25,7 +25,9 @@ struct LeaseStats {
   std::uint64_t reissued_paths = 0;  // paths put back after an expired lease
   std::uint64_t duplicates = 0;      // results for a path already done
   std::uint64_t unknown = 0;         // results for a path not leased to that worker
+  std::uint64_t wrong_lease = 0;     // right worker and path, but another lease id (forged)
   std::uint64_t accepted = 0;        // results accepted
+  std::uint64_t released = 0;        // paths put back after a refused (stale) result
 };
 
 class LeaseBook {
@@ -40,10 +42,14 @@ class LeaseBook {
                    std::int64_t lease_timeout_ms);
 
   // A worker reports a result. True if the result is to be used: the path is
-  // leased to this worker (or, after expiry, to nobody yet) and not yet done.
-  bool Accept(const std::string& worker_id, std::uint64_t path_id);
-  // A result was refused (stale table): put the path back in the queue.
-  void Requeue(std::uint64_t path_id);
+  // leased to this worker under this lease id and not yet done. A result for an
+  // expired lease is refused even if the path has not been re-leased yet: its
+  // paths are back in the queue and may be granted at any moment.
+  bool Accept(const std::string& worker_id, std::uint64_t lease_id, std::uint64_t path_id);
+  // A result of this lease was refused as computed on a table too old: the path
+  // goes back to the queue now instead of at the lease's deadline. False (and
+  // nothing changes) if the lease does not hold the path.
+  bool Release(const std::string& worker_id, std::uint64_t lease_id, std::uint64_t path_id);
 
   // Leases past their deadline go back to the queue. Returns the paths re-queued.
   std::vector<std::uint64_t> ExpireLeases(std::int64_t now_ms);

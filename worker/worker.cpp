@@ -36,7 +36,7 @@ struct Worker::Run_ {
   // Chunks of a delta or snapshot being assembled, keyed by (snapshot, from, to).
   std::map<std::tuple<bool, std::uint64_t, std::uint64_t>, std::vector<wire::TableChunk>> partial;
   std::deque<std::pair<wire::Lease, std::uint64_t>> work;  // (lease, path id)
-  std::uint32_t outstanding = 0;  // paths asked for and not yet received or done
+  bool awaiting_lease = false;  // a request was sent and no lease has come since
 };
 
 Worker::Worker(Transport& transport, WorkerOptions options)
@@ -114,10 +114,14 @@ void Worker::HandleChunks() {
     }
     r.partial.erase(key);
   }
-  // Drop assemblies that can no longer apply.
-  for (auto it = r.partial.begin(); it != r.partial.end();)
-    it = std::get<2>(it->first) <= r.version && !std::get<0>(it->first) ? r.partial.erase(it)
-                                                                        : std::next(it);
+  // Drop assemblies that can no longer apply (a delta the replica is past, a
+  // snapshot older than the replica), so lost chunks do not pile up.
+  for (auto it = r.partial.begin(); it != r.partial.end();) {
+    const auto& [snap, from, to] = it->first;
+    const bool useless =
+        snap ? to < r.version || (r.have_table && to == r.version) : to <= r.version;
+    it = useless ? r.partial.erase(it) : std::next(it);
+  }
 }
 
 void Worker::HandleLeases() {
@@ -128,7 +132,7 @@ void Worker::HandleLeases() {
     if (l.worker_id != opt_.worker_id || l.run_id != run_->run_id) continue;
     ++sum_.leases_received;
     for (std::uint64_t p : l.path_ids) run_->work.emplace_back(l, p);
-    run_->outstanding = 0;
+    run_->awaiting_lease = false;
   }
 }
 
@@ -145,13 +149,23 @@ void Worker::HandleControl() {
 void Worker::RequestWork(bool force) {
   if (!run_) return;
   const double now = Now_s();
-  if (!force && now - last_request_s_ < opt_.request_interval_s) return;
-  if (!run_->work.empty() && !force && run_->have_table) return;
+  if (!force) {
+    // Ask ahead: with fewer than `credit` paths queued the next lease is requested
+    // while the queue is still being worked, so the worker never idles for a
+    // request round trip. One request at a time; re-sent after request_interval_s
+    // when no lease came (the coordinator had nothing to give, or the sample was lost).
+    const bool low = run_->work.size() < opt_.credit || !run_->have_table;
+    if (!low) return;
+    if (run_->awaiting_lease && now - last_request_s_ < opt_.request_interval_s) return;
+  }
   last_request_s_ = now;
+  run_->awaiting_lease = true;
   wire::WorkRequest req;
   req.run_id = run_->run_id;
   req.worker_id = opt_.worker_id;
-  req.credit = opt_.credit;
+  // A worker waiting for a snapshot with work queued only signals it (credit 0):
+  // asking for more would hoard paths it cannot start.
+  req.credit = run_->work.size() < opt_.credit ? opt_.credit : 0;
   req.table_version = run_->version;
   // A replica that is empty while the coordinator's table is not, or that fell
   // behind a delta it missed, asks for a snapshot.
@@ -219,7 +233,8 @@ bool Worker::SimulateOne() {
     b.cells.push_back(o.cell);
     b.values.push_back(o.value_N2);
   }
-  b.path_objective_N2 = res.objective_N2;
+  // Σ C_t plus penalties, as serial training records it (its convergence curve).
+  b.path_objective_N2 = res.objective_N2 + res.penalty_N2;
   b.explored_steps = static_cast<std::uint32_t>(res.explored_steps);
   transport_.publish(b);
   ++sum_.paths_done;
@@ -239,7 +254,7 @@ WorkerSummary Worker::Run() {
     HandleControl();
     if (stop_.load()) break;
     const bool worked = SimulateOne();
-    if (run_ && (run_->work.empty() || !run_->have_table)) RequestWork(false);
+    RequestWork(false);
     Heartbeat();
     if (opt_.coordinator_timeout_s > 0 &&
         Now_s() - last_coordinator_s_ > opt_.coordinator_timeout_s)

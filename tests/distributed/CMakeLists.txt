@@ -2,3 +2,19 @@ hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp
            LIBS hhadp::worker hhadp::trainer)
 hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_training.cpp
            LIBS hhadp::worker hhadp::trainer TIMEOUT 600)
+
+# Real `hhadp coordinator` / `hhadp worker` processes over DDS: faults (SIGKILL,
+# SIGSTOP, late join, coordinator kill + --resume), bad input from hhadp_inject,
+# async convergence against serial training. Each test uses its own run id and
+# DDS domain, so ctest -j2 can run them side by side.
+if(HHADP_WITH_DDS)
+  add_executable(hhadp_inject inject_main.cpp)
+  target_link_libraries(hhadp_inject PRIVATE hhadp::transport nlohmann_json::nlohmann_json
+                                             hhadp_flags)
+  target_compile_definitions(hhadp_inject PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  hhadp_test(NAME distributed_process_tests LABEL integration TIMEOUT 420
+             SOURCES test_processes.cpp LIBS hhadp::worker hhadp::trainer)
+  target_compile_definitions(distributed_process_tests
+                             PRIVATE HHADP_INJECT="$<TARGET_FILE:hhadp_inject>")
+  add_dependencies(distributed_process_tests hhadp hhadp_inject)
+endif()

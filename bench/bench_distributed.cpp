@@ -1,0 +1,437 @@
+// Benchmarks of the distributed trainer (docs/PERFORMANCE.md, "Distributed trainer").
+// Prints figures; asserts nothing. Subcommands:
+//
+//   scaling  [--vendor V] [--paths N] [--workers 1,2,4,8]
+//       serial Case 1 sample paths/s (in process) against `hhadp coordinator --mode
+//       async` plus K `hhadp worker` processes over DDS, for each K.
+//   ingest   [--vendor V] [--workers K] [--paths N] [--obs-per-path M]
+//       a coordinator (in this process) fed by K synthetic worker processes that
+//       answer every lease with a pre-made batch of M observations: the
+//       coordinator's ingest rate in observations/s.
+//   snapshot [--vendor V] [--cells C]
+//       one snapshot of a table with C visited cells, published with the
+//       coordinator's chunk publisher to a receiver process: time and MB/s.
+//
+// All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id
+// and DDS domain 200 + pid % 30.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "trainer/coordinator.h"
+#include "trainer/learner.h"
+#include "trainer/train_config.h"
+#include "transport/transport.h"
+
+extern char** environ;
+
+namespace hhadp::bench {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+const std::string kDds = std::string(HHADP_SOURCE_DIR) + "/deploy/dds";
+const std::string kCase1 = std::string(HHADP_SOURCE_DIR) + "/scenarios/case1.toml";
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct Args {
+  std::map<std::string, std::string> kv;
+  std::string get(const std::string& k, const std::string& def) const {
+    auto it = kv.find(k);
+    return it == kv.end() ? def : it->second;
+  }
+};
+
+Args Parse(int argc, char** argv, int first) {
+  Args a;
+  for (int i = first; i + 1 < argc; i += 2) a.kv[argv[i]] = argv[i + 1];
+  return a;
+}
+
+TransportOptions Loopback(const std::string& vendor, const std::string& run, int domain,
+                          TransportRole role, const std::string& name) {
+  TransportOptions o;
+  o.vendor = vendor;
+  o.domain_id = domain;
+  o.run_id = run;
+  o.role = role;
+  o.participant_name = name;
+  o.qos_profiles_file = kDds + "/qos.xml";
+  if (vendor == "fastdds") {
+    o.participant_profiles_file = kDds + "/fastdds-loopback.xml";
+    o.participant_profile = "hhadp_loopback";
+  } else {
+    o.cyclone_config_uri = "file://" + kDds + "/cyclone-loopback.xml";
+  }
+  return o;
+}
+
+std::vector<std::string> DdsCli(const std::string& vendor, const std::string& run, int domain) {
+  std::vector<std::string> a = {"--dds",    vendor, "--domain", std::to_string(domain),
+                                "--run-id", run};
+  if (vendor == "fastdds")
+    a.insert(a.end(), {"--participant-profiles", kDds + "/fastdds-loopback.xml",
+                       "--participant-profile", "hhadp_loopback"});
+  else
+    a.insert(a.end(), {"--cyclone-config", "file://" + kDds + "/cyclone-loopback.xml"});
+  return a;
+}
+
+pid_t Spawn(std::vector<std::string> argv, const std::string& log) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<char*> args;
+  for (auto& s : argv) args.push_back(s.data());
+  args.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ) != 0)
+    throw std::runtime_error("cannot start " + argv[0]);
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+void Reap(const std::vector<pid_t>& pids) {
+  for (pid_t p : pids) ::kill(p, SIGTERM);
+  for (pid_t p : pids) ::waitpid(p, nullptr, 0);
+}
+
+std::string RunId(const std::string& tag) {
+  return fmt::format("bench-{}-{}", tag, ::getpid());
+}
+int Domain() {
+  return 200 + static_cast<int>(::getpid() % 30);
+}
+
+// ---- scaling: serial vs 1..8 worker processes -----------------------------------------
+
+int Scaling(const Args& a, const std::string& self_dir) {
+  const std::string vendor = a.get("--vendor", "fastdds");
+  const auto paths = std::stoull(a.get("--paths", "400"));
+  std::vector<int> counts;
+  std::stringstream ws(a.get("--workers", "1,2,4,8"));
+  for (std::string t; std::getline(ws, t, ',');) counts.push_back(std::stoi(t));
+
+  const Scenario sc = LoadScenario(kCase1);
+  TrainConfig tc = DefaultTrainConfig(sc);
+  tc.learner.iterations = paths;
+  LearningProblem problem(sc, tc.aggregation);
+  problem.set_disturbance_levels(tc.disturbance_levels);
+  ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
+  const TrainingSummary serial = Train(problem, tc.learner, table);
+  fmt::print("serial            {:8.1f} paths/s  ({} paths, {:.0f} epochs/path)\n",
+             serial.paths_per_s, paths, serial.epochs_per_s / serial.paths_per_s);
+
+  const std::string hhadp = self_dir + "/hhadp";
+  const auto tmp = std::filesystem::temp_directory_path() / RunId("scaling");
+  std::filesystem::create_directories(tmp);
+  for (int k : counts) {
+    const std::string run = RunId(fmt::format("s{}", k));
+    const std::string out = (tmp / fmt::format("k{}", k)).string();
+    std::vector<pid_t> pids;
+    std::vector<std::string> c = {hhadp,
+                                  "--quiet",
+                                  "coordinator",
+                                  "--scenario",
+                                  kCase1,
+                                  "--out",
+                                  out,
+                                  "--mode",
+                                  "async",
+                                  "--iterations",
+                                  std::to_string(paths),
+                                  "--checkpoint-every-s",
+                                  "3600"};
+    for (auto& s : DdsCli(vendor, run, Domain())) c.push_back(s);
+    const pid_t coord = Spawn(c, out + ".coordinator.log");
+    for (int i = 0; i < k; ++i) {
+      std::vector<std::string> w = {hhadp,
+                                    "--quiet",
+                                    "worker",
+                                    "--worker-id",
+                                    fmt::format("w{}", i),
+                                    "--coordinator-timeout-s",
+                                    "60"};
+      for (auto& s : DdsCli(vendor, run, Domain())) w.push_back(s);
+      pids.push_back(Spawn(w, fmt::format("{}.w{}.log", out, i)));
+    }
+    int status = 0;
+    ::waitpid(coord, &status, 0);
+    Reap(pids);
+    std::ifstream in(out + "/coordinator_summary.json");
+    if (!in) {
+      fmt::print("workers {:2}        failed (see {}.coordinator.log)\n", k, out);
+      continue;
+    }
+    const auto j = nlohmann::json::parse(in);
+    const double rate = j["active_paths_per_s"].get<double>();
+    fmt::print(
+        "workers {:2} ({})  {:8.1f} paths/s  {:5.2f}x serial  staleness mean {:.1f} max {}  "
+        "wall {:.1f} s\n",
+        k, vendor, rate, rate / serial.paths_per_s, j["mean_staleness"].get<double>(),
+        j["max_staleness_seen"].get<std::uint64_t>(), j["wall_time_s"].get<double>());
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(tmp, ec);
+  return 0;
+}
+
+// ---- ingest: synthetic workers with pre-made batches ---------------------------------
+
+int SyntheticWorker(const Args& a) {
+  const std::string id = a.get("--id", "syn");
+  const auto obs = std::stoull(a.get("--obs-per-path", "300"));
+  const auto credit = static_cast<std::uint32_t>(std::stoul(a.get("--credit", "64")));
+  auto t = MakeTransport(Loopback(a.get("--vendor", "fastdds"), a.get("--run-id", ""),
+                                  std::stoi(a.get("--domain", "0")), TransportRole::kWorker, id));
+  std::uint64_t cells = 0;
+  wire::ObservationBatch batch;  // pre-made: only the ids change from path to path
+  batch.run_id = a.get("--run-id", "");
+  batch.worker_id = id;
+  std::vector<wire::Lease> leases;
+  std::vector<wire::RunAnnouncement> anns;
+  std::vector<wire::TableChunk> chunks;
+  std::vector<wire::Control> ctl;
+  bool asked_snapshot = false;
+  auto last_request = Clock::now() - 1s;
+  std::uint64_t queued = 0;
+  for (;;) {
+    t->wait(1ms);
+    anns.clear();
+    t->take(anns);
+    for (const auto& an : anns)
+      if (!cells) {
+        cells = an.table_cells;
+        std::mt19937_64 rng(std::hash<std::string>{}(id));
+        batch.cells.resize(obs);
+        batch.values.resize(obs);
+        for (std::uint64_t i = 0; i < obs; ++i) {
+          batch.cells[i] = rng() % cells;
+          batch.values[i] = 1.0e6 + static_cast<double>(i);
+        }
+        batch.path_objective_N2 = 4.0e10;
+      }
+    chunks.clear();
+    t->take(chunks);  // deltas are part of the real load; their content is not needed
+    ctl.clear();
+    t->take(ctl);
+    for (const auto& c : ctl)
+      if (c.command == "stop") return 0;
+    if (!cells) continue;
+    leases.clear();
+    t->take(leases);
+    for (const auto& l : leases) {
+      if (l.worker_id != id) continue;
+      batch.lease_id = l.lease_id;
+      batch.table_version = l.table_version;
+      for (std::uint64_t p : l.path_ids) {
+        batch.path_id = p;
+        t->publish(batch);
+      }
+      queued = 0;
+    }
+    if (queued == 0 || Clock::now() - last_request > 100ms) {
+      wire::WorkRequest r;
+      r.run_id = batch.run_id;
+      r.worker_id = id;
+      r.credit = credit;
+      r.needs_snapshot = !asked_snapshot;  // joins the incarnation once
+      asked_snapshot = true;
+      t->publish(r);
+      last_request = Clock::now();
+      queued = credit;
+    }
+  }
+}
+
+int Ingest(const Args& a, const std::string& self) {
+  const std::string vendor = a.get("--vendor", "fastdds");
+  const int workers = std::stoi(a.get("--workers", "2"));
+  const auto paths = std::stoull(a.get("--paths", "20000"));
+  const std::string obs = a.get("--obs-per-path", "300");
+  const std::string run = RunId("ingest-" + vendor);
+  const int domain = Domain();
+  const Scenario sc = LoadScenario(kCase1);
+  TrainConfig tc = DefaultTrainConfig(sc);
+  tc.learner.iterations = paths;
+  LearningProblem probe(sc, tc.aggregation);
+  ValueTable table(TableCells(probe, tc.learner.algorithm), tc.table);
+  auto transport =
+      MakeTransport(Loopback(vendor, run, domain, TransportRole::kCoordinator, "coord"));
+  CoordinatorOptions co;
+  co.run_id = run;
+  co.mode = "async";
+  co.max_staleness = 1ull << 62;  // synthetic results are all "fresh": measure ingest only
+  co.max_lease_paths = 64;
+  co.lease_timeout_ms = 60000;
+  co.quiet = true;
+  Coordinator coord(sc, tc, table, *transport, co);
+  std::vector<pid_t> pids;
+  for (int i = 0; i < workers; ++i)
+    pids.push_back(
+        Spawn({self, "synthetic-worker", "--vendor", vendor, "--run-id", run, "--domain",
+               std::to_string(domain), "--id", fmt::format("syn{}", i), "--obs-per-path", obs},
+              fmt::format("/tmp/{}-syn{}.log", run, i)));
+  const CoordinatorSummary s = coord.Run();
+  Reap(pids);
+  fmt::print(
+      "ingest {:8}  {} synthetic workers, {} obs/path: {:.0f} observations/s ({:.0f} paths/s) "
+      "over {:.2f} s active; refused {}, deltas {}\n",
+      vendor, workers, obs, s.active_observations_per_s, s.active_paths_per_s, s.wall_time_s,
+      s.refused.total(), s.deltas_sent);
+  return s.completed ? 0 : 1;
+}
+
+// ---- snapshot: one table over DDS ------------------------------------------------------
+
+int SnapshotReceiver(const Args& a) {
+  auto t = MakeTransport(Loopback(a.get("--vendor", "fastdds"), a.get("--run-id", ""),
+                                  std::stoi(a.get("--domain", "0")), TransportRole::kWorker,
+                                  "receiver"));
+  std::vector<bool> got;
+  std::uint64_t have = 0, entries = 0;
+  const auto give_up = Clock::now() + 300s;
+  std::vector<wire::TableChunk> chunks;
+  auto beat = [&](const std::string& state) {
+    wire::Heartbeat hb;
+    hb.run_id = a.get("--run-id", "");
+    hb.sender_id = "receiver";
+    hb.role = "worker";
+    hb.state = state;
+    hb.paths_done = have;
+    hb.table_version = entries;
+    t->publish(hb);
+  };
+  auto last_beat = Clock::now() - 1s;
+  while (Clock::now() < give_up) {
+    t->wait(5ms);
+    chunks.clear();
+    t->take(chunks);
+    for (const auto& c : chunks) {
+      if (got.empty()) got.assign(c.chunk_count, false);
+      if (c.chunk_index < got.size() && !got[c.chunk_index]) {
+        got[c.chunk_index] = true;
+        ++have;
+        entries += c.cells.size();
+      }
+    }
+    const bool done = !got.empty() && have == got.size();
+    if (done || Clock::now() - last_beat > 100ms) {
+      beat(done ? "done" : "waiting");
+      last_beat = Clock::now();
+    }
+    if (done) {
+      for (int i = 0; i < 20; ++i) {  // heartbeats are best effort: repeat the news
+        beat("done");
+        std::this_thread::sleep_for(50ms);
+      }
+      return 0;
+    }
+  }
+  return 1;
+}
+
+int Snapshot(const Args& a, const std::string& self) {
+  const std::string vendor = a.get("--vendor", "fastdds");
+  const auto cells = std::stoull(a.get("--cells", "10000000"));
+  const std::string run = RunId("snap-" + vendor);
+  const int domain = Domain();
+  auto t = MakeTransport(Loopback(vendor, run, domain, TransportRole::kCoordinator, "coord"));
+  std::vector<CellEntry> entries(cells);
+  for (std::uint64_t c = 0; c < cells; ++c)
+    entries[c] = {c, 1.0e6 + static_cast<double>(c), static_cast<std::uint32_t>(c % 97 + 1)};
+  const pid_t rx = Spawn({self, "snapshot-receiver", "--vendor", vendor, "--run-id", run,
+                          "--domain", std::to_string(domain)},
+                         fmt::format("/tmp/{}-rx.log", run));
+  std::vector<wire::Heartbeat> beats;
+  auto wait_state = [&](const std::string& state, std::chrono::seconds timeout,
+                        wire::Heartbeat* out) {
+    const auto end = Clock::now() + timeout;
+    while (Clock::now() < end) {
+      t->wait(5ms);
+      beats.clear();
+      t->take(beats);
+      for (const auto& b : beats)
+        if (b.sender_id == "receiver" && (state.empty() || b.state == state)) {
+          if (out) *out = b;
+          return true;
+        }
+    }
+    return false;
+  };
+  if (!wait_state("", 30s, nullptr)) {
+    fmt::print("snapshot {}: receiver not discovered\n", vendor);
+    Reap({rx});
+    return 1;
+  }
+  std::this_thread::sleep_for(500ms);  // endpoint discovery of the chunk topic
+  const auto t0 = Clock::now();
+  PublishTableChunks(*t, run, entries, true, 0, 1);
+  const double publish_s = Since(t0);
+  wire::Heartbeat last;
+  const bool ok = wait_state("done", 120s, &last);
+  const double total_s = Since(t0);
+  const double mb = static_cast<double>(cells) * 20.0 / 1e6;  // payload: cell + value + visits
+  const auto chunks = (cells + kTableChunkEntries - 1) / kTableChunkEntries;
+  if (ok)
+    fmt::print(
+        "snapshot {:8} {} cells, {} chunks, {:.0f} MB payload: published in {:.2f} s, "
+        "received in {:.2f} s ({:.0f} MB/s)\n",
+        vendor, cells, chunks, mb, publish_s, total_s, mb / total_s);
+  else {
+    wait_state("", 2s, &last);
+    fmt::print("snapshot {:8} {} cells: INCOMPLETE after {:.0f} s ({} of {} chunks arrived)\n",
+               vendor, cells, total_s, last.paths_done, chunks);
+  }
+  Reap({rx});
+  return ok ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace hhadp::bench
+
+int main(int argc, char** argv) {
+  using namespace hhadp::bench;
+  if (argc < 2) {
+    std::cerr << "usage: hhadp_bench_distributed scaling|ingest|snapshot [--option value ...]\n";
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  const Args a = Parse(argc, argv, 2);
+  const std::string self = std::filesystem::canonical("/proc/self/exe").string();
+  try {
+    if (cmd == "scaling") return Scaling(a, HHADP_BINARY_DIR);
+    if (cmd == "ingest") return Ingest(a, self);
+    if (cmd == "snapshot") return Snapshot(a, self);
+    if (cmd == "synthetic-worker") return SyntheticWorker(a);
+    if (cmd == "snapshot-receiver") return SnapshotReceiver(a);
+  } catch (const std::exception& e) {
+    std::cerr << "hhadp_bench_distributed: " << e.what() << "\n";
+    return 1;
+  }
+  std::cerr << "unknown subcommand " << cmd << "\n";
+  return 2;
+}

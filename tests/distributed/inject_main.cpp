@@ -1,0 +1,156 @@
+// hhadp_inject: publishes bad observation batches to a running coordinator, from a
+// process of its own, through the same Transport interface the workers use. Used by
+// the bad-input test (test_processes.cpp); also handy by hand against a live run.
+//
+// It waits for the run announcement (table size) and for a lease with table version
+// > 0 granted to a real worker (so that path 0 is already applied and a real
+// worker id, lease id and path id are known), then sends every kind of bad sample
+// `--repeat` times and prints one JSON object with the number sent per kind.
+//
+//   hhadp_inject --dds fastdds --domain 7 --run-id r1 [--participant-profiles F
+//                --participant-profile P | --cyclone-config URI] [--repeat 3]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "transport/transport.h"
+
+namespace {
+
+using namespace std::chrono_literals;
+
+int Usage(const char* why) {
+  std::cerr << "hhadp_inject: " << why
+            << "\nusage: hhadp_inject --dds V --domain N --run-id R [--participant-profiles F "
+               "--participant-profile P] [--cyclone-config URI] [--repeat N] [--timeout-s S]\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  hhadp::TransportOptions to;
+  to.role = hhadp::TransportRole::kObserver;
+  to.participant_name = "injector";
+  int repeat = 3;
+  double timeout_s = 60;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (i + 1 >= argc) return Usage(("missing value of " + k).c_str());
+    const std::string v = argv[++i];
+    if (k == "--dds")
+      to.vendor = v;
+    else if (k == "--domain")
+      to.domain_id = std::stoi(v);
+    else if (k == "--run-id")
+      to.run_id = v;
+    else if (k == "--qos")
+      to.qos_profiles_file = v;
+    else if (k == "--participant-profiles")
+      to.participant_profiles_file = v;
+    else if (k == "--participant-profile")
+      to.participant_profile = v;
+    else if (k == "--cyclone-config")
+      to.cyclone_config_uri = v;
+    else if (k == "--repeat")
+      repeat = std::stoi(v);
+    else if (k == "--timeout-s")
+      timeout_s = std::stod(v);
+    else
+      return Usage(("unknown option " + k).c_str());
+  }
+  if (to.qos_profiles_file.empty())
+    to.qos_profiles_file = std::string(HHADP_SOURCE_DIR) + "/deploy/dds/qos.xml";
+  try {
+    auto t = hhadp::MakeTransport(to);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    std::uint64_t cells = 0;
+    hhadp::wire::Lease lease;
+    bool have_lease = false;
+    while (!(cells && have_lease)) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        std::cerr << "hhadp_inject: no announcement or lease of run " << to.run_id << "\n";
+        return 1;
+      }
+      t->wait(50ms);
+      std::vector<hhadp::wire::RunAnnouncement> anns;
+      t->take(anns);
+      for (const auto& a : anns) cells = a.table_cells;
+      std::vector<hhadp::wire::Lease> leases;
+      t->take(leases);
+      for (const auto& l : leases)
+        if (l.table_version > 0 && !l.path_ids.empty()) {
+          lease = l;
+          have_lease = true;
+        }
+    }
+    // Discovery of our observation writer by the coordinator's reader happens with
+    // the rest of the endpoints; give it a moment so the first samples are not lost.
+    std::this_thread::sleep_for(1000ms);
+
+    // A well-formed batch for the observed lease; each kind below breaks one thing.
+    hhadp::wire::ObservationBatch good;
+    good.run_id = to.run_id;
+    good.worker_id = lease.worker_id;
+    good.lease_id = lease.lease_id;
+    good.path_id = lease.path_ids.front();
+    good.table_version = lease.table_version;
+    good.cells = {0, 1, 2, 3};
+    good.values = {1.0e6, 2.0e6, 3.0e6, 4.0e6};
+    good.path_objective_N2 = 5.0e6;
+    for (auto& c : good.cells) c = std::min<std::uint64_t>(c, cells - 1);
+
+    std::map<std::string, std::function<void(hhadp::wire::ObservationBatch&)>> kinds = {
+        {"foreign_run", [&](auto& b) { b.run_id = to.run_id + "-other"; }},
+        {"schema", [](auto& b) { b.schema_version = hhadp::wire::kSchemaVersion + 7; }},
+        {"cell_out_of_range", [&](auto& b) { b.cells[1] = cells; }},
+        {"cell_huge", [](auto& b) { b.cells[2] = std::numeric_limits<std::uint64_t>::max(); }},
+        {"value_nan", [](auto& b) { b.values[0] = std::nan(""); }},
+        {"value_inf", [](auto& b) { b.values[3] = std::numeric_limits<double>::infinity(); }},
+        {"objective_nan", [](auto& b) { b.path_objective_N2 = std::nan(""); }},
+        {"length_mismatch", [](auto& b) { b.values.pop_back(); }},
+        {"absurd_size",
+         [](auto& b) {
+           b.cells.assign(250000, 0);
+           b.values.assign(250000, 1.0);
+         }},
+        {"future_version", [](auto& b) { b.table_version = 1'000'000'000'000ull; }},
+        {"duplicate_path", [](auto& b) { b.path_id = 0; }},
+        // The lease's last path is the one its worker reaches last, so it is most
+        // likely still outstanding when this arrives.
+        {"forged_lease",
+         [&](auto& b) {
+           b.lease_id += 1'000'000;
+           b.path_id = lease.path_ids.back();
+         }},
+    };
+    nlohmann::json sent = nlohmann::json::object();
+    for (int r = 0; r < repeat; ++r) {
+      for (auto& [name, breakit] : kinds) {
+        hhadp::wire::ObservationBatch b = good;
+        breakit(b);
+        t->publish(b);
+        sent[name] = sent.value(name, 0) + 1;
+      }
+      std::this_thread::sleep_for(300ms);
+    }
+    std::this_thread::sleep_for(1000ms);  // let reliable delivery finish before leaving
+    nlohmann::json out = {{"sent", sent},
+                          {"worker_id", lease.worker_id},
+                          {"lease_id", lease.lease_id},
+                          {"publish_failures", t->stats().publish_failures}};
+    std::cout << out.dump() << std::endl;
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "hhadp_inject: " << e.what() << "\n";
+    return 1;
+  }
+}
