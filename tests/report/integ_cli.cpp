@@ -69,16 +69,16 @@ TEST(Cli, BadScenarioNamesTheKey) {
   fs::remove(bad);
 }
 
-TEST(Cli, EvaluateUnknownPolicyAndFullModelAreInputErrors) {
+TEST(Cli, EvaluateUnknownPolicyAndModelAreInputErrors) {
   const auto unknown = Hhadp({"evaluate", "--scenario", kScenarios + "case1.toml", "--policies",
                               "lcs,nope", "--out", Temp("e1").string()});
   EXPECT_EQ(unknown.exit_code, 2);
   EXPECT_EQ(Lines(unknown.output), 1) << unknown.output;
   EXPECT_NE(unknown.output.find("unknown policy 'nope'"), std::string::npos);
-  const auto full = Hhadp({"evaluate", "--scenario", kScenarios + "case1.toml", "--model", "full",
-                           "--runs", "1", "--out", Temp("e2").string()});
-  EXPECT_EQ(full.exit_code, 2);
-  EXPECT_NE(full.output.find("full model not available in this build"), std::string::npos);
+  const auto model = Hhadp({"evaluate", "--scenario", kScenarios + "case1.toml", "--model", "rigid",
+                            "--runs", "1", "--out", Temp("e2").string()});
+  EXPECT_EQ(model.exit_code, 2);
+  EXPECT_EQ(Lines(model.output), 1) << model.output;
 }
 
 TEST(Cli, HelpOfEverySubcommandHasAnExample) {

@@ -28,14 +28,16 @@ TEST(PolicyFactory, BuiltinsAndUnknownSpec) {
   EXPECT_EQ(f.Make("lcs", sc)->name(), "lcs");
   EXPECT_EQ(f.Make("ics", sc)->name(), "ics");
   try {
-    f.Make("adp:/nowhere", sc);
+    f.Make("dqn:/nowhere", sc);
     FAIL() << "unknown prefix accepted";
   } catch (const InputError& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("unknown policy 'adp:/nowhere'"), std::string::npos) << what;
+    EXPECT_NE(what.find("unknown policy 'dqn:/nowhere'"), std::string::npos) << what;
     EXPECT_NE(what.find("schedule:FILE"), std::string::npos) << what;
     EXPECT_EQ(what.find('\n'), std::string::npos);
   }
+  // adp: is registered by the learning code; a missing table directory is an input error.
+  EXPECT_THROW(f.Make("adp:/nowhere", sc), InputError);
   EXPECT_THROW(f.Make("lcs:extra", sc), InputError);
   EXPECT_THROW(f.Make("schedule:/no/such/file.csv", sc), InputError);
   EXPECT_THROW(f.Make("schedule", sc), InputError);
@@ -80,7 +82,13 @@ TEST(Evaluation, ModelChoice) {
   EvaluationOptions o;
   o.runs = 1;
   o.model = EvaluationModel::kFull;
-  EXPECT_THROW(Evaluate(Case("case1.toml"), {"lcs"}, PolicyFactory::Global(), o), InputError);
+  const EvaluationResult full = Evaluate(Case("case1.toml"), {"lcs"}, PolicyFactory::Global(), o);
+  o.model = EvaluationModel::kGroup;
+  const EvaluationResult group = Evaluate(Case("case1.toml"), {"lcs"}, PolicyFactory::Global(), o);
+  ASSERT_EQ(full.methods.size(), 1u);
+  EXPECT_EQ(full.methods[0].runs, 1);
+  // The 220-vehicle model sees the locomotive-vs-wagon forces the 4 groups hide.
+  EXPECT_GT(full.methods[0].mean_peak_coupler_N, group.methods[0].mean_peak_coupler_N);
 }
 
 TEST(Evaluation, SummarizeStatistics) {
