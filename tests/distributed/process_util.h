@@ -29,6 +29,8 @@
 
 extern char** environ;
 
+#include "tests/support/unique_ids.h"
+
 namespace hhadp::dtest {
 
 using Clock = std::chrono::steady_clock;
@@ -39,20 +41,13 @@ inline const std::string kCase1 = std::string(HHADP_SOURCE_DIR) + "/scenarios/ca
 inline const std::string kDdsDir = std::string(HHADP_SOURCE_DIR) + "/deploy/dds";
 
 inline std::string UniqueRun(const std::string& tag) {
-  static std::atomic<int> counter{0};
-  std::random_device rd;
-  return "d-" + tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
-         std::to_string(rd() % 100000);
+  return test::UniqueRunId("d", tag);
 }
 
-// Domains 120..229 (the transport tests use 20..219 with another formula; a clash only
-// costs discovery traffic, the run id partition keeps the data apart).
+// Domains 120..229 (the transport tests use 20..219; a clash only costs discovery
+// traffic, the run id partition keeps the data apart).
 inline int UniqueDomain() {
-  static std::atomic<int> counter{0};
-  std::random_device rd;
-  return 120 + static_cast<int>((static_cast<unsigned>(::getpid()) * 13u + rd() % 7u +
-                                 static_cast<unsigned>(counter++) * 37u) %
-                                110u);
+  return test::UniqueDomainId(120, 110);
 }
 
 // The shipped loopback profiles: UDP only for Fast DDS (no /dev/shm segments left by

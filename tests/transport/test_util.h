@@ -22,6 +22,7 @@
 #include <tuple>
 #include <vector>
 
+#include "tests/support/unique_ids.h"
 #include "transport/transport.h"
 
 namespace hhadp::test {
@@ -33,19 +34,13 @@ inline const std::string kDdsDir = std::string(HHADP_SOURCE_DIR) + "/deploy/dds"
 
 // Unique per process and call, so parallel ctest runs never share a partition.
 inline std::string UniqueRun(const std::string& tag) {
-  static std::atomic<int> counter{0};
-  std::random_device rd;
-  return "t-" + tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
-         std::to_string(rd() % 100000);
+  return test::UniqueRunId("t", tag);
 }
 
-// A domain id in [20, 219] that differs between processes and calls; tests in
-// separate domains do not even see each other's discovery traffic.
+// A domain id in [20, 219]; tests in separate domains do not even see each other's
+// discovery traffic.
 inline int UniqueDomain() {
-  static std::atomic<int> counter{0};
-  std::random_device rd;
-  const unsigned base = static_cast<unsigned>(::getpid()) * 7u + rd() % 13u;
-  return 20 + static_cast<int>((base + static_cast<unsigned>(counter++) * 31u) % 200u);  // <= 219
+  return test::UniqueDomainId(20, 200);
 }
 
 // Options for a loopback test: UDP only for Fast DDS (no /dev/shm files), the
