@@ -1,6 +1,8 @@
 // Speed of the train models (docs/PERFORMANCE.md "Train models"):
 //   group model decision steps per second (Step and Predict, Case 1 and Case 2);
-//   full 220-vehicle model, whole trips (Case 1: 550 s = 275 decision steps) per step size;
+//   full 220-vehicle model, whole trips (Case 1: 550 s = 275 decision steps) per step size
+//   (the stage matrix is factorized by KLU / CHOLMOD once, in the constructor, untimed
+//   there; the construction itself is BM_FullModelBuild);
 //   the reference integrator's whole trips, for scale.
 // Run: build/bench/hhadp_bench_models --benchmark_min_time=1
 #include <benchmark/benchmark.h>
@@ -120,6 +122,20 @@ BENCHMARK(BM_FullTrip)
     ->Args({1, 25, 1})
     ->Args({1, 10, 1})
     ->Unit(benchmark::kMillisecond);
+
+// Building the full model for one step size (Case 1, h = 0.05 s): vehicles, track
+// stretches and the one factorization, KLU (default scheme, arg 0) or CHOLMOD (arg 1),
+// with the factor copied out and checked by its residual.
+void BM_FullModelBuild(benchmark::State& bench) {
+  const Scenario sc = Case(1);
+  FullModelOptions options;
+  if (bench.range(0) != 0) options.scheme = FullModelScheme::kTrapezoidal;
+  for (auto _ : bench) {
+    const FullModel model(sc, options);
+    benchmark::DoNotOptimize(model.step_s());
+  }
+}
+BENCHMARK(BM_FullModelBuild)->ArgName("trapezoidal")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The reference integrator (dopri5, rel. tol 1e-9) over a whole Case 1 trip.
 void BM_ReferenceTrip(benchmark::State& bench) {

@@ -8,14 +8,18 @@
 // symmetric: no numerical damping, relative period error (ωh)⁴/720 against the
 // trapezoidal rule's (ωh)²/12). The linear coupler part is implicit: the Butcher
 // matrix's complex eigenvalue pair λ, λ̄ reduces the 2×440 stage system to ONE
-// complex symmetric tridiagonal solve with S = M + hλ D + (hλ)² K per step, whose
-// LDLᵀ factor is computed once per step size (no pivoting: Re S is SPD) and checked
-// by its residual. The external forces are explicit: resistance, grade, curve and the
-// brake force per unit level, which change slowly, at one second-order predicted
-// mid-step state; the brake levels exactly at both Gauss nodes t_n + (1/2 ∓ √3/6) h
-// (brake_channel.h, delay activations inside a step included). Order 4 because the
-// lightly damped train modes rung by the paper's unstressed start are what the
-// trapezoidal rule's phase error spoilt (docs/PERFORMANCE.md "Train models").
+// complex symmetric tridiagonal solve with S = M + hλ D + (hλ)² K per step. S is
+// factorized once per step size by SuiteSparse's KLU (sparse LU, complex interface
+// klu_z_factor) in a given elimination order, both chain ends towards the middle
+// vehicle: no fill-in, a "twisted" factor whose solve is two independent recurrences
+// of half the length; no off-diagonal pivot (Re S is SPD; checked), and the factor is
+// checked by its residual. The external forces are explicit: resistance, grade, curve
+// and the brake force per unit level, which change slowly, at one second-order
+// predicted mid-step state; the brake levels exactly at both Gauss nodes
+// t_n + (1/2 ∓ √3/6) h (brake_channel.h, delay activations inside a step included).
+// Order 4 because the lightly damped train modes rung by the paper's unstressed start
+// are what the trapezoidal rule's phase error spoilt (docs/PERFORMANCE.md "Train
+// models").
 //
 // FullModelScheme::kTrapezoidal (kept for comparison and as a fallback): Newmark
 // average acceleration in velocity-increment form,
@@ -25,10 +29,13 @@
 // brake with the exact mean level over the step (exact sub-interval averaging).
 //
 // The model is immutable; Step() is a pure function and thread-safe: factors are
-// computed once at construction and kept in plain arrays (CHOLMOD's bidiagonal factor
-// of the chain's tridiagonal S is copied, so cholmod_solve, which writes to a shared
-// cholmod_common, is never called concurrently).
+// computed once at construction (with a local klu_common / cholmod_common) and copied
+// to plain arrays: KLU's twisted L, U (row scaling folded in) and CHOLMOD's bidiagonal
+// factor. So klu_z_solve (workspace inside the shared klu_numeric) and cholmod_solve
+// (writes to its cholmod_common) are never called; the per-step solves allocate
+// nothing.
 #include <array>
+#include <complex>
 #include <cstdint>
 #include <vector>
 
@@ -124,13 +131,16 @@ class FullModel {
   std::array<double, kMaxGroups> GroupSpeeds(const FullState& s) const;  // mass-weighted
   // Track span [tail, head] of vehicle i.
   void Span(const FullState& s, int i, double& tail_m, double& head_m) const;
+  // Default scheme only: x ← S⁻¹ x with the copied KLU factor of the stage matrix
+  // S = M + hλ D + (hλ)² K, hλ = h (1/4 + i √3/12), one entry per vehicle (tests).
+  void SolveStageMatrix(std::vector<std::complex<double>>& x) const;
 
  private:
   struct Workspace;
   void BuildVehicles();
   void BuildCouplers(const FullModelOptions& options);
   void Factorize();       // trapezoidal: CHOLMOD LLᵀ of M + h/2 D + h²/4 K
-  void FactorizeGauss();  // Gauss: complex LDLᵀ of M + hλ D + (hλ)² K
+  void FactorizeGauss();  // Gauss: KLU complex LU of M + hλ D + (hλ)² K
   void SolveGauss(double* xr, double* xi) const;  // S x = b in place (re, im parts)
   // S x = b with the factor of S = M + h/2 D + h²/4 K (in place on b).
   void Solve(std::vector<double>& b) const;
@@ -180,15 +190,17 @@ class FullModel {
   std::vector<double> backward_;
   // Gauss–Legendre: nodes c_j, hλ = mu, the weights (w1, w2) of the stage right-hand
   // sides in the transformed system and their sum omega (Re omega = 1); decay factors
-  // of the brake law from t_n to each node; complex twisted factor of S (see
-  // FactorizeGauss): L_{j,j−1} (rows ≤ twist), U_{j,j+1} (rows ≥ twist), 1/pivot.
+  // of the brake law from t_n to each node; KLU's twisted factor of S (see
+  // FactorizeGauss), copied per vehicle j: forward multipliers L_{j,j−1} (rows ≤ twist)
+  // and L_{j,j+1} (rows ≥ twist) of the unit lower factor, backward multipliers
+  // U_{j,j±1}/U_jj towards the twist row, 1/pivot (row scaling folded in).
   double node_c_[2] = {0.0, 0.0};
   double mu_re_ = 0.0, mu_im_ = 0.0;
   double w_re_[2] = {0.0, 0.0}, w_im_[2] = {0.0, 0.0};
   double omega_re_ = 1.0, omega_im_ = 0.0;
   double apply_node_decay_[2] = {0.0, 0.0}, release_node_decay_[2] = {0.0, 0.0};
   int twist_ = 0;  // row where the two eliminations meet
-  std::vector<double> gl_re_, gl_im_, gu_re_, gu_im_, gdinv_re_, gdinv_im_;
+  std::vector<double> gl_re_, gl_im_, gu_re_, gu_im_, gb_re_, gb_im_, gdinv_re_, gdinv_im_;
 };
 
 }  // namespace hhadp

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <iostream>
 #include <thread>
 
@@ -281,6 +282,74 @@ TEST(FullModel, LinearPartMatchesExactModalSolution) {
   EXPECT_NEAR(trapezoid[0].force_N / trapezoid[1].force_N, 4.0, 1.0);
   EXPECT_LT(gauss[0].force_N, 0.02 * trapezoid[0].force_N);
   EXPECT_LT(gauss[0].force_N, 10.0);
+}
+
+// The default scheme's stage matrix S = M + hλ D + (hλ)² K (hλ = h (1/4 + i √3/12)),
+// built here from the model's masses and couplers, against the copied KLU factor: the
+// relative residual of S x = b, for step sizes, stiffened couplers and chain lengths.
+TEST(FullModel, KluStageFactorSolvesTheStageMatrix) {
+  using C = std::complex<double>;
+  struct Variant {
+    double step_s, coupler_factor;
+    int wagons_per_group;
+  };
+  for (const Variant v : {Variant{0.05, 1.0, 54}, Variant{0.025, 1.0, 54}, Variant{0.1, 1.0, 54},
+                          Variant{0.05, 1e4, 54}, Variant{0.05, 1.0, 10}, Variant{0.05, 1.0, 0}}) {
+    Scenario sc = Case("case1.toml");
+    sc.sim.full_model_step_s = v.step_s;
+    sc.train.wagons_per_group = v.wagons_per_group;
+    FullModelOptions options;
+    options.within_group_coupler_factor = v.coupler_factor;
+    const FullModel m(sc, options);
+    const int n = m.vehicles();
+    const C mu = m.step_s() * C(0.25, std::sqrt(3.0) / 12.0);
+    std::vector<C> diag(n), off(n - 1);
+    for (int i = 0; i < n; ++i) diag[i] = m.vehicle(i).mass_kg;
+    for (int c = 0; c + 1 < n; ++c) {
+      const C sigma = mu * m.coupler_damping_Ns_per_m(c) + mu * mu * m.coupler_stiffness_N_per_m(c);
+      diag[c] += sigma;
+      diag[c + 1] += sigma;
+      off[c] = -sigma;
+    }
+    std::vector<C> b(n);
+    for (int i = 0; i < n; ++i)
+      b[i] = 1e5 * C(std::sin(1.3 * i + 0.2) + 0.5, std::cos(2.1 * i * i + 0.7));
+    std::vector<C> x = b;
+    m.SolveStageMatrix(x);
+    // Relative residual max|S x − b| / max|b| and the normwise backward error
+    // max|S x − b| / (‖S‖∞ max|x| + max|b|) (stiff couplers make S less well conditioned).
+    double residual = 0.0, b_max = 0.0, x_max = 0.0, s_norm = 0.0;
+    for (int i = 0; i < n; ++i) {
+      C r = diag[i] * x[i] - b[i];
+      double row = std::abs(diag[i]);
+      if (i > 0) {
+        r += off[i - 1] * x[i - 1];
+        row += std::abs(off[i - 1]);
+      }
+      if (i + 1 < n) {
+        r += off[i] * x[i + 1];
+        row += std::abs(off[i]);
+      }
+      residual = std::max(residual, std::abs(r));
+      b_max = std::max(b_max, std::abs(b[i]));
+      x_max = std::max(x_max, std::abs(x[i]));
+      s_norm = std::max(s_norm, row);
+    }
+    const double backward_error = residual / (s_norm * x_max + b_max);
+    std::cout << "stage factor, n = " << n << ", h = " << m.step_s() << " s, coupler factor "
+              << v.coupler_factor << ": relative residual " << residual / b_max
+              << ", backward error " << backward_error << "\n";
+    if (v.coupler_factor == 1.0) {
+      EXPECT_LT(residual / b_max, 1e-12) << "n " << n << " h " << v.step_s;
+    }
+    EXPECT_LT(backward_error, 1e-14) << "n " << n << " h " << v.step_s;
+  }
+  // The trapezoidal scheme has no complex stage matrix.
+  FullModelOptions trapezoidal;
+  trapezoidal.scheme = FullModelScheme::kTrapezoidal;
+  const FullModel t(Case("case1.toml"), trapezoidal);
+  std::vector<C> x(t.vehicles());
+  EXPECT_ANY_THROW(t.SolveStageMatrix(x));
 }
 
 TEST(FullModel, RandomLegalScheduleStaysFinite) {
