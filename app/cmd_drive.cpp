@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "app/cli.h"
 #include "common/error.h"
@@ -47,6 +48,7 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
                   "Disturbance path id (default 2^40: the first held-out evaluation path)");
   sub->add_option("--out", o->out, "Output directory (default: DIR/drive_<model>)");
   sub->add_flag("--no-plots", o->no_plots, "Skip the plots (no gnuplot needed)");
+  AddDryRunFlag(sub, g, "the resolved trip (table loaded and checked) as JSON");
   return [o, sub, &g]() -> int {
     namespace fs = std::filesystem;
     Scenario sc = LoadScenario(o->scenario);
@@ -55,9 +57,22 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
     const fs::path out =
         o->out.empty() ? fs::path(o->policy) / ("drive_" + o->model) : fs::path(o->out);
     if (g.dry_run) {
-      std::cout << fmt::format("policy {} ({}), scenario {}, model {}, seed {}, path {}, out {}\n",
-                               o->policy, AlgorithmName(policy.algorithm()), sc.name, o->model,
-                               sc.trip.seed, o->path_id, out.string());
+      nlohmann::ordered_json j;
+      j["command"] = "drive";
+      j["policy"] = {{"dir", o->policy},
+                     {"algorithm", AlgorithmName(policy.algorithm())},
+                     {"visited_cells", policy.table().touched()}};
+      j["scenario"] = {{"path", o->scenario}, {"name", sc.name}, {"hash", sc.hash}};
+      j["model"] = o->model;
+      j["seed"] = sc.trip.seed;
+      j["path_id"] = o->path_id;
+      j["out"] = out.string();
+      j["plots"] = !o->no_plots;
+      j["writes"] = {(out / "trajectory.csv").string()};
+      if (!o->no_plots)
+        for (const char* f : {"trajectory.png", "trajectory.svg", "couplers.png", "couplers.svg"})
+          j["writes"].push_back((out / f).string());
+      std::cout << j.dump(2) << "\n";
       return kExitOk;
     }
     fs::create_directories(out);
@@ -87,7 +102,7 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
         try {
           report::MakePlot(kind, {csv.string()}, &sc, po);
         } catch (const std::exception& e) {
-          std::cerr << fmt::format("hhadp: warning: {}.png not drawn: {}\n", stem, e.what());
+          logging::Warn(fmt::format("{}.png not drawn: {}", stem, e.what()));
         }
       };
       attempt(report::PlotKind::kTrajectory, "trajectory", "speed, grade and notches");

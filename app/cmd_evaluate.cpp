@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "app/cli.h"
 #include "common/error.h"
@@ -30,7 +31,7 @@ void DrawEvaluationPlots(const EvaluationResult& res, const Scenario& sc, const 
     try {
       report::MakePlot(kind, {csv.string()}, &sc, po);
     } catch (const std::exception& e) {
-      std::cerr << fmt::format("hhadp: warning: {}.png not drawn: {}\n", stem, e.what());
+      logging::Warn(fmt::format("{}.png not drawn: {}", stem, e.what()));
     }
   };
   attempt(report::PlotKind::kDistribution, out / "runs.csv", "distribution");
@@ -73,8 +74,10 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
   sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
   sub->add_option("--out", o->out, "Output directory")->required();
-  sub->add_option("--progress-log", o->progress_log, "Also write progress as JSON lines here");
+  sub->add_option("--progress-log", o->progress_log,
+                  "Also write progress as JSON lines here (even with --quiet)");
   sub->add_flag("--no-plots", o->no_plots, "Skip the plots (no gnuplot needed)");
+  AddDryRunFlag(sub, g, "the resolved evaluation (policies checked) as JSON");
   return [o, sub, &g]() -> int {
     const Scenario sc = LoadScenario(o->scenario);
     EvaluationOptions eo;
@@ -83,21 +86,47 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
     eo.model = ParseEvaluationModel(o->model);
     const auto specs = SplitPolicySpecs(o->policies);
     const fs::path out(o->out);
+    if (g.dry_run) {
+      // Every policy is made (tables loaded and checked against the scenario); no trip runs.
+      const std::vector<std::string> labels = PolicyLabels(specs);
+      nlohmann::ordered_json policies = nlohmann::ordered_json::array();
+      std::vector<std::string> writes;
+      for (const char* f : {"evaluation.md", "evaluation.csv", "runs.csv"})
+        writes.push_back((out / f).string());
+      for (size_t i = 0; i < specs.size(); ++i) {
+        policies.push_back({{"spec", specs[i]},
+                            {"label", labels[i]},
+                            {"policy", PolicyFactory::Global().Make(specs[i], sc)->name()}});
+        writes.push_back((out / ("trajectory_" + labels[i] + ".csv")).string());
+      }
+      nlohmann::ordered_json j;
+      j["command"] = "evaluate";
+      j["scenario"] = {{"path", o->scenario}, {"name", sc.name}, {"hash", sc.hash}};
+      j["policies"] = policies;
+      j["runs"] = eo.runs;
+      j["seed"] = eo.seed;
+      j["path_ids"] = fmt::format("{}..{}", eo.first_path_id,
+                                  eo.first_path_id + static_cast<std::uint64_t>(eo.runs) - 1);
+      j["model"] = o->model;
+      j["out"] = out.string();
+      j["plots"] = !o->no_plots;
+      j["progress_log"] = o->progress_log.empty() ? nlohmann::ordered_json(nullptr)
+                                                  : nlohmann::ordered_json(o->progress_log);
+      j["writes"] = writes;
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", o->out, ec.message()));
 
-    ProgressOptions popt;
-    popt.total = static_cast<long>(specs.size()) * o->runs;
-    popt.label = "evaluate";
+    // A live line on a terminal, plain lines every 5 s otherwise; the JSON log besides.
+    ProgressOptions popt =
+        ProgressFor(g, "evaluate", static_cast<long>(specs.size()) * o->runs, 5.0);
     popt.objective_name = "trip objective";
-    popt.quiet = g.quiet;
-    popt.log_level = g.log_level;
-    popt.plain_interval_s = 5.0;
-    if (!o->progress_log.empty()) {
-      popt.mode = ProgressMode::kJson;
-      popt.json_path = o->progress_log;
-    }
+    popt.json_path = o->progress_log;
+    logging::Debug(fmt::format("evaluate: {} policies x {} runs, seed {}, {} model, out {}",
+                               specs.size(), eo.runs, eo.seed, o->model, out.string()));
     Progress progress(popt);
     const EvaluationResult res = Evaluate(sc, specs, PolicyFactory::Global(), eo, &progress);
     progress.Finish();

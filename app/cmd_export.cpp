@@ -12,6 +12,20 @@
 #include "trainer/train_config.h"
 
 namespace hhadp::cli {
+namespace {
+
+// "hdf5" or "csv" by extension, as ReadTableFile/WriteTableFile decide.
+std::string TableFormat(const std::string& path) {
+  auto ends = [&](const std::string& ext) {
+    return path.size() >= ext.size() &&
+           path.compare(path.size() - ext.size(), ext.size(), ext) == 0;
+  };
+  if (ends(".h5") || ends(".hdf5")) return "hdf5";
+  if (ends(".csv")) return "csv";
+  throw InputError(fmt::format("{}: unknown table format (use .h5, .hdf5 or .csv)", path));
+}
+
+}  // namespace
 
 RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
   struct Opts {
@@ -36,8 +50,10 @@ RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--config", o->config, "Training file of the table (with --scenario)")
       ->check(CLI::ExistingFile);
   sub->add_flag("--describe", o->describe, "Print the table's metadata and axes as JSON");
+  AddDryRunFlag(sub, g, "what it would convert (table read and checked, nothing written) as JSON");
   return [o, &g]() -> int {
     if (o->out.empty() && !o->describe) throw InputError("export: give --out FILE or --describe");
+    if (!o->out.empty()) TableFormat(o->out);  // a bad extension fails before the read
     const TableFile f = ReadTableFile(o->table);
     if (!o->scenario.empty()) {
       const Scenario sc = LoadScenario(o->scenario);
@@ -47,6 +63,30 @@ RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
       CheckTableMatches(f, problem,
                         f.meta.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning,
                         o->table);
+    }
+    if (g.dry_run) {
+      nlohmann::ordered_json j;
+      j["command"] = "export";
+      j["table"] = {{"path", o->table},
+                    {"format", TableFormat(o->table)},
+                    {"algorithm", f.meta.algorithm},
+                    {"scenario_name", f.meta.scenario_name},
+                    {"scenario_hash", f.meta.scenario_hash},
+                    {"cells", f.meta.cells},
+                    {"entries", f.entries.size()}};
+      j["checked_against"] =
+          o->scenario.empty()
+              ? nlohmann::ordered_json(nullptr)
+              : nlohmann::ordered_json{
+                    {"scenario", o->scenario},
+                    {"config", o->config.empty() ? nlohmann::ordered_json("(defaults)")
+                                                 : nlohmann::ordered_json(o->config)}};
+      j["describe"] = o->describe;
+      j["out"] = o->out.empty()
+                     ? nlohmann::ordered_json(nullptr)
+                     : nlohmann::ordered_json{{"path", o->out}, {"format", TableFormat(o->out)}};
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
     }
     if (o->describe) {
       nlohmann::json j;

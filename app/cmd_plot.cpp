@@ -4,6 +4,7 @@
 #include <optional>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "app/cli.h"
 #include "common/error.h"
@@ -54,7 +55,11 @@ RunFn SetupPlot(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--format", o->formats, "png,svg | png | svg");
   sub->add_option("--width", o->width_px, "Image width in pixels")->check(CLI::Range(200, 8000));
   sub->add_option("--height", o->height_px, "Image height in pixels (0: by kind)");
+  AddDryRunFlag(sub, g, "the resolved plot (inputs checked, files it would write) as JSON");
   return [o, &g]() -> int {
+    if (o->formats != "png" && o->formats != "svg" && o->formats != "png,svg" &&
+        o->formats != "svg,png")
+      throw InputError(fmt::format("--format {}: must be png, svg or png,svg", o->formats));
     const std::optional<Scenario> sc =
         o->scenario.empty() ? std::nullopt : std::optional(LoadScenario(o->scenario));
     report::PlotOptions po;
@@ -67,11 +72,34 @@ RunFn SetupPlot(CLI::App& app, GlobalOptions& g) {
     po.height_px = o->height_px;
     po.png = o->formats.find("png") != std::string::npos;
     po.svg = o->formats.find("svg") != std::string::npos;
-    if (o->formats != "png" && o->formats != "svg" && o->formats != "png,svg" &&
-        o->formats != "svg,png")
-      throw InputError(fmt::format("--format {}: must be png, svg or png,svg", o->formats));
-    const auto files =
-        report::MakePlot(report::ParsePlotKind(o->kind), o->in, sc ? &*sc : nullptr, po, o->labels);
+    const report::PlotKind kind = report::ParsePlotKind(o->kind);
+    if (g.dry_run) {
+      // Reads and checks the inputs and builds the script; writes and runs nothing.
+      const report::PlotScript script =
+          report::BuildPlot(kind, o->in, sc ? &*sc : nullptr, po, o->labels);
+      const report::PlotFiles planned = report::PlannedPlotFiles(script.stem, po);
+      nlohmann::ordered_json j;
+      j["command"] = "plot";
+      j["kind"] = o->kind;
+      j["in"] = o->in;
+      j["labels"] = o->labels;
+      j["scenario"] = sc ? nlohmann::ordered_json{{"path", o->scenario}, {"name", sc->name}}
+                         : nlohmann::ordered_json(nullptr);
+      j["out"] = o->out;
+      j["stem"] = script.stem;
+      j["title"] =
+          o->title.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(o->title);
+      j["formats"] = o->formats;
+      j["width_px"] = o->width_px;
+      j["height_px"] = o->height_px;
+      j["log_y"] = o->log_y;
+      j["window"] = o->window;
+      j["writes"] = {planned.script};
+      for (const auto& f : planned.images) j["writes"].push_back(f);
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
+    const auto files = report::MakePlot(kind, o->in, sc ? &*sc : nullptr, po, o->labels);
     if (!g.quiet) {
       std::cout << "script  " << files.script << "\n";
       for (const auto& f : files.images) std::cout << "image   " << f << "\n";

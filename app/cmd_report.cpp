@@ -2,6 +2,8 @@
 #include <iostream>
 #include <optional>
 
+#include <nlohmann/json.hpp>
+
 #include "app/cli.h"
 #include "common/scenario.h"
 #include "report/html_report.h"
@@ -27,6 +29,7 @@ RunFn SetupReport(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::ExistingFile);
   sub->add_option("--title", o->title, "Page title (default: hhadp report: <dir name>)");
   sub->add_flag("--no-plots", o->no_plots, "Do not draw missing plots (no gnuplot needed)");
+  AddDryRunFlag(sub, g, "the files it would read, draw and write (JSON)");
   return [o, &g]() -> int {
     const std::optional<Scenario> sc =
         o->scenario.empty() ? std::nullopt : std::optional(LoadScenario(o->scenario));
@@ -35,8 +38,23 @@ RunFn SetupReport(CLI::App& app, GlobalOptions& g) {
     ro.title = o->title;
     ro.scenario = sc ? &*sc : nullptr;
     ro.make_missing_plots = !o->no_plots;
+    if (g.dry_run) {
+      const report::ReportPlan plan = report::PlanReport(ro);
+      nlohmann::ordered_json j;
+      j["command"] = "report";
+      j["dir"] = o->dir;
+      j["title"] =
+          o->title.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(o->title);
+      j["scenario"] = sc ? nlohmann::ordered_json{{"path", o->scenario}, {"name", sc->name}}
+                         : nlohmann::ordered_json(nullptr);
+      j["reads"] = plan.inputs;
+      j["draws"] = plan.plots_to_draw;
+      j["writes"] = {plan.html, plan.markdown};
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
     const auto files = report::WriteReport(ro);
-    for (const auto& w : files.warnings) std::cerr << "hhadp: warning: " << w << "\n";
+    for (const auto& w : files.warnings) logging::Warn(w);
     if (!g.quiet)
       std::cout << "html      " << files.html << "\nmarkdown  " << files.markdown << "\nimages    "
                 << files.images.size() << "\n";

@@ -40,13 +40,18 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--out", o->out, "Write the per-epoch trajectory CSV here");
   sub->add_option("--substeps-out", o->substeps_out,
                   "Write the per-sub-step trace CSV here (group model)");
-  sub->add_flag("--dry-run", g.dry_run, "Print the resolved scenario and exit");
+  AddDryRunFlag(sub, g, "the resolved scenario (TOML, defaults included)");
   return [o, sub, &g]() -> int {
     if (o->schedule.empty() && o->rule.empty())
       throw InputError("simulate: give --schedule FILE or --rule lcs|ics");
     Scenario sc = LoadScenario(o->scenario);
     if (sub->count("--seed")) sc.trip.seed = o->seed;
     if (g.dry_run) {
+      if (!o->schedule.empty()) LoadScheduleCsv(o->schedule, sc);  // checked, not run
+      std::cout << fmt::format("# hhadp simulate: {}, {} model, seed {}{}{}\n",
+                               o->schedule.empty() ? "rule " + o->rule : "schedule " + o->schedule,
+                               o->model, sc.trip.seed, o->out.empty() ? "" : ", out " + o->out,
+                               o->substeps_out.empty() ? "" : ", substeps " + o->substeps_out);
       std::cout << ScenarioToToml(sc);
       return kExitOk;
     }

@@ -4,11 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include <fmt/format.h>
 #include <spdlog/logger.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include "common/error.h"
 
@@ -131,6 +133,7 @@ Progress::Progress(ProgressOptions options) : opt_(std::move(options)) {
   opt_.Validate();
   mode_ = ResolveMode(opt_);
   if (mode_ == ProgressMode::kJson) json_logger_ = MakeJsonLogger(opt_);
+  if (mode_ != ProgressMode::kJson && !opt_.json_path.empty()) json_file_ = MakeJsonLogger(opt_);
   window_.reserve(static_cast<size_t>(opt_.moving_average_window));
   start_s_ = Now();
 }
@@ -167,6 +170,11 @@ void Progress::Update(long done, double objective) {
     }
   }
   const double now = Now();
+  if (json_file_ && now - last_json_s_ >= opt_.plain_interval_s) {
+    last_json_s_ = now;
+    static_cast<spdlog::logger*>(json_file_.get())
+        ->info(FormatProgressJson(opt_, SnapshotLocked()));
+  }
   const double interval =
       mode_ == ProgressMode::kLive ? opt_.live_interval_s : opt_.plain_interval_s;
   if (mode_ == ProgressMode::kOff || now - last_emit_s_ < interval) return;
@@ -174,10 +182,20 @@ void Progress::Update(long done, double objective) {
   Emit(SnapshotLocked(), false);
 }
 
+void Progress::ResetMovingAverage() {
+  std::lock_guard lock(mutex_);
+  window_.clear();
+  window_next_ = 0;
+  window_sum_ = 0.0;
+}
+
 void Progress::Finish() {
   std::lock_guard lock(mutex_);
   if (finished_) return;
   finished_ = true;
+  if (json_file_)
+    static_cast<spdlog::logger*>(json_file_.get())
+        ->info(FormatProgressJson(opt_, SnapshotLocked()));
   if (mode_ != ProgressMode::kOff) Emit(SnapshotLocked(), true);
 }
 
@@ -217,5 +235,58 @@ void Progress::Emit(const ProgressSnapshot& s, bool final_line) {
   }
   std::fflush(opt_.stream);
 }
+
+namespace logging {
+namespace {
+
+std::shared_ptr<spdlog::logger> Logger() {
+  static const std::shared_ptr<spdlog::logger> logger = [] {
+    auto l = std::make_shared<spdlog::logger>("hhadp",
+                                              std::make_shared<spdlog::sinks::stderr_sink_mt>());
+    l->set_pattern("hhadp: %l: %v");
+    l->set_level(spdlog::level::info);
+    l->flush_on(spdlog::level::trace);
+    spdlog::set_default_logger(l);
+    return l;
+  }();
+  return logger;
+}
+
+}  // namespace
+
+void Configure(const std::string& level, bool quiet) {
+  static const char* const kNames[] = {"trace", "debug", "info", "warn", "error", "off"};
+  static const spdlog::level::level_enum kLevels[] = {spdlog::level::trace, spdlog::level::debug,
+                                                      spdlog::level::info,  spdlog::level::warn,
+                                                      spdlog::level::err,   spdlog::level::off};
+  for (size_t i = 0; i < std::size(kNames); ++i) {
+    if (level != kNames[i]) continue;
+    spdlog::level::level_enum l = kLevels[i];
+    if (quiet && l < spdlog::level::warn) l = spdlog::level::warn;
+    Logger()->set_level(l);
+    spdlog::set_level(l);
+    return;
+  }
+  throw InputError(
+      fmt::format("--log-level {}: must be trace, debug, info, warn, error or off", level));
+}
+
+bool DebugEnabled() {
+  return Logger()->should_log(spdlog::level::debug);
+}
+void Debug(std::string_view message) {
+  Logger()->debug("{}", message);
+}
+void Info(std::string_view message) {
+  Logger()->info("{}", message);
+}
+void Warn(std::string_view message) {
+  Logger()->warn("{}", message);
+}
+void Error(std::string_view message) {
+  Logger()->error("{}", message);
+}
+
+}  // namespace logging
 
 }  // namespace hhadp

@@ -2,6 +2,7 @@
 // Progress of long work (training, evaluation, the DP, the coordinator): a live
 // single line on a terminal, plain periodic lines in logs, or JSON lines for
 // machines. One producer calls Update(); Snapshot() may be read from any thread.
+// Also the process-wide log level (`--log-level`, `--quiet`): hhadp::logging below.
 //
 //   Progress p(ProgressOptions{.total = 1000, .label = "evaluate"});
 //   for (long i = 1; i <= 1000; ++i) p.Update(i, objective_kN2);
@@ -13,6 +14,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace hhadp {
@@ -37,7 +39,9 @@ struct ProgressOptions {
   double plain_interval_s = 10.0;   // period of plain and JSON lines
   int moving_average_window = 100;  // updates averaged for the objective
   std::FILE* stream = stderr;       // terminal/log output
-  std::string json_path;            // JSON lines go here (empty: to `stream`)
+  // JSON lines go here. With mode kJson: instead of the terminal (empty: to `stream`);
+  // with any other mode: in addition to it, every plain_interval_s, even when quiet.
+  std::string json_path;
   // Seconds since an arbitrary origin; steady clock when empty (tests inject one).
   std::function<double()> clock_s;
 
@@ -72,6 +76,9 @@ class Progress {
 
   // `done` items finished so far; `objective` of the latest item (NaN: none).
   void Update(long done, double objective = std::numeric_limits<double>::quiet_NaN());
+  // Starts the objective's moving average afresh (e.g. at the next method of an
+  // evaluation, whose trips cost differently); the counts and the rate go on.
+  void ResetMovingAverage();
   // Prints the final line (always, unless quiet/off) and stops. Idempotent.
   void Finish();
   ProgressSnapshot Snapshot() const;
@@ -95,7 +102,23 @@ class Progress {
   bool finished_ = false;
   size_t live_width_ = 0;              // characters of the last live line (to blank it)
   std::shared_ptr<void> json_logger_;  // spdlog logger, type hidden from includers
+  double last_json_s_ = -1e300;        // JSON file next to a terminal mode
+  std::shared_ptr<void> json_file_;    // that file's logger (null: none)
   mutable std::mutex mutex_;
 };
+
+// The process-wide log: spdlog's default logger on stderr, one line per message
+// ("hhadp: warning: ..."). `hhadp --log-level L` and `--quiet` set it once in main.
+namespace logging {
+
+// level: trace|debug|info|warn|error|off (InputError otherwise). quiet: at least warn.
+void Configure(const std::string& level, bool quiet = false);
+bool DebugEnabled();  // to skip building expensive debug text
+void Debug(std::string_view message);
+void Info(std::string_view message);
+void Warn(std::string_view message);
+void Error(std::string_view message);
+
+}  // namespace logging
 
 }  // namespace hhadp

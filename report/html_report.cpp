@@ -8,6 +8,7 @@
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -224,25 +225,24 @@ bool Exists(const fs::path& dir, const std::string& stem) {
   return fs::exists(dir / (stem + ".png"));
 }
 
-// Draws the plots a CSV in DIR has no PNG for. Returns warnings instead of failing.
-std::vector<std::string> MakeMissingPlots(const fs::path& dir, const Scenario* sc) {
-  std::vector<std::string> warnings;
-  auto attempt = [&](PlotKind kind, const std::vector<std::string>& in, const std::string& stem,
-                     const std::vector<std::string>& labels = {}) {
-    if (Exists(dir, stem)) return;
-    PlotOptions o;
-    o.out_dir = dir.string();
-    o.stem = stem;
-    try {
-      MakePlot(kind, in, sc, o, labels);
-    } catch (const std::exception& e) {
-      warnings.push_back(fmt::format("{}.png not drawn: {}", stem, e.what()));
-    }
+// A plot a CSV in DIR has no PNG for.
+struct MissingPlot {
+  PlotKind kind;
+  std::vector<std::string> in;
+  std::string stem;
+  std::vector<std::string> labels;
+};
+
+std::vector<MissingPlot> MissingPlots(const fs::path& dir) {
+  std::vector<MissingPlot> plots;
+  auto add = [&](PlotKind kind, const std::vector<std::string>& in, const std::string& stem,
+                 const std::vector<std::string>& labels = {}) {
+    if (!Exists(dir, stem)) plots.push_back({kind, in, stem, labels});
   };
   for (const auto& f : Matching(dir, "trajectory", ".csv")) {
     const std::string suffix = f.stem().string().substr(std::string("trajectory").size());
-    attempt(PlotKind::kTrajectory, {f.string()}, "trajectory" + suffix);
-    attempt(PlotKind::kCouplers, {f.string()}, "couplers" + suffix);
+    add(PlotKind::kTrajectory, {f.string()}, "trajectory" + suffix);
+    add(PlotKind::kCouplers, {f.string()}, "couplers" + suffix);
   }
   std::vector<std::string> curves, labels;
   for (const auto& f : Matching(dir, "convergence", ".csv")) {
@@ -250,10 +250,33 @@ std::vector<std::string> MakeMissingPlots(const fs::path& dir, const Scenario* s
     std::string label = f.stem().string().substr(std::string("convergence").size());
     labels.push_back(label.empty() ? "objective" : label.substr(label[0] == '_' ? 1 : 0));
   }
-  if (!curves.empty()) attempt(PlotKind::kConvergence, curves, "convergence", labels);
+  if (!curves.empty()) add(PlotKind::kConvergence, curves, "convergence", labels);
   if (fs::exists(dir / "runs.csv"))
-    attempt(PlotKind::kDistribution, {(dir / "runs.csv").string()}, "distribution");
+    add(PlotKind::kDistribution, {(dir / "runs.csv").string()}, "distribution");
+  return plots;
+}
+
+// Draws the missing plots. Returns warnings instead of failing.
+std::vector<std::string> MakeMissingPlots(const fs::path& dir, const Scenario* sc) {
+  std::vector<std::string> warnings;
+  for (const MissingPlot& p : MissingPlots(dir)) {
+    PlotOptions o;
+    o.out_dir = dir.string();
+    o.stem = p.stem;
+    try {
+      MakePlot(p.kind, p.in, sc, o, p.labels);
+    } catch (const std::exception& e) {
+      warnings.push_back(fmt::format("{}.png not drawn: {}", p.stem, e.what()));
+    }
+  }
   return warnings;
+}
+
+std::string NothingToReport(const std::string& dir) {
+  return fmt::format(
+      "{}: nothing to report (no summary.json, evaluation.csv, trajectory*.csv, "
+      "convergence*.csv, summary*.txt or *.png)",
+      dir);
 }
 
 std::string Caption(const std::string& stem) {
@@ -472,10 +495,7 @@ ReportFiles WriteReport(const ReportOptions& o) {
     if (auto s = SummaryTextSection(p)) sections.push_back(std::move(*s));
   sections.push_back(FiguresSection(dir));
   if (sections.size() == 1 && sections.back().figures.empty())
-    throw InputError(
-        fmt::format("{}: nothing to report (no summary.json, evaluation.csv, trajectory*.csv, "
-                    "convergence*.csv, summary*.txt or *.png)",
-                    o.dir));
+    throw InputError(NothingToReport(o.dir));
   for (const auto& f : sections.back().figures) files.images.push_back((dir / f.file).string());
   fs::path where = fs::absolute(dir).lexically_normal();
   if (where.filename().empty()) where = where.parent_path();  // "out/" -> "out"
@@ -488,6 +508,24 @@ ReportFiles WriteReport(const ReportOptions& o) {
   WriteFile(files.html, Html(title, meta, sections, dir, files.warnings));
   WriteFile(files.markdown, Markdown(title, meta, sections, files.warnings));
   return files;
+}
+
+ReportPlan PlanReport(const ReportOptions& o) {
+  const fs::path dir(o.dir);
+  if (!fs::is_directory(dir)) throw InputError(fmt::format("{}: not a directory", o.dir));
+  ReportPlan plan;
+  for (const char* name : {"summary.json", "evaluation.csv", "runs.csv"})
+    if (fs::is_regular_file(dir / name)) plan.inputs.push_back((dir / name).string());
+  for (const auto& [prefix, ext] :
+       {std::pair{"convergence", ".csv"}, std::pair{"trajectory", ".csv"},
+        std::pair{"summary", ".txt"}, std::pair{"", ".png"}})
+    for (const auto& p : Matching(dir, prefix, ext)) plan.inputs.push_back(p.string());
+  if (plan.inputs.empty()) throw InputError(NothingToReport(o.dir));
+  if (o.make_missing_plots)
+    for (const MissingPlot& p : MissingPlots(dir)) plan.plots_to_draw.push_back(p.stem);
+  plan.html = (dir / o.html_name).string();
+  plan.markdown = (dir / o.markdown_name).string();
+  return plan;
 }
 
 }  // namespace hhadp::report

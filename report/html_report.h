@@ -30,6 +30,16 @@ struct ReportFiles {
 // Throws InputError if DIR does not exist or holds nothing to report.
 ReportFiles WriteReport(const ReportOptions& options);
 
+// What WriteReport would read, draw and write, doing none of it (`report --dry-run`).
+struct ReportPlan {
+  std::vector<std::string> inputs;         // files of DIR the page is made from
+  std::vector<std::string> plots_to_draw;  // stems of the missing plots it would draw
+  std::string html;
+  std::string markdown;
+};
+// Throws InputError as WriteReport does (no directory, nothing to report).
+ReportPlan PlanReport(const ReportOptions& options);
+
 std::string Base64(std::string_view bytes);
 std::string HtmlEscape(std::string_view text);
 

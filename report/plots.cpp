@@ -666,8 +666,8 @@ PlotFiles RenderPlot(const PlotScript& script, const PlotOptions& o) {
   return files;
 }
 
-PlotFiles MakePlot(PlotKind kind, const std::vector<std::string>& paths, const Scenario* sc,
-                   const PlotOptions& options, const std::vector<std::string>& labels) {
+PlotScript BuildPlot(PlotKind kind, const std::vector<std::string>& paths, const Scenario* sc,
+                     const PlotOptions& options, const std::vector<std::string>& labels) {
   if (paths.empty()) throw InputError("plot: no input CSV (--in)");
   PlotOptions o = options;
   if (o.scenario_name.empty() && sc) o.scenario_name = sc->name;
@@ -678,13 +678,13 @@ PlotFiles MakePlot(PlotKind kind, const std::vector<std::string>& paths, const S
   };
   switch (kind) {
     case PlotKind::kTrajectory:
-      return RenderPlot(TrajectoryScript(one(), sc, o), o);
+      return TrajectoryScript(one(), sc, o);
     case PlotKind::kDistribution:
-      return RenderPlot(DistributionScript(one(), o), o);
+      return DistributionScript(one(), o);
     case PlotKind::kCouplers: {
       std::vector<CsvTable> tables;
       for (const auto& p : paths) tables.push_back(ReadCsv(p));
-      return RenderPlot(CouplersScript(tables, o), o);
+      return CouplersScript(tables, o);
     }
     case PlotKind::kConvergence: {
       if (!labels.empty() && labels.size() != paths.size())
@@ -695,10 +695,26 @@ PlotFiles MakePlot(PlotKind kind, const std::vector<std::string>& paths, const S
         curves.push_back(
             {labels.empty() ? std::filesystem::path(paths[i]).stem().string() : labels[i],
              ReadCsv(paths[i])});
-      return RenderPlot(ConvergenceScript(curves, o), o);
+      return ConvergenceScript(curves, o);
     }
   }
-  throw std::logic_error("MakePlot: unknown kind");
+  throw std::logic_error("BuildPlot: unknown kind");
+}
+
+PlotFiles PlannedPlotFiles(const std::string& stem, const PlotOptions& o) {
+  namespace fs = std::filesystem;
+  PlotFiles files;
+  files.script = (fs::path(o.out_dir) / (stem + ".gp")).string();
+  if (o.png) files.images.push_back((fs::path(o.out_dir) / (stem + ".png")).string());
+  if (o.svg) files.images.push_back((fs::path(o.out_dir) / (stem + ".svg")).string());
+  return files;
+}
+
+PlotFiles MakePlot(PlotKind kind, const std::vector<std::string>& paths, const Scenario* sc,
+                   const PlotOptions& options, const std::vector<std::string>& labels) {
+  PlotOptions o = options;
+  if (o.scenario_name.empty() && sc) o.scenario_name = sc->name;
+  return RenderPlot(BuildPlot(kind, paths, sc, o, labels), o);
 }
 
 }  // namespace hhadp::report

@@ -70,6 +70,14 @@ PlotScript DistributionScript(const CsvTable& runs, const PlotOptions& options);
 // without gnuplot and std::runtime_error when gnuplot fails.
 PlotFiles RenderPlot(const PlotScript& script, const PlotOptions& options);
 
+// Reads the CSV files and builds the script, without writing or running anything
+// (`hhadp plot --dry-run` checks its inputs with it). Inputs as MakePlot.
+PlotScript BuildPlot(PlotKind kind, const std::vector<std::string>& csv_paths,
+                     const Scenario* scenario, const PlotOptions& options,
+                     const std::vector<std::string>& labels = {});
+// The files RenderPlot would write for `stem` (script first, then PNG, SVG as asked).
+PlotFiles PlannedPlotFiles(const std::string& stem, const PlotOptions& options);
+
 // Convenience: read the CSV files, build and render. Used by `hhadp plot` and by
 // train/drive/evaluate at the end of their run. Input files of `trajectory` and
 // `distribution`: exactly one; `couplers`: the group-model CSV and/or the full-model

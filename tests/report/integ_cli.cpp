@@ -1,7 +1,12 @@
-// Runs the built `hhadp` binary: exit codes and one-line errors (CLI conventions).
+// Runs the built `hhadp` binary: the CLI conventions of docs/FORMATS.md "Command
+// line" for every subcommand (--help with an example, --dry-run, one-line usage
+// errors with exit 2, --quiet and --log-level), and an evaluate + report run.
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <map>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -81,12 +86,182 @@ TEST(Cli, EvaluateUnknownPolicyAndModelAreInputErrors) {
   EXPECT_EQ(Lines(model.output), 1) << model.output;
 }
 
+const std::vector<std::string> kSubcommands = {"simulate",    "steep", "plot",  "report",
+                                               "evaluate",    "train", "drive", "export",
+                                               "coordinator", "worker"};
+
+bool Has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// Every file under `dir` (relative paths), to check that a dry run wrote nothing.
+std::set<std::string> Listing(const fs::path& dir) {
+  std::set<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    files.insert(fs::relative(e.path(), dir).string());
+  return files;
+}
+
+TEST(Cli, TopLevelHelpStatesTheConventions) {
+  const auto r = Hhadp({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_TRUE(Has(r.output, "Exit codes: 0 done, 1 runtime failure, 2 bad input or usage"))
+      << r.output;
+  EXPECT_TRUE(Has(r.output, "--dry-run"));
+  EXPECT_TRUE(Has(r.output, "--log-level"));
+  EXPECT_TRUE(Has(r.output, "--quiet"));
+  EXPECT_TRUE(Has(r.output, "Example"));
+  for (const auto& sub : kSubcommands) EXPECT_TRUE(Has(r.output, sub)) << sub;
+}
+
 TEST(Cli, HelpOfEverySubcommandHasAnExample) {
-  for (const char* sub : {"plot", "report", "evaluate"}) {
+  for (const auto& sub : kSubcommands) {
     const auto r = Hhadp({sub, "--help"});
     EXPECT_EQ(r.exit_code, 0) << sub;
-    EXPECT_NE(r.output.find("hhadp " + std::string(sub)), std::string::npos) << r.output;
+    EXPECT_TRUE(Has(r.output, "Example")) << sub << ":\n" << r.output;
+    EXPECT_TRUE(Has(r.output, "hhadp " + sub)) << r.output;
   }
+}
+
+// Before CLI11's "--scenario is required": the typo is what the user needs to see.
+TEST(Cli, UnknownFlagOfEverySubcommandIsOneLineAndExit2) {
+  for (const auto& sub : kSubcommands) {
+    const auto r = Hhadp({sub, "--no-such-flag"});
+    EXPECT_EQ(r.exit_code, 2) << sub;
+    EXPECT_EQ(Lines(r.output), 1) << r.output;
+    EXPECT_TRUE(Has(r.output, "unknown option --no-such-flag")) << r.output;
+    EXPECT_TRUE(Has(r.output, "hhadp " + sub + " --help")) << r.output;
+  }
+}
+
+TEST(Cli, UnknownSubcommandIsNamed) {
+  const auto r = Hhadp({"frobnicate", "--scenario", "x"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(Lines(r.output), 1) << r.output;
+  EXPECT_TRUE(Has(r.output, "unknown subcommand 'frobnicate'")) << r.output;
+}
+
+TEST(Cli, BadOptionValuesAndFilesAreOneLineExit2) {
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"steep", "--scenario", "/no/such/file.toml"},
+           {"evaluate", "--scenario", kScenarios + "case1.toml", "--runs", "many", "--out", "x"},
+           {"--log-level", "loud", "steep", "--scenario", kScenarios + "case1.toml"},
+           {"simulate", "--scenario", kScenarios + "case1.toml", "--rule", "lcs", "stray"},
+           {"plot", "--kind", "pie", "--in", kScenarios + "case1.toml"}}) {
+    const auto r = Hhadp(args);
+    EXPECT_EQ(r.exit_code, 2) << args[0];
+    EXPECT_EQ(Lines(r.output), 1) << r.output;
+  }
+}
+
+// A trip and a small table, then every --dry-run: exit 0, the resolved configuration
+// on stdout, no file written anywhere under the directory.
+TEST(Cli, DryRunOfEverySubcommandExitsZeroAndDoesNoWork) {
+  const fs::path dir = Temp("dry");
+  fs::create_directories(dir);
+  const std::string case1 = kScenarios + "case1.toml";
+  const std::string traj = (dir / "trajectory.csv").string();
+  ASSERT_EQ(
+      Hhadp({"--quiet", "simulate", "--scenario", case1, "--rule", "lcs", "--out", traj}).exit_code,
+      0);
+  const auto trained = Hhadp({"--quiet", "train", "--scenario", case1, "--iterations", "20",
+                              "--no-plots", "--out", (dir / "table").string()});
+  ASSERT_EQ(trained.exit_code, 0) << trained.output;
+  const std::set<std::string> before = Listing(dir);
+  const std::map<std::string, std::pair<std::vector<std::string>, std::string>> runs = {
+      {"simulate",
+       {{"--scenario", case1, "--rule", "lcs", "--out", (dir / "new.csv").string()}, "[train]"}},
+      {"steep", {{"--scenario", case1}, "[train]"}},
+      {"plot",
+       {{"--kind", "trajectory", "--in", traj, "--scenario", case1, "--out",
+         (dir / "plots").string()},
+        "trajectory.png"}},
+      {"report", {{dir.string()}, "report.html"}},
+      {"evaluate",
+       {{"--scenario", case1, "--runs", "2", "--out", (dir / "eval").string()}, "runs.csv"}},
+      {"train", {{"--scenario", case1, "--out", (dir / "train2").string()}, "learner"}},
+      {"drive",
+       {{"--policy", (dir / "table").string(), "--scenario", case1, "--out",
+         (dir / "drive").string()},
+        "trajectory.csv"}},
+      {"export",
+       {{"--table", (dir / "table" / "value_table.h5").string(), "--out", (dir / "t.csv").string()},
+        "\"csv\""}},
+      // Not there yet (app/cmd_distributed.cpp): checked as soon as --help lists it.
+      {"coordinator", {{"--scenario", case1, "--out", (dir / "coord").string()}, "scenario"}},
+      {"worker", {{}, "worker"}},
+  };
+  for (const auto& sub : kSubcommands) {
+    ASSERT_TRUE(runs.count(sub)) << sub;
+    const bool listed = Has(Hhadp({sub, "--help"}).output, "--dry-run");
+    if (!listed && (sub == "coordinator" || sub == "worker")) {
+      std::cout << "[  NOTE    ] hhadp " << sub << " has no --dry-run yet\n";
+      continue;
+    }
+    EXPECT_TRUE(listed) << sub << " --help does not list --dry-run";
+    std::vector<std::string> args = {sub};
+    const auto& [extra, expected] = runs.at(sub);
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.push_back("--dry-run");
+    const auto r = Hhadp(args);
+    EXPECT_EQ(r.exit_code, 0) << sub << ":\n" << r.output;
+    EXPECT_TRUE(Has(r.output, expected)) << sub << ":\n" << r.output;
+    EXPECT_EQ(Listing(dir), before) << "hhadp " << sub << " --dry-run wrote files";
+  }
+  fs::remove_all(dir);
+}
+
+// A dry run checks its inputs: what would fail in the run fails in the dry run.
+TEST(Cli, DryRunRejectsBadInputWithExit2) {
+  const std::string case1 = kScenarios + "case1.toml";
+  const fs::path out = Temp("dry_bad");
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"evaluate", "--scenario", case1, "--policies", "lcs,nope", "--out", out.string()},
+           {"drive", "--policy", out.string(), "--scenario", case1},
+           {"plot", "--kind", "trajectory", "--in", case1},
+           {"report", kScenarios},
+           {"export", "--table", case1, "--out", "t.csv"}}) {
+    std::vector<std::string> a = args;
+    a.push_back("--dry-run");
+    const auto r = Hhadp(a);
+    EXPECT_EQ(r.exit_code, 2) << args[0] << ": " << r.output;
+    EXPECT_EQ(Lines(r.output), 1) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Progress is on stderr; in a pipe it is plain lines, --quiet and --log-level warn
+// silence it, --log-level debug adds debug lines.
+TEST(Cli, ProgressFollowsQuietAndLogLevel) {
+  const std::string case1 = kScenarios + "case1.toml";
+  const fs::path out = Temp("progress");
+  auto run = [&](std::vector<std::string> global) {
+    std::vector<std::string> args = std::move(global);
+    for (const std::string& a :
+         {std::string("evaluate"), std::string("--scenario"), case1, std::string("--runs"),
+          std::string("2"), std::string("--out"), out.string(), std::string("--no-plots")})
+      args.push_back(a);
+    const auto r = Hhadp(args);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return r.output;
+  };
+  const std::string plain = run({});
+  EXPECT_TRUE(Has(plain, "evaluate  4/4 (100.0%)")) << plain;
+  EXPECT_TRUE(Has(plain, "it/s")) << plain;
+  EXPECT_FALSE(Has(plain, "\r")) << "no live line when not a terminal";
+  EXPECT_FALSE(Has(plain, "hhadp: debug:"));
+  const std::string quiet = run({"--quiet"});
+  EXPECT_FALSE(Has(quiet, "it/s")) << quiet;
+  EXPECT_TRUE(Has(quiet, "| lcs |")) << "the results are still printed";
+  EXPECT_FALSE(Has(run({"--log-level", "warn"}), "it/s"));
+  const auto after = Hhadp({"evaluate", "--scenario", case1, "--runs", "2", "--out", out.string(),
+                            "--no-plots", "--quiet"});  // global flags after the subcommand
+  EXPECT_EQ(after.exit_code, 0) << after.output;
+  EXPECT_FALSE(Has(after.output, "it/s")) << after.output;
+  const std::string debug = run({"--log-level", "debug"});
+  EXPECT_TRUE(Has(debug, "hhadp: debug:")) << debug;
+  EXPECT_TRUE(Has(debug, "it/s"));
+  fs::remove_all(out);
 }
 
 TEST(Cli, EvaluateWritesTablesPlotsAndReport) {

@@ -101,5 +101,31 @@ TEST(Report, TablesFromEveryKnownFileAndEmbeddedImages) {
   EXPECT_NE(md.find("| policy | lcs |"), std::string::npos) << md;
 }
 
+// `hhadp report --dry-run`: what would be read, drawn and written, with nothing done.
+TEST(Report, PlanListsInputsAndMissingPlotsWithoutWriting) {
+  TempDir d;
+  ReportOptions o;
+  o.dir = d.path.string();
+  EXPECT_THROW(PlanReport(o), InputError);  // empty
+  o.dir = (d.path / "missing").string();
+  EXPECT_THROW(PlanReport(o), InputError);
+  o.dir = d.path.string();
+  Write(d.path / "convergence_adp.csv", "iteration,objective_kN2\n1,100\n2,80\n");
+  Write(d.path / "runs.csv", "method,objective_kN2\nlcs,1\n");
+  Write(d.path / "distribution.png", "not really a png");
+  Write(d.path / "notes.csv", "a\n1\n");  // not a file the report reads
+  const ReportPlan plan = PlanReport(o);
+  ASSERT_EQ(plan.inputs.size(), 3u);
+  EXPECT_EQ(plan.inputs[0], (d.path / "runs.csv").string());
+  EXPECT_EQ(plan.inputs[1], (d.path / "convergence_adp.csv").string());
+  EXPECT_EQ(plan.inputs[2], (d.path / "distribution.png").string());
+  EXPECT_EQ(plan.plots_to_draw, std::vector<std::string>{"convergence"});  // distribution exists
+  EXPECT_EQ(plan.html, (d.path / "report.html").string());
+  EXPECT_FALSE(fs::exists(plan.html));
+  EXPECT_FALSE(fs::exists(d.path / "convergence.gp"));
+  o.make_missing_plots = false;
+  EXPECT_TRUE(PlanReport(o).plots_to_draw.empty());
+}
+
 }  // namespace
 }  // namespace hhadp::report

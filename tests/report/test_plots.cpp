@@ -1,5 +1,8 @@
 #include "report/plots.h"
 
+#include <filesystem>
+#include <fstream>
+
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -131,6 +134,36 @@ TEST(Plots, OptionsValidated) {
   EXPECT_THROW(o.Validate(), InputError);
   EXPECT_THROW(ParsePlotKind("pie"), InputError);
   EXPECT_EQ(ParsePlotKind("couplers"), PlotKind::kCouplers);
+}
+
+// `hhadp plot --dry-run`: the script is built from the files, nothing is written.
+TEST(Plots, BuildPlotChecksInputsAndWritesNothing) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "hhadp_plots_unit_build";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "trajectory.csv") << kTrajectory;
+  std::ofstream(dir / "other.csv") << "a,b\n1,2\n";
+  PlotOptions o;
+  o.out_dir = (dir / "plots").string();
+  const Scenario sc = Case1();
+  const PlotScript s =
+      BuildPlot(PlotKind::kTrajectory, {(dir / "trajectory.csv").string()}, &sc, o);
+  EXPECT_EQ(s.stem, "trajectory");
+  EXPECT_TRUE(Contains(s.text, "$speed << EOD"));
+  EXPECT_FALSE(fs::exists(dir / "plots"));
+  EXPECT_THROW(BuildPlot(PlotKind::kTrajectory, {(dir / "other.csv").string()}, &sc, o),
+               InputError);
+  EXPECT_THROW(BuildPlot(PlotKind::kDistribution, {}, nullptr, o), InputError);
+  EXPECT_THROW(BuildPlot(PlotKind::kConvergence, {(dir / "trajectory.csv").string()}, nullptr, o,
+                         {"a", "b"}),
+               InputError);
+  o.svg = false;
+  const PlotFiles planned = PlannedPlotFiles("trajectory", o);
+  EXPECT_EQ(planned.script, (dir / "plots" / "trajectory.gp").string());
+  ASSERT_EQ(planned.images.size(), 1u);
+  EXPECT_EQ(planned.images[0], (dir / "plots" / "trajectory.png").string());
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -138,6 +138,79 @@ TEST(Progress, JsonLinesGoToTheFileEvenWhenQuiet) {
   std::filesystem::remove(path);
 }
 
+TEST(Progress, JsonFileBesidesThePlainLines) {
+  Harness h;
+  const auto path = std::filesystem::temp_directory_path() / "hhadp_progress_test_besides.jsonl";
+  std::filesystem::remove(path);
+  {
+    ProgressOptions o = h.Options(ProgressMode::kPlain);
+    o.json_path = path.string();
+    Progress p(o);
+    EXPECT_EQ(p.mode(), ProgressMode::kPlain);
+    for (int i = 1; i <= 30; ++i) {
+      h.now_s += 1.0;
+      p.Update(i, 1.0);
+    }
+    p.Finish();
+  }
+  std::ifstream in(path);
+  long json_lines = 0;
+  std::string line, last;
+  while (std::getline(in, line)) {
+    ++json_lines;
+    last = line;
+  }
+  EXPECT_GE(json_lines, 3);  // first update, every 10 s, the end
+  EXPECT_LE(json_lines, 5);
+  EXPECT_NE(last.find("\"event\":\"finished\""), std::string::npos) << last;
+  EXPECT_NE(h.text().find("30/100 (30.0%)"), std::string::npos) << h.text();
+  EXPECT_EQ(h.text().find('{'), std::string::npos) << "no JSON on the terminal";
+  std::filesystem::remove(path);
+}
+
+TEST(Progress, QuietKeepsTheJsonFileBesidesATerminalMode) {
+  Harness h;
+  const auto path = std::filesystem::temp_directory_path() / "hhadp_progress_test_quiet.jsonl";
+  std::filesystem::remove(path);
+  {
+    ProgressOptions o = h.Options(ProgressMode::kAuto);
+    o.quiet = true;
+    o.json_path = path.string();
+    Progress p(o);
+    EXPECT_EQ(p.mode(), ProgressMode::kOff);
+    p.Update(1, 1.0);
+    p.Finish();
+  }
+  EXPECT_EQ(h.text(), "");
+  std::ifstream in(path);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_NE(first.find("\"done\":1"), std::string::npos) << first;
+  std::filesystem::remove(path);
+}
+
+TEST(Progress, ResetMovingAverageStartsAfresh) {
+  Harness h;
+  Progress p(h.Options(ProgressMode::kOff));
+  for (int i = 1; i <= 4; ++i) p.Update(i, 100.0);
+  p.ResetMovingAverage();
+  p.Update(5, 2.0);
+  p.Update(6, 4.0);
+  const ProgressSnapshot s = p.Snapshot();
+  EXPECT_DOUBLE_EQ(s.objective_moving_average, 3.0);
+  EXPECT_EQ(s.done, 6);
+}
+
+TEST(ProgressLogging, LevelsAreCheckedAndQuietMeansWarn) {
+  EXPECT_THROW(logging::Configure("loud"), InputError);
+  logging::Configure("debug");
+  EXPECT_TRUE(logging::DebugEnabled());
+  logging::Configure("debug", /*quiet=*/true);
+  EXPECT_FALSE(logging::DebugEnabled());
+  logging::Configure("info");
+  EXPECT_FALSE(logging::DebugEnabled());
+}
+
 TEST(Progress, AbandonedProgressPrintsNoSummary) {
   Harness h;
   {
