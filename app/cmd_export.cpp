@@ -43,7 +43,7 @@ RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
       const Scenario sc = LoadScenario(o->scenario);
       const TrainConfig cfg =
           o->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(o->config, sc);
-      LearningProblem problem(sc, cfg.aggregation);
+      LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
       CheckTableMatches(f, problem,
                         f.meta.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning,
                         o->table);

@@ -4,6 +4,7 @@ add_library(hhadp_trainer STATIC
   aggregation.cpp
   value_table.cpp
   learning_problem.cpp
+  lookahead.cpp
   learner.cpp
   exact_dp.cpp
   lease_book.cpp

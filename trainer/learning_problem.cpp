@@ -12,11 +12,13 @@
 
 namespace hhadp {
 
-LearningProblem::LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation)
+LearningProblem::LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation,
+                                 const LookaheadOptions& lookahead)
     : model_(scenario),
       rules_(scenario.rules, scenario.train.groups(),
              static_cast<int>(scenario.brake.notches_kPa.size()), scenario.trip.decision_step_s),
       aggregation_(aggregation, scenario),
+      lookahead_(model_, lookahead),
       horizon_(scenario.epochs()),
       route_m_(scenario.trip.route_length_m),
       w_max_(scenario.trip.disturbance_max_mps2),
@@ -106,18 +108,29 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     const bool late = last_epoch && !c.terminal;
     c.feasible = !overspeed && !late && !o.stalled;
     c.cost_N2 += penalty_N2_ * ((overspeed ? 1 : 0) + (late ? 1 : 0) + (o.stalled ? 1 : 0));
+    c.lookahead_safe = true;
     feasible += c.feasible ? 1 : 0;
   }
   size_t count = allowed.size();
-  if (feasible > 0 && feasible < count) {
-    // Stable compaction keeps the enumeration order (deterministic ties).
+  // Stable compaction keeps the enumeration order (deterministic ties).
+  auto keep = [&](auto&& pred) {
     size_t k = 0;
     for (size_t i = 0; i < count; ++i)
-      if (out[i].feasible) {
+      if (pred(out[i])) {
         if (k != i) out[k] = out[i];
         ++k;
       }
     count = k;
+  };
+  if (feasible > 0 && feasible < count) keep([](const Candidate& c) { return c.feasible; });
+  if (feasible > 0 && lookahead_.options().enabled && count > 1) {
+    size_t safe = 0;
+    for (size_t i = 0; i < count; ++i) {
+      Candidate& c = out[i];
+      c.lookahead_safe = c.terminal || lookahead_.Check(c.post, c.rules).safe();
+      safe += c.lookahead_safe ? 1 : 0;
+    }
+    if (safe > 0 && safe < count) keep([](const Candidate& c) { return c.lookahead_safe; });
   }
   out.resize(count);
 }

@@ -9,7 +9,10 @@
 // exact linear disturbance map: margin − max_g Δv_g(w_max)) or, at the last epoch
 // N−1, when even with w = 0 it leaves the route unfinished. Infeasible actions are
 // removed when a feasible one remains; otherwise every remaining action carries the
-// penalty case.violation_penalty_N2 per broken condition in its cost.
+// penalty case.violation_penalty_N2 per broken condition in its cost. Among the
+// feasible actions, those the rule look-ahead (trainer/lookahead.h) predicts to make a
+// later overspeed or a locked brake certain are removed too, when at least one
+// feasible action passes it (no penalty: it is a prediction).
 // Terminal: a post-decision state whose predicted lead distance reaches the route
 // has value 0 (w ≥ 0 only adds distance); a pre-decision state at epoch N that has
 // not arrived, or a stalled train, ends the path with the lateness cost
@@ -23,6 +26,7 @@
 #include "common/group_model.h"
 #include "common/scenario.h"
 #include "trainer/aggregation.h"
+#include "trainer/lookahead.h"
 
 namespace hhadp {
 
@@ -37,17 +41,20 @@ struct Candidate {
   double step_cost_N2 = 0.0;  // C_t of MODEL.md §6 (mean over sub-steps of Σ f²/(n−1))
   double cost_N2 = 0.0;       // C_t + penalties
   bool feasible = true;
-  bool terminal = false;  // the predicted lead distance reaches the route: V = 0
+  bool terminal = false;       // the predicted lead distance reaches the route: V = 0
+  bool lookahead_safe = true;  // trainer/lookahead.h: no later violation predicted
 };
 
 class LearningProblem {
  public:
-  LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation);
+  LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation,
+                  const LookaheadOptions& lookahead = {});
 
   const Scenario& scenario() const { return model_.scenario(); }
   const GroupModel& model() const { return model_; }
   const BrakeRules& rules() const { return rules_; }
   const Aggregation& aggregation() const { return aggregation_; }
+  const Lookahead& lookahead() const { return lookahead_; }
   int horizon_epochs() const { return horizon_; }  // N = T / Δt
   double route_m() const { return route_m_; }
 
@@ -99,6 +106,7 @@ class LearningProblem {
   GroupModel model_;
   BrakeRules rules_;
   Aggregation aggregation_;
+  Lookahead lookahead_;
   int horizon_ = 0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

@@ -87,7 +87,7 @@ LoadedTablePolicy::LoadedTablePolicy(const std::string& dir, const Scenario& sce
     throw InputError(fmt::format("policy {}: holds a {} table, not {}", dir,
                                  AlgorithmName(algorithm_), AlgorithmName(*expect)));
   config_.learner.algorithm = algorithm_;
-  problem_ = std::make_unique<LearningProblem>(scenario, config_.aggregation);
+  problem_ = std::make_unique<LearningProblem>(scenario, config_.aggregation, config_.lookahead);
   problem_->set_disturbance_levels(config_.disturbance_levels);
   TableOptions topt = config_.table;
   topt.bakf = false;

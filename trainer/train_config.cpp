@@ -120,7 +120,17 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
   {
     StrictTomlTable r(root["problem"].as_table(), "problem", where);
     r.integer("disturbance_levels", c.disturbance_levels, 0);
+    r.boolean("lookahead", c.lookahead.enabled);
+    r.number("lookahead_step_s", c.lookahead.step_s);
+    r.number("lookahead_disturbance_fraction", c.lookahead.disturbance_fraction);
+    r.number("lookahead_speed_margin_kmh", c.lookahead.speed_margin_kmh);
+    r.number("lookahead_release_margin_kmh", c.lookahead.release_margin_kmh);
     r.finish();
+    try {
+      c.lookahead.Validate();
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", where, e.what()));
+    }
     if (c.disturbance_levels > 16)
       throw InputError(fmt::format("{}: problem.disturbance_levels = {}: must be <= 16", where,
                                    c.disturbance_levels));
@@ -180,7 +190,12 @@ nlohmann::json ToJson(const TrainConfig& c) {
   j["table"] = {{"storage", StorageName(c.table.storage)},
                 {"dense_max_mb", c.table.dense_max_mb},
                 {"memory_limit_mb", c.table.memory_limit_mb}};
-  j["problem"] = {{"disturbance_levels", c.disturbance_levels}};
+  j["problem"] = {{"disturbance_levels", c.disturbance_levels},
+                  {"lookahead", c.lookahead.enabled},
+                  {"lookahead_step_s", c.lookahead.step_s},
+                  {"lookahead_disturbance_fraction", c.lookahead.disturbance_fraction},
+                  {"lookahead_speed_margin_kmh", c.lookahead.speed_margin_kmh},
+                  {"lookahead_release_margin_kmh", c.lookahead.release_margin_kmh}};
   return j;
 }
 

@@ -10,6 +10,7 @@
 #include "common/scenario.h"
 #include "trainer/aggregation.h"
 #include "trainer/learner.h"
+#include "trainer/lookahead.h"
 #include "trainer/value_table.h"
 
 namespace hhadp {
@@ -19,6 +20,7 @@ struct TrainConfig {
   LearnerOptions learner;
   TableOptions table;
   int disturbance_levels = 0;  // 0: continuous U[0, w_max] (MODEL.md §3)
+  LookaheadOptions lookahead;  // rule look-ahead guard (trainer/lookahead.h)
 };
 
 // Defaults per scenario: groups tied to one notch (Case 1) aggregate

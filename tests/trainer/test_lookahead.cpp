@@ -1,0 +1,157 @@
+// The rule look-ahead guard (trainer/lookahead.h) on Case 1 (−12‰, limit 80 km/h,
+// σ = 130 s, τ = 60 s, minimum release speed 35 km/h) against the full group model.
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+#include "common/units.h"
+#include "trainer/learning_problem.h"
+#include "trainer/lookahead.h"
+
+namespace hhadp {
+namespace {
+
+Scenario Case1() {
+  return LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case1.toml");
+}
+
+// All groups at `speed_kmh`, brakes developed at notch `notch` (commanded `since_s`
+// before now), or released since `since_s` (last braked epoch) when notch = 0.
+void Prepare(const GroupModel& m, double speed_kmh, int notch, double since_s, GroupState& s,
+             RuleState& r) {
+  s = m.InitialState();
+  s.time_s = 200.0;
+  s.distance_m = 3000.0;
+  const double beta = notch == 0 ? 0.0
+                                 : m.scenario().brake.service_coefficient(
+                                       m.scenario().brake.notches_kPa[static_cast<size_t>(notch)]);
+  for (int g = 0; g < m.groups(); ++g) {
+    const auto gi = static_cast<size_t>(g);
+    s.speed_mps[gi] = kmh_to_mps(speed_kmh);
+    s.brake[gi].level = beta;
+    s.brake[gi].target = beta;
+    s.commanded_notch[gi] = static_cast<std::uint8_t>(notch);
+    r.group[gi].notch = static_cast<std::uint8_t>(notch);
+    r.group[gi].notch_since_s = s.time_s - since_s;
+    r.group[gi].last_braked_epoch_s = notch == 0 ? s.time_s - since_s : s.time_s;
+  }
+}
+
+// Ground truth with the group model: hold `notch` until the hold ends, then release
+// (false if the speed is below the minimum release speed then); or stay released
+// until σ ends, then apply the deepest notch (false if the limit is ever exceeded).
+bool HoldThenReleaseWorks(const GroupModel& m, GroupState s, double hold_left_s, int notch) {
+  NotchAction a;
+  for (int g = 0; g < m.groups(); ++g)
+    a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(notch);
+  GroupState next;
+  for (double t = 0.0; t < hold_left_s - 1e-9; t += m.decision_step_s()) {
+    m.Predict(s, a, next);
+    s = next;
+  }
+  return s.speed_mps[0] >= kmh_to_mps(m.scenario().rules.min_release_speed_kmh);
+}
+bool CoastThenBrakeWorks(const GroupModel& m, GroupState s, double locked_s) {
+  const auto deepest = static_cast<std::uint8_t>(m.scenario().brake.notches_kPa.size() - 1);
+  NotchAction a;  // released
+  GroupState next;
+  for (double t = 0.0; t < locked_s + 60.0; t += m.decision_step_s()) {
+    if (t >= locked_s)
+      for (int g = 0; g < m.groups(); ++g) a.notch[static_cast<size_t>(g)] = deepest;
+    const StepOutcome o = m.Predict(s, a, next);
+    if (o.min_speed_margin_mps < 0.0) return false;
+    s = next;
+  }
+  return true;
+}
+
+TEST(Lookahead, ReleaseTrapAgreesWithTheGroupModel) {
+  const Scenario sc = Case1();
+  const GroupModel m(sc);
+  const Lookahead guard(m, LookaheadOptions{});
+  for (double v : {40.0, 45.0, 50.0, 55.0, 65.0, 75.0}) {
+    for (int notch : {1, 2}) {
+      GroupState s;
+      RuleState r;
+      Prepare(m, v, notch, 0.0, s, r);  // just applied: 60 s of hold ahead
+      const bool trap = guard.Check(s, r).release_trap;
+      const bool works = HoldThenReleaseWorks(m, s, sc.rules.min_hold_s, notch);
+      // The guard keeps a 1 km/h margin: it may call a marginal case a trap, never the reverse.
+      if (works && !trap) continue;
+      if (!works) {
+        EXPECT_TRUE(trap) << v << " km/h, notch " << notch;
+        continue;
+      }
+      GroupState s2;
+      RuleState r2;
+      Prepare(m, v - 3.0, notch, 0.0, s2, r2);
+      EXPECT_FALSE(HoldThenReleaseWorks(m, s2, sc.rules.min_hold_s, notch))
+          << "guard too cautious at " << v << " km/h, notch " << notch;
+    }
+  }
+  // Both answers occur on this grid, so the test can fail either way.
+  GroupState lo, hi;
+  RuleState rlo, rhi;
+  Prepare(m, 40.0, 2, 0.0, lo, rlo);
+  Prepare(m, 75.0, 1, 0.0, hi, rhi);
+  EXPECT_TRUE(guard.Check(lo, rlo).release_trap);
+  EXPECT_FALSE(guard.Check(hi, rhi).release_trap);
+}
+
+TEST(Lookahead, OverspeedAfterReleaseAgreesWithTheGroupModel) {
+  const Scenario sc = Case1();
+  const GroupModel m(sc);
+  const Lookahead guard(m, LookaheadOptions{});
+  int agree = 0, total = 0;
+  for (double v : {45.0, 50.0, 55.0, 60.0, 65.0, 70.0, 75.0}) {
+    GroupState s;
+    RuleState r;
+    Prepare(m, v, 0, 0.0, s, r);  // just released: σ = 130 s before any application
+    const bool overspeed = guard.Check(s, r).overspeed;
+    const bool works = CoastThenBrakeWorks(m, s, sc.rules.air_filled_time_s);
+    ++total;
+    agree += overspeed == !works ? 1 : 0;
+    if (!works) {
+      EXPECT_TRUE(overspeed) << v << " km/h released";  // never misses a certain overspeed
+    }
+  }
+  EXPECT_GE(agree, total - 1);  // at most the marginal speed differs (0.5 km/h margin)
+  GroupState s;
+  RuleState r;
+  Prepare(m, 45.0, 0, 0.0, s, r);
+  EXPECT_FALSE(guard.Check(s, r).overspeed);
+  Prepare(m, 75.0, 0, 0.0, s, r);
+  EXPECT_TRUE(guard.Check(s, r).overspeed);
+  // Released long ago (free to apply at once): no certain overspeed at 75 km/h.
+  Prepare(m, 75.0, 0, 500.0, s, r);
+  EXPECT_FALSE(guard.Check(s, r).overspeed);
+}
+
+TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
+  const Scenario sc = Case1();
+  AggregationConfig agg;
+  LearningProblem with(sc, agg);
+  LookaheadOptions off;
+  off.enabled = false;
+  LearningProblem without(sc, agg, off);
+  GroupState s;
+  RuleState r;
+  // Applied 50 kPa for 100 s at 72 km/h: release allowed, but coasting σ = 130 s from
+  // 72 km/h on −12‰ overspeeds, so the guard keeps only "hold" and "deeper".
+  Prepare(with.model(), 72.0, 1, 100.0, s, r);
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> a, b;
+  with.EvaluateCandidates(s, r, 100, allowed, a);
+  without.EvaluateCandidates(s, r, 100, allowed, b);
+  ASSERT_EQ(b.size(), 3u);
+  EXPECT_LT(a.size(), b.size());
+  for (const Candidate& c : a) {
+    EXPECT_NE(c.action.notch[0], 0) << "release kept";
+    EXPECT_TRUE(c.lookahead_safe);
+  }
+  LookaheadOptions bad;
+  bad.disturbance_fraction = 2.0;
+  EXPECT_THROW(bad.Validate(), InputError);
+}
+
+}  // namespace
+}  // namespace hhadp
