@@ -104,7 +104,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       std::cout << ToJson(cfg).dump(2) << "\n";
       return kExitOk;
     }
-    LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
+    LearningProblem problem(sc, cfg.aggregation);
     problem.set_disturbance_levels(cfg.disturbance_levels);
     const Algorithm alg = cfg.learner.algorithm;
     const std::uint64_t cells = TableCells(problem, alg);

@@ -28,9 +28,7 @@ inline double DavisForce_N(const TrainParams& p, double mass_kg, double speed_mp
 
 // Grade and curve resistance over the span [tail, head], Eq (4)–(5): m g (grade/1000 + 700/R/1000).
 inline double LineForce_N(const Track& track, double mass_kg, double tail_m, double head_m) {
-  const double specific = track.mean_grade_permille(tail_m, head_m) +
-                          track.mean_curve_resistance_N_per_kN(tail_m, head_m);
-  return mass_kg * kGravity_mps2 * specific * 1e-3;
+  return mass_kg * kGravity_mps2 * track.mean_line_resistance_N_per_kN(tail_m, head_m) * 1e-3;
 }
 
 // Air brake B = φ_h(v)·ϑ_h·β·m·g with β the service coefficient currently developed.

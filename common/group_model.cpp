@@ -11,6 +11,7 @@
 namespace hhadp {
 
 GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(scenario.track) {
+  train_length_m_ = scenario_.train.train_length_m();
   const auto& tp = scenario_.train;
   const auto& bp = scenario_.brake;
   n_ = tp.groups();
@@ -146,7 +147,7 @@ void GroupModel::Span(const GroupState& s, int g, double& tail_m, double& head_m
   // Group g's head trails the lead's head by its offset plus the coupler elongations ahead.
   double stretch = 0.0;
   for (int i = 0; i < g; ++i) stretch += s.elongation_m[i];
-  head_m = scenario_.train.train_length_m() + s.distance_m - mass_[g].head_offset_m - stretch;
+  head_m = train_length_m_ + s.distance_m - mass_[g].head_offset_m - stretch;
   tail_m = head_m - mass_[g].length_m;
 }
 
@@ -160,7 +161,7 @@ void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& lev
                         VecN& u) const {
   const auto& tp = scenario_.train;
   const auto& bp = scenario_.brake;
-  const double lead_head = tp.train_length_m() + z(dim_ - 1);
+  const double lead_head = train_length_m_ + z(dim_ - 1);
   double stretch = 0.0;
   for (int g = 0; g < n_; ++g) {
     const auto& m = mass_[g];

@@ -131,6 +131,7 @@ class GroupModel {
                         GroupState& next, std::vector<SubstepSample>* trace) const;
 
   Scenario scenario_;
+  double train_length_m_ = 0.0;  // cached: every force evaluation needs it
   Track track_;
   int n_ = 0;
   int dim_ = 0;

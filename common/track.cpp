@@ -87,6 +87,18 @@ double Track::mean_curve_resistance_N_per_kN(double from_m, double to_m) const {
          (to_m - from_m);
 }
 
+double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
+  if (to_m - from_m < 1e-9)
+    return mean_grade_permille(from_m, to_m) + mean_curve_resistance_N_per_kN(from_m, to_m);
+  // Stretch k holding to_m; a span inside one stretch (the usual case) needs no integral.
+  auto it = std::upper_bound(breaks_m_.begin(), breaks_m_.end(), to_m);
+  const size_t k = it == breaks_m_.begin() ? 0 : static_cast<size_t>(it - breaks_m_.begin()) - 1;
+  if (k == 0 || from_m >= breaks_m_[k]) return grade_value_[k] + curve_value_[k];
+  return (integral(grade_cum_, grade_value_, to_m) - integral(grade_cum_, grade_value_, from_m) +
+          integral(curve_cum_, curve_value_, to_m) - integral(curve_cum_, curve_value_, from_m)) /
+         (to_m - from_m);
+}
+
 double Track::min_speed_limit_mps(double from_m, double to_m) const {
   const auto& table = tables_.speed_limit_mps;
   double lowest = std::numeric_limits<double>::infinity();

@@ -38,6 +38,9 @@ class Track {
   double mean_grade_permille(double from_m, double to_m) const;
   // Mean specific curve resistance 700/R over [from_m, to_m], in N/kN (MODEL.md §3).
   double mean_curve_resistance_N_per_kN(double from_m, double to_m) const;
+  // Mean grade plus mean curve resistance over [from_m, to_m] (‰ ≡ N/kN): the sum of the
+  // two above in one lookup (the hot path of every force evaluation).
+  double mean_line_resistance_N_per_kN(double from_m, double to_m) const;
   // Lowest speed limit anywhere in [from_m, to_m].
   double min_speed_limit_mps(double from_m, double to_m) const;
 

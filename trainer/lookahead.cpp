@@ -41,6 +41,8 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
   min_release_mps_ = kmh_to_mps(sc.rules.min_release_speed_kmh);
   for (double kPa : sc.brake.notches_kPa)
     beta_.push_back(kPa > 0.0 ? sc.brake.service_coefficient(kPa) : 0.0);
+  decay_apply_ = std::exp(-opt_.step_s / sc.brake.apply_time_constant_s);
+  decay_release_ = std::exp(-opt_.step_s / sc.brake.release_time_constant_s);
   deepest_ = beta_.empty() ? 0.0 : *std::max_element(beta_.begin(), beta_.end());
 }
 
@@ -60,8 +62,14 @@ double Lookahead::NetForce_N(double speed_mps, double distance_m,
 
 double Lookahead::LevelAfter(double level, double target, double h_s) const {
   const auto& b = model_.scenario().brake;
-  const double tc = target > level ? b.apply_time_constant_s : b.release_time_constant_s;
-  return target + (level - target) * std::exp(-h_s / tc);
+  const bool rising = target > level;
+  double decay;
+  if (h_s == opt_.step_s) {
+    decay = rising ? decay_apply_ : decay_release_;
+  } else {
+    decay = std::exp(-h_s / (rising ? b.apply_time_constant_s : b.release_time_constant_s));
+  }
+  return target + (level - target) * decay;
 }
 
 Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rules) const {

@@ -33,10 +33,10 @@ namespace hhadp {
 
 struct LookaheadOptions {
   bool enabled = true;
-  double step_s = 8.0;
-  double disturbance_fraction = 0.6;  // of w_max, on every group, overspeed check
-  double speed_margin_kmh = 0.5;
-  double release_margin_kmh = 1.0;
+  double step_s = 5.0;
+  double disturbance_fraction = 0.7;  // of w_max, on every group, overspeed check
+  double speed_margin_kmh = 1.0;
+  double release_margin_kmh = 3.0;
   void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
 };
 
@@ -76,6 +76,8 @@ class Lookahead {
   double hold_s_ = 0.0;  // τ
   double fill_s_ = 0.0;  // σ
   double min_release_mps_ = 0.0;
+  double decay_apply_ = 0.0;                  // e^{−step/T_apply}
+  double decay_release_ = 0.0;                // e^{−step/T_release}
   double deepest_ = 0.0;                      // β of the deepest notch
   std::vector<double> beta_;                  // β per notch index
   std::array<double, kMaxGroups> delay_s_{};  // per group
