@@ -251,6 +251,7 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
   result.options = options;
   long done = 0;
   for (size_t p = 0; p < policies.size(); ++p) {
+    if (progress && p > 0) progress->ResetMovingAverage();  // the average is per method
     std::vector<EvaluationRun> runs;
     for (int r = 0; r < options.runs; ++r) {
       TripOptions trip;
