@@ -45,6 +45,47 @@ void InstallSignals() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+void AddSecurityOptions(CLI::App* sub, DdsArgs& d) {
+  const std::string g = "DDS-Security (docs/DEPLOY.md section 3)";
+  sub->add_option("--security-dir", d.security_dir,
+                  "Enable DDS-Security with the files of deploy/security/make-certs.sh DIR: "
+                  "DIR/identity_ca.pem, permissions_ca.pem, governance.p7s, permissions.p7s "
+                  "and DIR/NAME/{cert,key}.pem")
+      ->check(CLI::ExistingDirectory)
+      ->group(g);
+  sub->add_option("--security-identity", d.security_identity,
+                  "NAME of the identity in --security-dir (default: coordinator for the "
+                  "coordinator; for a worker its --worker-id if DIR/<id>/ exists, else worker)")
+      ->group(g);
+  SecurityOptions& f = d.security_files;
+  sub->add_option("--security-identity-ca", f.identity_ca_pem, "Identity CA certificate (PEM)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  sub->add_option("--security-permissions-ca", f.permissions_ca_pem,
+                  "Permissions CA certificate (PEM)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  sub->add_option("--security-cert", f.identity_cert_pem, "This participant's certificate (PEM)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  sub->add_option("--security-key", f.identity_key_pem, "This participant's private key (PEM)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  sub->add_option("--security-governance", f.governance_p7s, "Signed governance (.p7s)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  sub->add_option("--security-permissions", f.permissions_p7s, "Signed permissions (.p7s)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+}
+
+void AddLogOptions(CLI::App* sub, LogArgs& l) {
+  sub->add_option("--log-format", l.format,
+                  "text: a live progress line on a terminal, plain lines otherwise; json: every "
+                  "log line (progress included) is one JSON object on stderr")
+      ->check(CLI::IsMember({"text", "json"}));
+}
+
 void AddTransportOptions(CLI::App* sub, DdsArgs& d) {
   sub->add_option("--dds", d.vendor, "DDS vendor")->check(CLI::IsMember({"fastdds", "cyclone"}));
   sub->add_option("--domain", d.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
@@ -55,6 +96,7 @@ void AddTransportOptions(CLI::App* sub, DdsArgs& d) {
   sub->add_option("--participant-profile", d.participant_profile,
                   "Fast DDS participant profile name");
   sub->add_option("--cyclone-config", d.cyclone_config_uri, "Cyclone config URI (file://...)");
+  AddSecurityOptions(sub, d);
 }
 
 std::string DefaultQos() {
@@ -66,7 +108,15 @@ std::string DefaultQos() {
 
 }  // namespace
 
-TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const std::string& name) {
+bool DdsArgs::secure() const {
+  const SecurityOptions& f = security_files;
+  return !security_dir.empty() || !f.identity_ca_pem.empty() || !f.permissions_ca_pem.empty() ||
+         !f.identity_cert_pem.empty() || !f.identity_key_pem.empty() || !f.governance_p7s.empty() ||
+         !f.permissions_p7s.empty();
+}
+
+TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const std::string& name,
+                                    const std::string& identity) {
   TransportOptions t;
   t.vendor = d.vendor;
   t.domain_id = d.domain_id;
@@ -77,6 +127,29 @@ TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const 
   t.cyclone_config_uri = d.cyclone_config_uri;
   t.participant_name = name;
   t.role = role;
+  if (d.secure()) {
+    std::string id = d.security_identity.empty() ? identity : d.security_identity;
+    if (id.empty()) id = name;
+    SecurityOptions s;
+    if (!d.security_dir.empty()) s = SecurityFromCertDir(d.security_dir, id);
+    s.enabled = true;
+    const SecurityOptions& f = d.security_files;
+    auto over = [](std::string& dst, const std::string& src) {
+      if (!src.empty()) dst = src;
+    };
+    over(s.identity_ca_pem, f.identity_ca_pem);
+    over(s.permissions_ca_pem, f.permissions_ca_pem);
+    over(s.identity_cert_pem, f.identity_cert_pem);
+    over(s.identity_key_pem, f.identity_key_pem);
+    over(s.governance_p7s, f.governance_p7s);
+    over(s.permissions_p7s, f.permissions_p7s);
+    if (t.domain_id > 230)
+      throw InputError(
+          fmt::format("--domain {}: secure runs need a domain id <= 230 (the "
+                      "permissions of make-certs.sh cover 0-230)",
+                      t.domain_id));
+    t.security = s;  // TransportOptions::Validate names any file that cannot be read
+  }
   return t;
 }
 
@@ -85,19 +158,37 @@ int RunCoordinator(const CoordinatorArgs& a) {
   TrainConfig tc = a.config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a.config, sc);
   if (a.iterations) tc.learner.iterations = a.iterations;
   if (a.seed_set) tc.learner.seed = a.seed;
+  if (!a.algorithm.empty())
+    tc.learner.algorithm = a.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning;
+  if (a.memory_limit_mb > 0) tc.table.memory_limit_mb = a.memory_limit_mb;
   CoordinatorOptions co = a.coordinator;
   co.run_id = a.dds.run_id;
+  co.log_format = a.log.format;
+  co.log_level = a.log.level;
   if (co.checkpoint_dir.empty() && !a.out.empty()) co.checkpoint_dir = a.out + "/checkpoint";
   LearningProblem probe(sc, tc.aggregation);
   const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
   ValueTable table(cells, tc.table);
-  std::cerr << fmt::format(
-      "[coordinator] run {} on {} domain {}: table {} cells ({}, {:.1f} B/entry), "
-      "{} mode, {} iterations\n",
-      co.run_id, a.dds.vendor, a.dds.domain_id, cells, table.dense() ? "dense" : "hash",
-      table.bytes_per_entry(), co.mode, tc.learner.iterations);
-  auto transport =
-      MakeTransport(ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator"));
+  auto log = [&](const std::string& level, const std::string& event, const std::string& msg,
+                 const nlohmann::json* f = nullptr) {
+    DistributedLog(a.log.format, a.log.level, level, "coordinator", event, msg, f);
+  };
+  {
+    const nlohmann::json f = {{"run_id", co.run_id},       {"dds", a.dds.vendor},
+                              {"domain", a.dds.domain_id}, {"secure", a.dds.secure()},
+                              {"table_cells", cells},      {"table_dense", table.dense()},
+                              {"mode", co.mode},           {"paths_total", tc.learner.iterations}};
+    log("info", "start",
+        fmt::format("run {} on {} domain {}{}: table {} cells ({}, {:.1f} B/entry), "
+                    "{} mode, {} iterations",
+                    co.run_id, a.dds.vendor, a.dds.domain_id,
+                    a.dds.secure() ? " (DDS-Security)" : "", cells,
+                    table.dense() ? "dense" : "hash", table.bytes_per_entry(), co.mode,
+                    tc.learner.iterations),
+        &f);
+  }
+  auto transport = MakeTransport(
+      ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
   Coordinator coord(sc, tc, table, *transport, co);
   if (a.resume && !coord.Resume())
     throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
@@ -105,10 +196,17 @@ int RunCoordinator(const CoordinatorArgs& a) {
   InstallSignals();
   const CoordinatorSummary s = coord.Run();
   g_coordinator.store(nullptr);
-  std::cout << s.Format();
+  const bool json = a.log.format == "json";
+  if (json) {
+    nlohmann::json j = s.ToJson();
+    j["event"] = "summary";
+    std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << std::endl;
+  } else {
+    std::cout << s.Format();
+  }
   if (co.crash_after_paths && s.paths_applied >= co.crash_after_paths && !s.completed) {
     // The crash hook emulates a kill: no products, only what the checkpoints hold.
-    std::cerr << "[coordinator] crash hook fired: exiting without products\n";
+    log("error", "crash_hook", "crash hook fired: exiting without products");
     return kExitRuntime;
   }
   if (!a.out.empty()) {
@@ -141,10 +239,16 @@ int RunCoordinator(const CoordinatorArgs& a) {
       po.config_text = text.str();
     }
     po.iterations = s.paths_applied;
-    po.log = &std::cout;
+    std::ostringstream products_log;
+    po.log = json ? static_cast<std::ostream*>(&products_log) : &std::cout;
     WriteTrainingProducts(a.out, sc, tc, coord.problem(), table, s.objective_N2, extra, po);
-    std::cerr << fmt::format("[coordinator] wrote {} (products, coordinator_summary.json)\n",
-                             a.out);
+    if (json) {
+      std::istringstream lines(products_log.str());
+      for (std::string line; std::getline(lines, line);)
+        if (!line.empty()) log("info", "products", line);
+    }
+    const nlohmann::json f = {{"out", a.out}};
+    log("info", "wrote", fmt::format("wrote {} (products, coordinator_summary.json)", a.out), &f);
   }
   return s.completed ? kExitOk : kExitRuntime;
 }
@@ -157,19 +261,36 @@ int RunWorker(const WorkerArgs& a) {
     wo.worker_id = fmt::format("{}-{}", host, getpid());
   }
   wo.run_id = a.dds.run_id;
+  wo.log_format = a.log.format;
+  wo.log_level = a.log.level;
   DdsArgs d = a.dds;
-  auto transport = MakeTransport(ToTransportOptions(d, TransportRole::kWorker, wo.worker_id));
+  // The certificate: --security-identity, else DIR/<worker id>/ if it exists, else "worker".
+  std::string identity = "worker";
+  if (!d.security_dir.empty() && std::filesystem::exists(d.security_dir + "/" + wo.worker_id))
+    identity = wo.worker_id;
+  auto transport =
+      MakeTransport(ToTransportOptions(d, TransportRole::kWorker, wo.worker_id, identity));
   Worker worker(*transport, wo);
   g_worker.store(&worker);
   InstallSignals();
   const WorkerSummary s = worker.Run();
   g_worker.store(nullptr);
-  if (!wo.quiet)
-    std::cerr << fmt::format(
-        "[worker {}] {} paths, {} observations, {} leases, {} deltas, {} "
-        "snapshots, {} reconnects, {:.1f} s\n",
-        wo.worker_id, s.paths_done, s.observations_sent, s.leases_received, s.deltas_applied,
-        s.snapshots_applied, s.reconnects, s.wall_time_s);
+  if (!wo.quiet) {
+    const nlohmann::json f = {{"worker_id", wo.worker_id},
+                              {"paths_done", s.paths_done},
+                              {"observations_sent", s.observations_sent},
+                              {"leases_received", s.leases_received},
+                              {"deltas_applied", s.deltas_applied},
+                              {"snapshots_applied", s.snapshots_applied},
+                              {"reconnects", s.reconnects},
+                              {"wall_time_s", s.wall_time_s}};
+    DistributedLog(a.log.format, a.log.level, "info", "worker " + wo.worker_id, "finished",
+                   fmt::format("{} paths, {} observations, {} leases, {} deltas, {} "
+                               "snapshots, {} reconnects, {:.1f} s",
+                               s.paths_done, s.observations_sent, s.leases_received,
+                               s.deltas_applied, s.snapshots_applied, s.reconnects, s.wall_time_s),
+                   &f);
+  }
   return kExitOk;
 }
 
@@ -195,6 +316,14 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
                                "--participant-profile", a.dds.participant_profile});
     if (!a.dds.cyclone_config_uri.empty())
       args.insert(args.end(), {"--cyclone-config", a.dds.cyclone_config_uri});
+    if (a.log.format != "text") args.insert(args.end(), {"--log-format", a.log.format});
+    // Security (`train --security-dir DIR`): worker i uses DIR/worker-<i>/ if make-certs
+    // made it, else the shared identity DIR/worker/.
+    if (!a.dds.security_dir.empty()) {
+      std::string id = fmt::format("worker-{}", i + 1);
+      if (!std::filesystem::exists(a.dds.security_dir + "/" + id)) id = "worker";
+      args.insert(args.end(), {"--security-dir", a.dds.security_dir, "--security-identity", id});
+    }
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     argv.push_back(nullptr);
@@ -266,8 +395,10 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--eval-trips", a->eval_trips,
                   "Greedy trips for the policy table (default: 1 without disturbance, 20 with)");
   AddTransportOptions(sub, a->dds);
+  AddLogOptions(sub, a->log);
   return [a, &g]() {
     a->coordinator.quiet = g.quiet;
+    a->log.level = g.log_level;
     return RunCoordinator(*a);
   };
 }
@@ -283,8 +414,10 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
                   "Exit if no coordinator is heard for this long (0: wait forever)");
   sub->add_option("--heartbeat-s", a->worker.heartbeat_s, "Heartbeat period");
   AddTransportOptions(sub, a->dds);
+  AddLogOptions(sub, a->log);
   return [a, &g]() {
     a->worker.quiet = a->worker.quiet || g.quiet;
+    a->log.level = g.log_level;
     return RunWorker(*a);
   };
 }

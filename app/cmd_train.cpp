@@ -20,6 +20,15 @@
 #include "trainer/train_config.h"
 
 namespace hhadp::cli {
+namespace {
+
+#if defined(HHADP_WITH_DDS)
+constexpr int kDefaultWorkers = 2;
+#else
+constexpr int kDefaultWorkers = 0;  // no DDS in this build: serial only
+#endif
+
+}  // namespace
 
 RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
   struct Opts {
@@ -28,8 +37,8 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     double memory_limit_mb = 0.0;
     bool csv = false, no_plots = false;
     int eval_trips = 0;
-    int workers = 0;  // > 0: local coordinator + this many worker processes over DDS
-    std::string dds = "fastdds", mode = "async";
+    int workers = kDefaultWorkers;  // > 0: local coordinator + N worker processes over DDS
+    std::string dds = "cyclone", mode = "async", security_dir, log_format = "text";
     int domain = 0;
   };
   auto o = std::make_shared<Opts>();
@@ -39,8 +48,12 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       "Writes DIR/value_table.h5 (and .csv with --csv), DIR/policy.csv, DIR/convergence.csv,\n"
       "DIR/summary.json, DIR/train.toml (the training file used), DIR/greedy_trajectory.csv\n"
       "and the plots DIR/trajectory.png, couplers.png, convergence.png (+ .svg).\n"
+      "By default (--workers 2) a coordinator runs in this process and 2 worker processes\n"
+      "simulate the sample paths, over Cyclone DDS on this host (docs/DISTRIBUTED.md);\n"
+      "--workers 0 trains serially in this one process (bit-reproducible, no DDS).\n"
       "Examples:\n"
       "  hhadp train --scenario scenarios/case1.toml --out runs/case1\n"
+      "  hhadp train --scenario scenarios/case1.toml --workers 0 --out runs/case1-serial\n"
       "  hhadp train --scenario scenarios/case2.toml --config scenarios/train/case2.train.toml "
       "--out runs/case2 --iterations 20000");
   sub->add_option("--scenario", o->scenario, "Scenario TOML file")
@@ -61,13 +74,23 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
                   "disturbance, 20 with)");
   sub->add_flag("--dry-run", g.dry_run, "Print the resolved training configuration and exit");
   sub->add_option("--workers", o->workers,
-                  "Train with a local coordinator and N worker processes over DDS (0: serial)")
+                  fmt::format("Train with a local coordinator and N worker processes over DDS; 0: "
+                              "serial, in this process (default {})",
+                              kDefaultWorkers))
       ->check(CLI::Range(0, 64));
-  sub->add_option("--dds", o->dds, "DDS vendor for --workers")
+  sub->add_option("--dds", o->dds, "DDS vendor for --workers (default cyclone)")
       ->check(CLI::IsMember({"fastdds", "cyclone"}));
-  sub->add_option("--mode", o->mode, "sync or async, for --workers")
+  sub->add_option("--mode", o->mode, "sync or async, for --workers (default async)")
       ->check(CLI::IsMember({"sync", "async"}));
   sub->add_option("--domain", o->domain, "DDS domain id for --workers")->check(CLI::Range(0, 232));
+  sub->add_option("--security-dir", o->security_dir,
+                  "With --workers: DDS-Security with the files of deploy/security/make-certs.sh "
+                  "DIR coordinator worker (identities coordinator, worker-<i> or worker)")
+      ->check(CLI::ExistingDirectory);
+  sub->add_option("--log-format", o->log_format,
+                  "With --workers: text (live progress line on a terminal) or json (one JSON "
+                  "object per log line)")
+      ->check(CLI::IsMember({"text", "json"}));
   return [o, sub, &g]() -> int {
     if (o->workers > 0 && !g.dry_run) {
       CoordinatorArgs a;
@@ -77,10 +100,18 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       a.iterations = sub->count("--iterations") ? o->iterations : 0;
       a.seed = o->seed;
       a.seed_set = sub->count("--seed") > 0;
+      a.algorithm = o->algorithm;
+      if (sub->count("--memory-limit-mb")) a.memory_limit_mb = o->memory_limit_mb;
+      a.csv = o->csv;
+      a.no_plots = o->no_plots;
+      a.eval_trips = o->eval_trips;
       a.coordinator.mode = o->mode;
       a.coordinator.quiet = g.quiet;
+      a.log.format = o->log_format;
+      a.log.level = g.log_level;
       a.dds.vendor = o->dds;
       a.dds.domain_id = o->domain;
+      a.dds.security_dir = o->security_dir;
       a.dds.run_id = fmt::format("local-{}-{}", getpid(), time(nullptr));
       return RunLocalTraining("/proc/self/exe", a, o->workers);
     }

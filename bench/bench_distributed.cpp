@@ -8,9 +8,11 @@
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
 //       coordinator's ingest rate in observations/s.
-//   snapshot [--vendor V] [--cells C]
-//       one snapshot of a table with C visited cells, published with the
-//       coordinator's chunk publisher to a receiver process: time and MB/s.
+//   snapshot [--vendor V] [--cells C] [--paced 1|0] [--window W]
+//       one snapshot of a table with C visited cells, published as the coordinator
+//       does (PacedSnapshot: windows of W = 256 chunks, the next after the previous is
+//       acknowledged; --paced 0: all chunks at once, the old behaviour) to a receiver
+//       process: time and MB/s.
 //
 // All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id
 // and DDS domain 200 + pid % 30.
@@ -388,23 +390,41 @@ int Snapshot(const Args& a, const std::string& self) {
     return 1;
   }
   std::this_thread::sleep_for(500ms);  // endpoint discovery of the chunk topic
+  const bool paced = a.get("--paced", "1") != "0";
+  const auto window = static_cast<std::uint32_t>(
+      std::stoul(a.get("--window", std::to_string(PacedSnapshot::kDefaultWindowChunks))));
   const auto t0 = Clock::now();
-  PublishTableChunks(*t, run, entries, true, 0, 1);
+  std::uint64_t windows = 0, timed_out = 0;
+  if (paced) {
+    // As the coordinator does: windows of `window` chunks, the next one when the
+    // previous is acknowledged (polled every 1 ms here; the coordinator polls in its loop).
+    PacedSnapshot snap(std::move(entries), 1, window);
+    while (!snap.Poll(*t, run, Since(t0))) std::this_thread::sleep_for(1ms);
+    windows = snap.windows();
+    timed_out = snap.windows_timed_out();
+  } else {
+    PublishTableChunks(*t, run, entries, true, 0, 1);  // all at once (the old behaviour)
+  }
   const double publish_s = Since(t0);
   wire::Heartbeat last;
-  const bool ok = wait_state("done", 120s, &last);
+  const bool ok =
+      wait_state("done", std::chrono::seconds(std::stoi(a.get("--timeout-s", "120"))), &last);
   const double total_s = Since(t0);
   const double mb = static_cast<double>(cells) * 20.0 / 1e6;  // payload: cell + value + visits
   const auto chunks = (cells + kTableChunkEntries - 1) / kTableChunkEntries;
   if (ok)
     fmt::print(
         "snapshot {:8} {} cells, {} chunks, {:.0f} MB payload: published in {:.2f} s, "
-        "received in {:.2f} s ({:.0f} MB/s)\n",
-        vendor, cells, chunks, mb, publish_s, total_s, mb / total_s);
+        "received in {:.2f} s ({:.0f} MB/s); {}\n",
+        vendor, cells, chunks, mb, publish_s, total_s, mb / total_s,
+        paced ? fmt::format("{} windows of {} chunks, {} timed out", windows, window, timed_out)
+              : std::string("unpaced"));
   else {
     wait_state("", 2s, &last);
-    fmt::print("snapshot {:8} {} cells: INCOMPLETE after {:.0f} s ({} of {} chunks arrived)\n",
-               vendor, cells, total_s, last.paths_done, chunks);
+    fmt::print(
+        "snapshot {:8} {} cells: INCOMPLETE after {:.0f} s ({} of {} chunks arrived); published "
+        "in {:.2f} s, {} windows, {} timed out\n",
+        vendor, cells, total_s, last.paths_done, chunks, publish_s, windows, timed_out);
   }
   Reap({rx});
   return ok ? 0 : 1;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -21,7 +22,55 @@ namespace {
 
 constexpr std::size_t kMaxObservationsPerPath = 100000;
 
+int LevelRank(const std::string& level) {
+  if (level == "trace") return 0;
+  if (level == "debug") return 1;
+  if (level == "info") return 2;
+  if (level == "warn" || level == "warning") return 3;
+  if (level == "error") return 4;
+  return 5;  // "off", "critical" and anything unknown: only errors get through as errors
+}
+
+std::string UtcNowIso() {
+  using namespace std::chrono;
+  const auto now = system_clock::now();
+  const std::time_t t = system_clock::to_time_t(now);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  const long ms =
+      static_cast<long>(duration_cast<milliseconds>(now.time_since_epoch()).count() % 1000);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  return fmt::format("{}.{:03d}Z", buf, ms);
+}
+
 }  // namespace
+
+bool LogLevelEnabled(const std::string& min_level, const std::string& level) {
+  return LevelRank(level) >= std::min(LevelRank(min_level), 4);
+}
+
+void DistributedLog(const std::string& format, const std::string& min_level,
+                    const std::string& level, const std::string& source, const std::string& event,
+                    const std::string& message, const nlohmann::json* fields) {
+  if (!LogLevelEnabled(min_level, level)) return;
+  std::string line;
+  if (format == "json") {
+    nlohmann::json j = {{"time", UtcNowIso()},
+                        {"level", level},
+                        {"source", source},
+                        {"event", event.empty() ? std::string("log") : event}};
+    if (!message.empty()) j["msg"] = message;
+    if (fields)
+      for (auto it = fields->begin(); it != fields->end(); ++it) j[it.key()] = it.value();
+    line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  } else {
+    line = fmt::format("[{}] {}", source, message);
+  }
+  line += '\n';
+  std::fputs(line.c_str(), stderr);
+  std::fflush(stderr);
+}
 
 std::uint64_t RefusalCounts::total() const {
   return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version;
@@ -41,6 +90,10 @@ void CoordinatorOptions::Validate() const {
     bad("worker_timeout_s", fmt::format("{}", worker_timeout_s), "must be > 0");
   if (!(checkpoint_every_s > 0))
     bad("checkpoint_every_s", fmt::format("{}", checkpoint_every_s), "must be > 0");
+  if (log_format != "text" && log_format != "json")
+    bad("log_format", log_format, "must be text or json");
+  if (!(progress_every_s > 0))
+    bad("progress_every_s", fmt::format("{}", progress_every_s), "must be > 0");
 }
 
 Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTable& table,
@@ -62,6 +115,10 @@ Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTabl
   sync_applied_through_ = next_path_;
   end_path_ = config_.learner.first_path_id + config_.learner.iterations;
   broadcast_version_ = table_.version();
+  // The dirty-cell bitmap: 1 bit per cell, up to 2^26 cells (8 MB); larger tables
+  // sort the (repeating) list instead.
+  if (table_.cells() <= (std::uint64_t{1} << 26))
+    dirty_mark_.assign(static_cast<std::size_t>((table_.cells() + 63) / 64), 0);
 }
 
 Coordinator::~Coordinator() = default;
@@ -204,7 +261,21 @@ void Coordinator::ApplyResult(const wire::ObservationBatch& b) {
   for (std::size_t i = 0; i < b.cells.size(); ++i)
     apply_buf_.observations[i] = {b.cells[i], b.values[i]};
   ApplyObservations(table_, apply_buf_, config_.learner);
-  dirty_.insert(dirty_.end(), b.cells.begin(), b.cells.end());
+  if (!dirty_mark_.empty()) {
+    // Dense tables: one bit per cell keeps dirty_ free of repeats, so a delta sorts
+    // only distinct cells (sorting every observation of a 20 ms period, repeats
+    // included, was 15 % of the coordinator's instructions under callgrind).
+    for (std::uint64_t c : b.cells) {
+      std::uint64_t& word = dirty_mark_[c >> 6];
+      const std::uint64_t bit = std::uint64_t{1} << (c & 63);
+      if (!(word & bit)) {
+        word |= bit;
+        dirty_.push_back(c);
+      }
+    }
+  } else {
+    dirty_.insert(dirty_.end(), b.cells.begin(), b.cells.end());
+  }
   ++sum_.paths_applied;
   ++sum_.paths_by_worker[b.worker_id];
   sum_.observations_applied += b.cells.size();
@@ -258,22 +329,21 @@ void Coordinator::FinishRoundIfComplete() {
   MaybeCheckpoint(false);
 }
 
-void PublishTableChunks(Transport& transport, const std::string& run_id,
-                        const std::vector<CellEntry>& entries, bool snapshot,
-                        std::uint64_t from_version, std::uint64_t to_version) {
-  const auto chunks = static_cast<std::uint32_t>(
-      std::max<std::size_t>(1, (entries.size() + kTableChunkEntries - 1) / kTableChunkEntries));
-  wire::TableChunk ch;  // reused: its vectors keep their capacity from chunk to chunk
-  ch.run_id = run_id;
-  ch.snapshot = snapshot;
-  ch.from_version = from_version;
-  ch.to_version = to_version;
-  ch.chunk_count = chunks;
-  for (std::uint32_t c = 0; c < chunks; ++c) {
+namespace {
+
+std::uint32_t ChunkCount(std::size_t entries) {
+  return static_cast<std::uint32_t>(
+      std::max<std::size_t>(1, (entries + kTableChunkEntries - 1) / kTableChunkEntries));
+}
+
+// Publishes chunks [first, end) of `entries`; `ch` carries run id, kind and versions.
+void PublishChunkRange(Transport& transport, const std::vector<CellEntry>& entries,
+                       wire::TableChunk& ch, std::uint32_t first, std::uint32_t end) {
+  for (std::uint32_t c = first; c < end; ++c) {
     ch.chunk_index = c;
     const std::size_t lo = c * kTableChunkEntries;
     const std::size_t hi = std::min(entries.size(), lo + kTableChunkEntries);
-    ch.first_cell = snapshot && lo < hi ? entries[lo].cell : 0;
+    ch.first_cell = ch.snapshot && lo < hi ? entries[lo].cell : 0;
     ch.cells.clear();
     ch.values.clear();
     ch.visits.clear();
@@ -284,6 +354,51 @@ void PublishTableChunks(Transport& transport, const std::string& run_id,
     }
     transport.publish(ch);
   }
+}
+
+}  // namespace
+
+void PublishTableChunks(Transport& transport, const std::string& run_id,
+                        const std::vector<CellEntry>& entries, bool snapshot,
+                        std::uint64_t from_version, std::uint64_t to_version) {
+  wire::TableChunk ch;  // reused: its vectors keep their capacity from chunk to chunk
+  ch.run_id = run_id;
+  ch.snapshot = snapshot;
+  ch.from_version = from_version;
+  ch.to_version = to_version;
+  ch.chunk_count = ChunkCount(entries.size());
+  PublishChunkRange(transport, entries, ch, 0, ch.chunk_count);
+}
+
+PacedSnapshot::PacedSnapshot(std::vector<CellEntry> entries, std::uint64_t version,
+                             std::uint32_t window_chunks, double window_timeout_s)
+    : entries_(std::move(entries)),
+      version_(version),
+      window_(std::max<std::uint32_t>(1, window_chunks)),
+      timeout_s_(window_timeout_s),
+      chunk_count_(ChunkCount(entries_.size())) {}
+
+bool PacedSnapshot::Poll(Transport& transport, const std::string& run_id, double now_s) {
+  if (done()) return true;
+  if (next_chunk_ > 0 && !transport.table_chunks_acknowledged()) {
+    if (now_s - window_sent_s_ < timeout_s_) return false;
+    ++windows_timed_out_;
+  }
+  chunk_.run_id = run_id;
+  chunk_.snapshot = true;
+  chunk_.from_version = 0;
+  chunk_.to_version = version_;
+  chunk_.chunk_count = chunk_count_;
+  const std::uint32_t end = std::min(chunk_count_, next_chunk_ + window_);
+  PublishChunkRange(transport, entries_, chunk_, next_chunk_, end);
+  next_chunk_ = end;
+  window_sent_s_ = now_s;
+  ++windows_;
+  if (done()) {
+    entries_.clear();
+    entries_.shrink_to_fit();
+  }
+  return done();
 }
 
 void Coordinator::PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
@@ -299,8 +414,15 @@ void Coordinator::BroadcastDelta(bool force) {
   // The cells applied since the last delta, collected in ApplyResult: the cost is
   // that of the change, not of the table (ValueTable::ChangedSince scans all of a
   // dense table, 2 million cells on Case 1, which every 20 ms would take a core).
-  std::sort(dirty_.begin(), dirty_.end());
-  dirty_.erase(std::unique(dirty_.begin(), dirty_.end()), dirty_.end());
+  if (dirty_mark_.empty()) {
+    std::sort(dirty_.begin(), dirty_.end());
+    dirty_.erase(std::unique(dirty_.begin(), dirty_.end()), dirty_.end());
+  } else {
+    for (std::uint64_t c : dirty_) dirty_mark_[c >> 6] &= ~(std::uint64_t{1} << (c & 63));
+    // Still sorted (now without repeats, so far fewer elements): workers apply a delta
+    // in cell order, which walks a dense replica forwards instead of at random.
+    std::sort(dirty_.begin(), dirty_.end());
+  }
   delta_buf_.clear();
   delta_buf_.reserve(dirty_.size());
   for (std::uint64_t c : dirty_) delta_buf_.push_back({c, table_.value(c), table_.visits(c)});
@@ -312,14 +434,24 @@ void Coordinator::BroadcastDelta(bool force) {
 
 void Coordinator::SendSnapshot() {
   const double now = Now_s();
+  if (snapshot_) {  // a large snapshot still going out, window by window
+    if (snapshot_->Poll(transport_, opt_.run_id, now)) {
+      sum_.snapshot_windows_timed_out += snapshot_->windows_timed_out();
+      snapshot_.reset();
+    }
+    return;
+  }
   if (!snapshot_requested_ || now - last_snapshot_s_ < 0.5) return;
   snapshot_requested_ = false;
   last_snapshot_s_ = now;
   BroadcastDelta(true);  // the snapshot must not skip changes not yet broadcast
   std::vector<CellEntry> all;
   table_.Visited(all);
-  PublishChunks(all, true, 0);
+  // Deltas published while the windows go out start at this version; workers waiting
+  // for the snapshot keep them and apply them after it (worker/worker.cpp).
+  snapshot_ = std::make_unique<PacedSnapshot>(std::move(all), table_.version());
   ++sum_.snapshots_sent;
+  if (snapshot_->Poll(transport_, opt_.run_id, now)) snapshot_.reset();  // small: one window
 }
 
 void Coordinator::CheckLiveness() {
@@ -336,30 +468,76 @@ void Coordinator::CheckLiveness() {
 
 void Coordinator::Progress(bool final) {
   const double now = Now_s();
-  if (!final && now - last_progress_s_ < opt_.progress_every_s) return;
+  if (live_ < 0) live_ = (opt_.log_format == "text" && isatty(fileno(stderr))) ? 1 : 0;
+  const double period = live_ ? std::min(0.25, opt_.progress_every_s) : opt_.progress_every_s;
+  if (!final && now - last_progress_s_ < period) return;
+  const double dt = now - std::max(last_progress_s_, start_s_);
+  if (dt > 0 && !final) {
+    // Rates over the last interval (what ETA needs; the summary has the whole-run rates).
+    rate_paths_ = static_cast<double>(sum_.paths_applied - paths_at_progress_) / dt;
+    rate_obs_ = static_cast<double>(sum_.observations_applied - obs_at_progress_) / dt;
+  }
   last_progress_s_ = now;
+  paths_at_progress_ = sum_.paths_applied;
+  obs_at_progress_ = sum_.observations_applied;
   if (opt_.quiet && !final) return;
+  if (!LogLevelEnabled(opt_.log_level, "info")) return;
   const double elapsed = now - start_s_;
-  const double rate = elapsed > 0 ? static_cast<double>(sum_.paths_applied) / elapsed : 0.0;
-  const double obs_rate =
-      elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
+  if (final) {
+    rate_paths_ = elapsed > 0 ? static_cast<double>(sum_.paths_applied) / elapsed : 0.0;
+    rate_obs_ = elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
+  }
   const std::size_t window = std::min<std::size_t>(sum_.objective_N2.size(), 200);
   double avg = 0.0;
   for (std::size_t i = sum_.objective_N2.size() - window; i < sum_.objective_N2.size(); ++i)
     avg += sum_.objective_N2[i];
-  avg = window ? avg / static_cast<double>(window) : 0.0;
+  avg = window ? avg / static_cast<double>(window) : std::nan("");
   int alive = 0;
   for (const auto& [id, w] : workers_) alive += w.lost ? 0 : 1;
   const double remaining = static_cast<double>(
       config_.learner.iterations - std::min(config_.learner.iterations, sum_.paths_applied));
-  const double eta = rate > 0 ? remaining / rate : 0.0;
+  const double eta = final ? 0.0 : (rate_paths_ > 0 ? remaining / rate_paths_ : std::nan(""));
   const double stale =
       sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0.0;
-  std::cerr << fmt::format(
-      "[coordinator] {}/{} paths  {:.0f} paths/s  {:.0f} obs/s  objective(ma) {:.4g} kN^2  "
-      "workers {}  staleness {:.1f}  v{}  ETA {:.0f} s\n",
-      sum_.paths_applied, config_.learner.iterations, rate, obs_rate, avg * 1e-6, alive, stale,
-      table_.version(), eta);
+  if (opt_.log_format == "json") {
+    auto num = [](double v) -> nlohmann::json {
+      return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+    };
+    const nlohmann::json f = {{"paths_applied", sum_.paths_applied},
+                              {"paths_total", config_.learner.iterations},
+                              {"paths_per_s", num(rate_paths_)},
+                              {"observations_per_s", num(rate_obs_)},
+                              {"objective_moving_average_kN2", num(avg * 1e-6)},
+                              {"objective_window", window},
+                              {"workers_alive", alive},
+                              {"staleness_mean", stale},
+                              {"staleness_max", sum_.max_staleness_seen},
+                              {"table_version", table_.version()},
+                              {"refused", sum_.refused.total()},
+                              {"elapsed_s", elapsed},
+                              {"eta_s", num(eta)},
+                              {"final", final}};
+    DistributedLog("json", opt_.log_level, "info", "coordinator", final ? "finished" : "progress",
+                   "", &f);
+    return;
+  }
+  const std::string eta_text =
+      final ? fmt::format("done in {:.1f} s", elapsed)
+            : (std::isfinite(eta) ? fmt::format("ETA {:.0f} s", eta) : std::string("ETA ?"));
+  const std::string line = fmt::format(
+      "[coordinator] {}/{} paths  {:.0f} paths/s  {:.0f} obs/s  objective(ma) {} kN^2  "
+      "workers {}  staleness {:.1f}  v{}  {}",
+      sum_.paths_applied, config_.learner.iterations, rate_paths_, rate_obs_,
+      window ? fmt::format("{:.4g}", avg * 1e-6) : std::string("-"), alive, stale, table_.version(),
+      eta_text);
+  if (live_) {
+    const std::size_t pad = live_width_ > line.size() ? live_width_ - line.size() : 0;
+    std::fprintf(stderr, "\r%s%*s%s", line.c_str(), static_cast<int>(pad), "", final ? "\n" : "");
+    live_width_ = line.size();
+  } else {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+  std::fflush(stderr);
 }
 
 CoordinatorSummary Coordinator::Run() {
@@ -585,6 +763,7 @@ nlohmann::json CoordinatorSummary::ToJson() const {
           {"workers_seen", workers_seen},
           {"workers_lost", workers_lost},
           {"snapshots_sent", snapshots_sent},
+          {"snapshot_windows_timed_out", snapshot_windows_timed_out},
           {"deltas_sent", deltas_sent},
           {"checkpoints_written", checkpoints_written},
           {"table_version", final_version},

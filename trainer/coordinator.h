@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -38,8 +39,10 @@ struct CoordinatorOptions {
   std::string checkpoint_dir;  // empty: no checkpoints
   double checkpoint_every_s = 30.0;
   std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
-  double progress_every_s = 2.0;
-  double stop_linger_s = 1.0;  // after completion: keep re-sending "stop" this long
+  double progress_every_s = 2.0;    // plain and JSON progress lines (a live line: 4 per second)
+  std::string log_format = "text";  // "text" (live line on a terminal, else plain) or "json"
+  std::string log_level = "info";   // trace|debug|info|warn|error; progress is info
+  double stop_linger_s = 1.0;       // after completion: keep re-sending "stop" this long
   bool quiet = false;
   // Test hook: stop (as if killed) after this many applied paths; 0 = never.
   std::uint64_t crash_after_paths = 0;
@@ -67,6 +70,7 @@ struct CoordinatorSummary {
   std::uint64_t workers_seen = 0;
   std::uint64_t workers_lost = 0;
   std::uint64_t snapshots_sent = 0;
+  std::uint64_t snapshot_windows_timed_out = 0;  // windows sent without a full acknowledgement
   std::uint64_t deltas_sent = 0;
   std::uint64_t checkpoints_written = 0;
   std::uint64_t final_version = 0;
@@ -98,6 +102,45 @@ inline constexpr std::size_t kTableChunkEntries = 2000;
 void PublishTableChunks(Transport& transport, const std::string& run_id,
                         const std::vector<CellEntry>& entries, bool snapshot,
                         std::uint64_t from_version, std::uint64_t to_version);
+
+// One log line on stderr from the distributed trainer. format "text": "[source] message";
+// "json": one object {"time","level","source","event","msg", ...fields}. Lines below
+// `min_level` (trace < debug < info < warn < error) are dropped.
+void DistributedLog(const std::string& format, const std::string& min_level,
+                    const std::string& level, const std::string& source, const std::string& event,
+                    const std::string& message, const nlohmann::json* fields = nullptr);
+bool LogLevelEnabled(const std::string& min_level, const std::string& level);
+
+// One snapshot published in windows of `window_chunks` TableChunk samples. The next
+// window goes out when the transport reports every chunk published so far acknowledged
+// (Transport::table_chunks_acknowledged), or after `window_timeout_s` without that (a
+// stopped or vanished reader must not hold the snapshot forever). The chunk topic is
+// KEEP_LAST 512, so a window of at most half of it never overwrites a chunk a reader
+// still lacks, whatever the table size. Poll() never blocks: the coordinator keeps
+// applying results and publishing deltas between windows.
+class PacedSnapshot {
+ public:
+  static constexpr std::uint32_t kDefaultWindowChunks = 256;
+  PacedSnapshot(std::vector<CellEntry> entries, std::uint64_t version,
+                std::uint32_t window_chunks = kDefaultWindowChunks, double window_timeout_s = 0.5);
+  // Publishes the next window if the previous one is acknowledged (or timed out).
+  // Returns true once every chunk is published.
+  bool Poll(Transport& transport, const std::string& run_id, double now_s);
+  bool done() const { return next_chunk_ >= chunk_count_; }
+  std::uint32_t chunk_count() const { return chunk_count_; }
+  std::uint64_t windows() const { return windows_; }
+  std::uint64_t windows_timed_out() const { return windows_timed_out_; }
+
+ private:
+  std::vector<CellEntry> entries_;
+  std::uint64_t version_ = 0;
+  std::uint32_t window_ = kDefaultWindowChunks;
+  double timeout_s_ = 0.5;
+  std::uint32_t chunk_count_ = 0, next_chunk_ = 0;
+  double window_sent_s_ = 0.0;
+  std::uint64_t windows_ = 0, windows_timed_out_ = 0;
+  wire::TableChunk chunk_;  // reused
+};
 
 class Coordinator {
  public:
@@ -168,6 +211,7 @@ class Coordinator {
          last_progress_s_ = 0.0, last_snapshot_s_ = -1e9;
   std::uint64_t paths_at_checkpoint_ = 0;
   bool snapshot_requested_ = false;
+  std::unique_ptr<PacedSnapshot> snapshot_;  // the snapshot being published, window by window
   std::map<std::string, WorkerInfo> workers_;
   CoordinatorSummary sum_;
   double staleness_sum_ = 0.0;
@@ -175,9 +219,14 @@ class Coordinator {
   double first_apply_s_ = -1.0, last_apply_s_ = 0.0;
   std::uint64_t paths_at_first_apply_ = 0, obs_at_first_apply_ = 0;
   double moving_sum_ = 0.0;
+  std::uint64_t paths_at_progress_ = 0, obs_at_progress_ = 0;
+  double rate_paths_ = 0.0, rate_obs_ = 0.0;  // over the last progress interval
+  std::size_t live_width_ = 0;                // characters of the last live line
+  int live_ = -1;                             // -1: not decided, 0: plain lines, 1: live line
   std::vector<wire::ObservationBatch> obs_buf_;
   PathResult apply_buf_;
-  std::vector<std::uint64_t> dirty_;  // cells applied since the last delta (with repeats)
+  std::vector<std::uint64_t> dirty_;       // cells applied since the last delta
+  std::vector<std::uint64_t> dirty_mark_;  // bit per cell in dirty_ (empty: dirty_ repeats)
   std::vector<CellEntry> delta_buf_;
 };
 

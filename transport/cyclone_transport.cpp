@@ -361,6 +361,10 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
   ~CycloneTransport() override { Destroy(); }
 
   void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
+  bool table_chunks_acknowledged() override {
+    const dds_entity_t w = std::get<Channel<wire::TableChunk>>(channels_).writer;
+    return w <= 0 || dds_wait_for_acks(w, 0) == DDS_RETCODE_OK;
+  }
   int matched_peers() const override;
   TransportStats stats() const override { return stats_.snapshot(); }
   std::string vendor() const override { return "cyclone"; }

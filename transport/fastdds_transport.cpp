@@ -385,6 +385,10 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
   ~FastDdsTransport() override { Destroy(); }
 
   void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
+  bool table_chunks_acknowledged() override {
+    fdds::DataWriter* w = channel<wire::TableChunk>().writer;
+    return w == nullptr || Ok(w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)));
+  }
   int matched_peers() const override { return matches_.peers(); }
   TransportStats stats() const override { return stats_.snapshot(); }
   std::string vendor() const override { return "fastdds"; }

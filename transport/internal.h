@@ -194,7 +194,7 @@ EndpointQos LoadEndpointQos(const std::string& file, const std::string& profile_
 
 // The SecurityOptions for participant `name` in a directory made by
 // deploy/security/make-certs.sh (DIR/identity_ca.pem, DIR/NAME/cert.pem, ...).
-SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& name);
+using hhadp::SecurityFromCertDir;  // transport/transport.h
 
 #if defined(HHADP_WITH_DDS)
 std::unique_ptr<Transport> MakeFastDdsTransport(const TransportOptions& options);

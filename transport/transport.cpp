@@ -57,6 +57,8 @@ std::string ResolvedQosFile(const TransportOptions& options) {
   return std::string(HHADP_DEFAULT_QOS_FILE);
 }
 
+}  // namespace transport_internal
+
 SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& name) {
   SecurityOptions s;
   s.enabled = true;
@@ -68,8 +70,6 @@ SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& n
   s.permissions_p7s = dir + "/permissions.p7s";
   return s;
 }
-
-}  // namespace transport_internal
 
 namespace {
 

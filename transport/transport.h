@@ -16,7 +16,7 @@ enum class TransportRole { kCoordinator, kWorker, kObserver };
 
 struct SecurityOptions {
   bool enabled = false;
-  std::string identity_ca_pem;     // file paths (deploy/security/make-certs.sh makes them)
+  std::string identity_ca_pem;  // file paths (deploy/security/make-certs.sh makes them)
   std::string permissions_ca_pem;
   std::string identity_cert_pem;
   std::string identity_key_pem;
@@ -27,8 +27,8 @@ struct SecurityOptions {
 struct TransportOptions {
   std::string vendor = "fastdds";  // "fastdds", "cyclone" or "inproc"
   int domain_id = 0;
-  std::string run_id;               // used as the DDS partition
-  std::string qos_profiles_file;    // XML QoS profiles (deploy/dds/qos.xml by default)
+  std::string run_id;             // used as the DDS partition
+  std::string qos_profiles_file;  // XML QoS profiles (deploy/dds/qos.xml by default)
   // Participant-level (network) set-up, see deploy/dds/ and docs/DDS.md. Empty = vendor
   // defaults (SHM + multicast UDP for Fast DDS, multicast UDP for Cyclone).
   std::string participant_profiles_file;  // Fast DDS XML with <participant> profiles
@@ -44,8 +44,8 @@ struct TransportOptions {
 struct TransportStats {
   std::uint64_t published = 0;
   std::uint64_t received = 0;
-  std::uint64_t rejected_foreign_run = 0;    // run_id does not match
-  std::uint64_t rejected_schema = 0;         // schema_version does not match
+  std::uint64_t rejected_foreign_run = 0;  // run_id does not match
+  std::uint64_t rejected_schema = 0;       // schema_version does not match
   std::uint64_t publish_failures = 0;
 };
 
@@ -74,6 +74,12 @@ class Transport {
   // Blocks until any sample may be available or the timeout passes.
   virtual void wait(std::chrono::milliseconds timeout) = 0;
 
+  // Non-blocking: true when every TableChunk published so far has been acknowledged by
+  // every matched reliable reader (or there is nothing to wait for). The coordinator
+  // paces large snapshots with it so the KEEP_LAST chunk history never overwrites a
+  // chunk a reader still lacks (docs/DISTRIBUTED.md, Table sync).
+  virtual bool table_chunks_acknowledged() { return true; }
+
   // Number of matched remote participants (for "waiting for coordinator" logic).
   virtual int matched_peers() const = 0;
   virtual TransportStats stats() const = 0;
@@ -81,6 +87,11 @@ class Transport {
 };
 
 std::unique_ptr<Transport> MakeTransport(const TransportOptions& options);
+
+// The SecurityOptions (enabled) for participant `name` in a directory made by
+// deploy/security/make-certs.sh: DIR/identity_ca.pem, DIR/permissions_ca.pem,
+// DIR/governance.p7s, DIR/permissions.p7s, DIR/NAME/cert.pem, DIR/NAME/key.pem.
+SecurityOptions SecurityFromCertDir(const std::string& dir, const std::string& name);
 
 // The in-process transport: every Transport made from the same hub sees every
 // message published by the others (a tiny loopback "domain").

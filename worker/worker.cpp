@@ -7,9 +7,11 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "common/error.h"
 #include "common/scenario.h"
+#include "trainer/coordinator.h"
 #include "trainer/learning_problem.h"
 
 namespace hhadp {
@@ -35,6 +37,10 @@ struct Worker::Run_ {
   bool have_table = false;    // holds a snapshot or started at version 0
   // Chunks of a delta or snapshot being assembled, keyed by (snapshot, from, to).
   std::map<std::tuple<bool, std::uint64_t, std::uint64_t>, std::vector<wire::TableChunk>> partial;
+  // Whole deltas that start past the replica, kept (by from version) while a snapshot is
+  // awaited: a large snapshot goes out in windows with deltas between them, and those
+  // deltas continue from the snapshot's version.
+  std::map<std::uint64_t, std::pair<std::uint64_t, std::vector<wire::TableChunk>>> ahead;
   std::deque<std::pair<wire::Lease, std::uint64_t>> work;  // (lease, path id)
   bool awaiting_lease = false;  // a request was sent and no lease has come since
 };
@@ -64,9 +70,16 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   r->problem->set_disturbance_levels(r->config.disturbance_levels);
   r->replica = std::make_unique<ValueTable>(a.table_cells, r->config.table);
   run_ = std::move(r);
-  if (!opt_.quiet)
-    std::cerr << fmt::format("[worker {}] joined run {} ({} cells, {} mode)\n", opt_.worker_id,
-                             run_->run_id, a.table_cells, run_->mode);
+  if (!opt_.quiet) {
+    const nlohmann::json f = {{"worker_id", opt_.worker_id},
+                              {"run_id", run_->run_id},
+                              {"table_cells", a.table_cells},
+                              {"mode", run_->mode}};
+    DistributedLog(
+        opt_.log_format, opt_.log_level, "info", "worker " + opt_.worker_id, "joined",
+        fmt::format("joined run {} ({} cells, {} mode)", run_->run_id, a.table_cells, run_->mode),
+        &f);
+  }
   RequestWork(true);
 }
 
@@ -95,21 +108,30 @@ void Worker::HandleChunks() {
     if (parts.size() < parts.front().chunk_count) continue;
     const bool snapshot = std::get<0>(key);
     const std::uint64_t from = std::get<1>(key), to = std::get<2>(key);
-    auto apply_parts = [&] {
-      for (const auto& p : parts)
+    auto apply = [&](const std::vector<wire::TableChunk>& ps, std::uint64_t to_version) {
+      for (const auto& p : ps)
         for (size_t i = 0; i < p.cells.size(); ++i)
           if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
-      r.version = to;
+      r.version = to_version;
     };
     if (snapshot && to >= r.version) {
       r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
-      apply_parts();
+      apply(parts, to);
       r.have_table = true;
       ++sum_.snapshots_applied;
+      // Deltas published after this snapshot that arrived before its last chunk.
+      for (auto it = r.ahead.find(r.version); it != r.ahead.end(); it = r.ahead.find(r.version)) {
+        apply(it->second.second, it->second.first);
+        ++sum_.deltas_applied;
+        r.ahead.erase(it);
+      }
+      r.ahead.erase(r.ahead.begin(), r.ahead.lower_bound(r.version));
     } else if (!snapshot && from > r.version) {
-      r.have_table = false;  // missed a delta: ask for a snapshot
+      r.have_table = false;                    // missed a delta: ask for a snapshot
+      constexpr std::size_t kMaxAhead = 4096;  // deltas; a snapshot is due long before
+      if (r.ahead.size() < kMaxAhead) r.ahead[from] = {to, std::move(parts)};
     } else if (!snapshot && r.have_table && from == r.version) {
-      apply_parts();
+      apply(parts, to);
       ++sum_.deltas_applied;
     }
     r.partial.erase(key);

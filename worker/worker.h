@@ -25,6 +25,8 @@ struct WorkerOptions {
   double request_interval_s = 0.25;  // re-ask for work this often when idle
   double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long
   bool quiet = false;
+  std::string log_format = "text";  // "text" or "json" (trainer/coordinator.h DistributedLog)
+  std::string log_level = "info";
   void Validate() const;
 };
 

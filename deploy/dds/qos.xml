@@ -97,6 +97,12 @@
         <durability><kind>VOLATILE</kind></durability>
       <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Fast DDS only: heartbeats every 20 ms (default 3 s). A KEEP_ALL writer keeps
+           every sample until it is acknowledged, and readers acknowledge in answer to
+           heartbeats; with the 3 s default the history filled and write() waited, which
+           held a Fast DDS lease round trip at ~20-40 ms (ingest benchmark, 1 worker:
+           1,600 -> 11,000-14,000 paths/s with this setting). Cyclone needs nothing. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
 
@@ -193,6 +199,12 @@
         <durability><kind>VOLATILE</kind></durability>
       <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Fast DDS only: heartbeats every 20 ms (default 3 s). A KEEP_ALL writer keeps
+           every sample until it is acknowledged, and readers acknowledge in answer to
+           heartbeats; with the 3 s default the history filled and write() waited, which
+           held a Fast DDS lease round trip at ~20-40 ms (ingest benchmark, 1 worker:
+           1,600 -> 11,000-14,000 paths/s with this setting). Cyclone needs nothing. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
 
@@ -246,13 +258,26 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Fast DDS only: heartbeats every 50 ms (default 3 s), so readers acknowledge
+           within a few tens of ms and the coordinator's paced snapshot windows
+           (Transport::table_chunks_acknowledged) follow each other without waiting for
+           a 3 s heartbeat. Cyclone's writers need no setting. -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
 
-    <!-- reader (worker): same depth, so a late joiner can hold the whole durable history -->
+    <!-- reader (worker): KEEP_ALL, at most 512 samples, so a late joiner can hold the
+         whole durable history. KEEP_ALL, not KEEP_LAST: a reader acknowledges a sample
+         when it is in its history, not when the worker has taken it, so a KEEP_LAST
+         reader of a worker busy for a moment would overwrite acknowledged chunks of a
+         paced snapshot it has not taken yet (seen: 4573 of 5000 chunks). A full KEEP_ALL
+         reader refuses the sample instead, the writer keeps it unacknowledged and
+         resends it, and the coordinator holds the next snapshot window back. -->
     <data_reader profile_name="hhadp.table_chunk.reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>512</depth></historyQos>
+        <historyQos><kind>KEEP_ALL</kind><depth>1</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>512</max_samples>
           <max_instances>1</max_instances>

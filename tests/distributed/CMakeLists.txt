@@ -1,4 +1,4 @@
-hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp
+hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp test_paced_snapshot.cpp
            LIBS hhadp::worker hhadp::trainer)
 hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_training.cpp
            LIBS hhadp::worker hhadp::trainer TIMEOUT 600)
@@ -17,4 +17,8 @@ if(HHADP_WITH_DDS)
   target_compile_definitions(distributed_process_tests
                              PRIVATE HHADP_INJECT="$<TARGET_FILE:hhadp_inject>")
   add_dependencies(distributed_process_tests hhadp hhadp_inject)
+  # The commands as a user runs them: JSON logs, `train --workers 2 --security-dir`.
+  hhadp_test(NAME distributed_cli_tests LABEL integration TIMEOUT 300
+             SOURCES test_cli.cpp LIBS hhadp::worker hhadp::trainer)
+  add_dependencies(distributed_cli_tests hhadp)
 endif()

@@ -153,8 +153,10 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
 TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   TempDir dir("stop");
   RunSpec r;
-  // Long enough that w2 alone cannot finish while w1 is stopped.
-  r.iterations = 2000;
+  // Long enough that w2 alone cannot finish while w1 is stopped, with a margin: the
+  // late result must reach the coordinator before the last path is applied (since the
+  // Fast DDS heartbeat fix w2 alone gets through ~1500 paths in the 4 s stop).
+  r.iterations = 4000;
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
@@ -307,27 +309,38 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
   return obj;
 }
 
-// DISABLED: measured 2.6 % above serial (2.9 % with 5 ms deltas), so the 2 %
-// bound is not met yet; the cause is open (docs/DISTRIBUTED.md). Run it with
+// The bound: async training's converged objective within 2 % of serial on
+// Case 1 with a fixed budget. The first form of this test (6000 paths, one seed,
+// median of the last 1000 path objectives) was not sound: at 6000 paths neither run
+// has converged and the path objectives are dominated by the rule-violation penalty
+// (medians ~2.04e6 kN^2 against ~3.8e4 kN^2 for a legal trip, a multimodal mixture of
+// penalty levels), so the median jumps between penalty levels. Serial training with
+// the shipped configuration reaches legal trips (median 3.81e4 kN^2, seed 11) after
+// ~27 000 paths, so this form compares the median of the last 5000 of 40 000 paths.
+// DISABLED: measured (seed 11, Cyclone, mean staleness 15) async is still at the
+// penalty level (median 2.05e6 kN^2) at 40 000 paths, sync with 32-path rounds too
+// (docs/DISTRIBUTED.md, "Staleness"): training on tables a few dozen paths old
+// converges later on Case 1; the bound is not met. Run it with
 // --gtest_also_run_disabled_tests; the bound stays 2 %.
 TEST(DistributedProcesses, DISABLED_AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
+  r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 6000;  // the median path objective is flat to < 1 % from ~4000 paths on
+  r.iterations = 40000;
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
   Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  // Serial training with the same budget, here, while the processes run.
+  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
+  // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
   const TrainConfig tc = Config(r);
   LearningProblem problem(sc, tc.aggregation);
   problem.set_disturbance_levels(tc.disturbance_levels);
   ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
   const TrainingSummary serial = Train(problem, tc.learner, table);
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -335,8 +348,10 @@ TEST(DistributedProcesses, DISABLED_AsyncTwoWorkersConvergeWithinTwoPercentOfSer
   EXPECT_GT(s["paths_by_worker"].value("w2", 0), 0);
   const auto dist = ConvergenceObjectives(dir / "out");
   ASSERT_EQ(dist.size(), r.iterations);
-  const double want = TailMedian(serial.objective_N2, 1000);
-  const double got = TailMedian(dist, 1000);
+  const double want = TailMedian(serial.objective_N2, 5000);
+  const double got = TailMedian(dist, 5000);
+  EXPECT_LT(want * 1e-6, 1e5) << "serial training did not reach legal trips: the budget is too "
+                                 "small for a sound comparison";
   EXPECT_NEAR(got / want, 1.0, 0.02) << "async " << got * 1e-6 << " kN^2, serial " << want * 1e-6
                                      << " kN^2, mean staleness " << s["mean_staleness"];
 }

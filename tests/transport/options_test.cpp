@@ -84,8 +84,11 @@ TEST(QosProfiles, ReadsTheShippedProfiles) {
   EXPECT_EQ(obs_writer.max_blocking_time_ns, 2'000'000'000);
   const auto chunk_reader = LoadEndpointQos(kQos, "hhadp.table_chunk.reader", false);
   EXPECT_TRUE(chunk_reader.transient_local);
-  EXPECT_FALSE(chunk_reader.keep_all);
-  EXPECT_EQ(chunk_reader.depth, 512);
+  EXPECT_TRUE(chunk_reader.keep_all);  // paced snapshots: refuse when full, never overwrite
+  EXPECT_EQ(chunk_reader.max_samples, 512);
+  const auto chunk_writer = LoadEndpointQos(kQos, "hhadp.table_chunk.writer", true);
+  EXPECT_FALSE(chunk_writer.keep_all);
+  EXPECT_EQ(chunk_writer.depth, 512);
   const auto hb = LoadEndpointQos(kQos, "hhadp.heartbeat.reader", false);
   EXPECT_FALSE(hb.reliable);
   EXPECT_EQ(hb.depth, 1);

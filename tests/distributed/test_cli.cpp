@@ -1,0 +1,144 @@
+// The distributed commands as a user runs them: JSON logs of `hhadp coordinator`
+// and `hhadp worker` (--log-format json), and `hhadp train --workers 2` secured with
+// DDS-Security (--security-dir from deploy/security/make-certs.sh).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include <fmt/format.h>
+
+#include "tests/distributed/process_util.h"
+
+namespace hhadp::dtest {
+namespace {
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);)
+    if (!l.empty()) out.push_back(l);
+  return out;
+}
+
+TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressFields) {
+  TempDir dir("jsonlog");
+  const std::string run = UniqueRun("jsonlog");
+  const int domain = UniqueDomain();
+  std::vector<std::string> c = {
+      kHhadp,       "coordinator",  "--scenario", kCase1,   "--out", dir / "out",          "--mode",
+      "async",      "--iterations", "300",        "--seed", "5",     "--progress-every-s", "0.2",
+      "--no-plots", "--log-format", "json"};
+  for (auto& s : DdsArgs("cyclone", run, domain)) c.push_back(s);
+  std::vector<std::string> w = {
+      kHhadp, "worker", "--worker-id", "w1", "--log-format", "json", "--coordinator-timeout-s",
+      "60"};
+  for (auto& s : DdsArgs("cyclone", run, domain)) w.push_back(s);
+  Proc coord(c, dir / "coordinator.log");
+  Proc worker(w, dir / "worker.log");
+  ASSERT_EQ(coord.Wait(180s), 0) << coord.log();
+  ASSERT_EQ(worker.Wait(30s), 0) << worker.log();
+
+  // Every line the coordinator printed (stderr logs and the stdout summary) is one
+  // JSON object.
+  int progress = 0, finished = 0, start = 0, summary = 0;
+  for (const std::string& line : Lines(coord.log())) {
+    nlohmann::json j;
+    ASSERT_NO_THROW(j = nlohmann::json::parse(line)) << "not JSON: " << line;
+    ASSERT_TRUE(j.is_object()) << line;
+    ASSERT_TRUE(j.contains("event")) << line;
+    const std::string ev = j["event"];
+    if (ev == "summary") {
+      ++summary;
+      EXPECT_EQ(j["paths_applied"], 300);
+      continue;
+    }
+    EXPECT_TRUE(j.contains("time")) << line;
+    EXPECT_TRUE(j.contains("level")) << line;
+    EXPECT_EQ(j["source"], "coordinator") << line;
+    if (ev == "start") ++start;
+    if (ev == "progress" || ev == "finished") {
+      (ev == "progress" ? progress : finished)++;
+      for (const char* k : {"paths_applied", "paths_total", "paths_per_s", "observations_per_s",
+                            "objective_moving_average_kN2", "workers_alive", "staleness_mean",
+                            "staleness_max", "table_version", "eta_s", "elapsed_s"})
+        EXPECT_TRUE(j.contains(k)) << k << " missing: " << line;
+      EXPECT_EQ(j["paths_total"], 300);
+    }
+    if (ev == "finished") {
+      EXPECT_EQ(j["paths_applied"], 300);
+      EXPECT_GE(j["workers_alive"].get<int>(), 1);
+      EXPECT_GT(j["paths_per_s"].get<double>(), 0.0);
+      EXPECT_GT(j["objective_moving_average_kN2"].get<double>(), 0.0);
+    }
+  }
+  EXPECT_EQ(start, 1);
+  EXPECT_EQ(finished, 1);
+  EXPECT_EQ(summary, 1);
+  EXPECT_GE(progress, 1) << coord.log();
+
+  // The worker's lines are JSON too (joined, finished).
+  int worker_json = 0;
+  for (const std::string& line : Lines(worker.log())) {
+    nlohmann::json j;
+    ASSERT_NO_THROW(j = nlohmann::json::parse(line)) << "not JSON: " << line;
+    EXPECT_EQ(j["source"], "worker w1") << line;
+    ++worker_json;
+  }
+  EXPECT_GE(worker_json, 2) << worker.log();
+}
+
+TEST(DistributedCli, SecuredLocalTrainingWithTwoWorkersCompletes) {
+  TempDir dir("sectrain");
+  const std::string certs = dir / "certs";
+  const std::string make = std::string(HHADP_SOURCE_DIR) + "/deploy/security/make-certs.sh";
+  ASSERT_EQ(std::system(fmt::format("bash '{}' '{}' coordinator worker > '{}' 2>&1", make, certs,
+                                    dir / "certs.log")
+                            .c_str()),
+            0)
+      << ReadText(dir / "certs.log");
+  // Cyclone: the vendor whose secure runs start fastest here (both are tested in
+  // tests/transport/security_test.cpp); domain <= 230 as the permissions require.
+  const int domain = UniqueDomain();
+  Proc train({kHhadp,
+              "--quiet",
+              "train",
+              "--scenario",
+              kCase1,
+              "--workers",
+              "2",
+              "--dds",
+              "cyclone",
+              "--domain",
+              std::to_string(domain),
+              "--security-dir",
+              certs,
+              "--mode",
+              "sync",
+              "--iterations",
+              "64",
+              "--seed",
+              "3",
+              "--no-plots",
+              "--out",
+              dir / "out"},
+             dir / "train.log");
+  ASSERT_EQ(train.Wait(240s), 0) << train.log();
+  const nlohmann::json s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_applied"], 64);
+  EXPECT_GE(s["workers_seen"].get<int>(), 1);  // the second may join after a short run
+  // Sync mode: the secured run reaches the same table as the rounds computed here.
+  TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
+  tc.learner.iterations = 64;
+  tc.learner.seed = 3;
+  const auto ref = SyncReference(LoadScenario(kCase1), tc, 32);
+  const auto got = ReadTable(dir / "out");
+  ASSERT_EQ(got.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    EXPECT_EQ(got[i].cell, ref[i].cell);
+    EXPECT_EQ(got[i].value, ref[i].value);
+  }
+}
+
+}  // namespace
+}  // namespace hhadp::dtest
