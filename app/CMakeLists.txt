@@ -3,7 +3,7 @@ target_link_libraries(hhadp PRIVATE hhadp::trainer hhadp::common CLI11::CLI11 hh
 set_target_properties(hhadp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_sources(hhadp PRIVATE cmd_plot.cpp cmd_report.cpp cmd_evaluate.cpp)
 target_link_libraries(hhadp PRIVATE hhadp::report)
-target_sources(hhadp PRIVATE cmd_train.cpp cmd_export.cpp cmd_drive.cpp)
+target_sources(hhadp PRIVATE cmd_train.cpp cmd_export.cpp cmd_drive.cpp cmd_dp.cpp)
 target_sources(hhadp PRIVATE cmd_distributed.cpp)
 target_link_libraries(hhadp PRIVATE hhadp::worker nlohmann_json::nlohmann_json)
 target_compile_definitions(hhadp PRIVATE HHADP_SOURCE_DIR_STR="${PROJECT_SOURCE_DIR}")

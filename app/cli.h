@@ -36,6 +36,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g);     // cmd_evaluate.cpp
 RunFn SetupTrain(CLI::App& app, GlobalOptions& g);        // cmd_train.cpp
 RunFn SetupExport(CLI::App& app, GlobalOptions& g);       // cmd_export.cpp
 RunFn SetupDrive(CLI::App& app, GlobalOptions& g);        // cmd_drive.cpp
+RunFn SetupDp(CLI::App& app, GlobalOptions& g);           // cmd_dp.cpp
 RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g);  // cmd_distributed.cpp
 RunFn SetupWorker(CLI::App& app, GlobalOptions& g);       // cmd_distributed.cpp
 

@@ -66,7 +66,7 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   std::map<CLI::App*, RunFn> runs;
   for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain,
-                     SetupDrive, SetupExport, SetupCoordinator, SetupWorker}) {
+                     SetupDrive, SetupExport, SetupDp, SetupCoordinator, SetupWorker}) {
     RunFn run = setup(app, global);
     runs[app.get_subcommands({}).back()] = std::move(run);
   }

@@ -51,6 +51,8 @@ std::shared_ptr<AggregatedMdp> AggregatedMdp::Build(const LearningProblem& probl
 
   add_choices(model.InitialState(), RuleState{}, 0, mdp->root_);
   for (std::size_t i = 0; i < mdp->states_.size(); ++i) {
+    if (options.progress && options.progress_every > 0 && i % options.progress_every == 0)
+      options.progress(i, mdp->states_.size());
     const MdpState rep = mdp->states_[i];  // copy: interning may grow the vector
     mdp->first_outcome_.push_back(static_cast<std::uint32_t>(mdp->outcomes_.size()));
     for (const VecN& w : outcomes) {
@@ -71,6 +73,7 @@ std::shared_ptr<AggregatedMdp> AggregatedMdp::Build(const LearningProblem& probl
       mdp->outcomes_.push_back(o);
     }
   }
+  if (options.progress) options.progress(mdp->states_.size(), mdp->states_.size());
   return mdp;
 }
 

@@ -20,6 +20,7 @@
 // Training ADP with LearningProblem::set_mdp(mdp) snaps every post-decision state to
 // rep(cell) before the disturbance, so ADP samples exactly this MDP.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <unordered_map>
 #include <vector>
@@ -38,6 +39,9 @@ struct MdpState {
 
 struct MdpOptions {
   std::uint64_t max_states = 2'000'000;  // InputError beyond (instance too large)
+  // Called every `progress_every` expanded states with (expanded, reached so far).
+  std::uint64_t progress_every = 1000;
+  std::function<void(std::size_t expanded, std::size_t reached)> progress;
 };
 
 class AggregatedMdp {

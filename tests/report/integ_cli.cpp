@@ -1,6 +1,7 @@
 // Runs the built `hhadp` binary: the CLI conventions of docs/FORMATS.md "Command
 // line" for every subcommand (--help with an example, --dry-run, one-line usage
 // errors with exit 2, --quiet and --log-level), and an evaluate + report run.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "report/csv_table.h"
 #include "report/gnuplot.h"
@@ -86,9 +88,9 @@ TEST(Cli, EvaluateUnknownPolicyAndModelAreInputErrors) {
   EXPECT_EQ(Lines(model.output), 1) << model.output;
 }
 
-const std::vector<std::string> kSubcommands = {"simulate",    "steep", "plot",  "report",
-                                               "evaluate",    "train", "drive", "export",
-                                               "coordinator", "worker"};
+const std::vector<std::string> kSubcommands = {"simulate", "steep",       "plot",  "report",
+                                               "evaluate", "train",       "drive", "export",
+                                               "dp",       "coordinator", "worker"};
 
 bool Has(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
@@ -187,6 +189,11 @@ TEST(Cli, DryRunOfEverySubcommandExitsZeroAndDoesNoWork) {
       {"export",
        {{"--table", (dir / "table" / "value_table.h5").string(), "--out", (dir / "t.csv").string()},
         "\"csv\""}},
+      {"dp",
+       {{"--scenario", kScenarios + "small/small.toml", "--config",
+         kScenarios + "small/small.train.toml", "--adp-iterations", "100", "--out",
+         (dir / "dp").string()},
+        "\"command\": \"dp\""}},
       // Not there yet (app/cmd_distributed.cpp): checked as soon as --help lists it.
       {"coordinator", {{"--scenario", case1, "--out", (dir / "coord").string()}, "scenario"}},
       {"worker", {{}, "worker"}},
@@ -209,6 +216,26 @@ TEST(Cli, DryRunOfEverySubcommandExitsZeroAndDoesNoWork) {
     EXPECT_EQ(Listing(dir), before) << "hhadp " << sub << " --dry-run wrote files";
   }
   fs::remove_all(dir);
+}
+
+// The exact DP oracle from the command line: ADP on the aggregated MDP within 1 % of it.
+TEST(Cli, DpComparesAdpWithTheOptimum) {
+  const fs::path out = Temp("dp");
+  const auto r = Hhadp({"--quiet", "dp", "--scenario", kScenarios + "small/small.toml", "--config",
+                        kScenarios + "small/small.train.toml", "--adp-iterations", "4000", "--out",
+                        out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(Has(r.output, "optimal V_0(S_0)")) << r.output;
+  std::ifstream in(out / "dp_summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_GT(j.at("states").get<int>(), 1000);
+  EXPECT_LT(std::abs(j.at("adp").at("greedy_gap").get<double>()), 0.01);
+  // A training file without the epoch axis is refused with one line, exit 2.
+  const auto bad = Hhadp({"dp", "--scenario", kScenarios + "small/small.toml", "--config",
+                          kScenarios + "train/case1.train.toml"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_EQ(Lines(bad.output), 1) << bad.output;
+  fs::remove_all(out);
 }
 
 // A dry run checks its inputs: what would fail in the run fails in the dry run.
