@@ -166,7 +166,7 @@ int RunCoordinator(const CoordinatorArgs& a) {
   co.log_format = a.log.format;
   co.log_level = a.log.level;
   if (co.checkpoint_dir.empty() && !a.out.empty()) co.checkpoint_dir = a.out + "/checkpoint";
-  LearningProblem probe(sc, tc.aggregation);
+  LearningProblem probe(sc, tc.aggregation, tc.lookahead);
   const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
   ValueTable table(cells, tc.table);
   auto log = [&](const std::string& level, const std::string& event, const std::string& msg,

@@ -135,7 +135,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       std::cout << ToJson(cfg).dump(2) << "\n";
       return kExitOk;
     }
-    LearningProblem problem(sc, cfg.aggregation);
+    LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
     problem.set_disturbance_levels(cfg.disturbance_levels);
     const Algorithm alg = cfg.learner.algorithm;
     const std::uint64_t cells = TableCells(problem, alg);
@@ -155,19 +155,17 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
                              AlgorithmName(alg), cfg.learner.iterations, cfg.learner.seed);
     std::cout.flush();
 
+    // Live line on a terminal (paths/s, objective moving average, ETA), plain lines
+    // every 10 s otherwise; --quiet / --log-level as every long command.
+    Progress bar(ProgressFor(g, "train", static_cast<long>(cfg.learner.iterations)));
     ProgressCallback progress;
-    progress.every = std::max<std::uint64_t>(1, cfg.learner.iterations / 20);
+    progress.every = std::max<std::uint64_t>(1, cfg.learner.iterations / 2000);
     progress.fn = [&](const TrainingProgress& p) {
-      if (!g.quiet)
-        std::cout << fmt::format(
-                         "  iteration {:>8}  objective {:>12.6g} kN^2  moving avg {:>12.6g} kN^2  "
-                         "{:>6.1f} s  {} cells\n",
-                         p.iteration, p.objective_N2 * 1e-6, p.moving_average_N2 * 1e-6,
-                         p.elapsed_s, p.cells_touched)
-                  << std::flush;
+      bar.Update(static_cast<long>(p.iteration), p.objective_N2 * 1e-6);
       return true;
     };
     const TrainingSummary ts = Train(problem, cfg.learner, table, progress);
+    bar.Finish();
     std::cout << ts.Format();
 
     nlohmann::json extra = {{"wall_time_s", ts.wall_time_s},

@@ -66,6 +66,8 @@ double Lookahead::LevelAfter(double level, double target, double h_s) const {
   double decay;
   if (h_s == opt_.step_s) {
     decay = rising ? decay_apply_ : decay_release_;
+  } else if (h_s == 2.0 * opt_.step_s) {
+    decay = rising ? decay_apply_ * decay_apply_ : decay_release_ * decay_release_;
   } else {
     decay = std::exp(-h_s / (rising ? b.apply_time_constant_s : b.release_time_constant_s));
   }
@@ -76,7 +78,6 @@ Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rul
   Verdict verdict;
   if (!opt_.enabled) return verdict;
   const double t0 = post.time_s;
-  const double h = opt_.step_s;
   double v0 = 0.0;
   for (int g = 0; g < n_; ++g)
     v0 += post.speed_mps[static_cast<size_t>(g)] * model_.mass(g).mass_kg;
@@ -105,6 +106,8 @@ Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rul
     double v = v0, x = post.distance_m, t = t0;
     const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s;
     while (t < horizon && x < route_m_) {
+      // Steps of step_s over the first 6, then twice as long (the far plan is coarse anyway).
+      const double h = t - t0 < 6.0 * opt_.step_s ? opt_.step_s : 2.0 * opt_.step_s;
       for (int g = 0; g < n_; ++g) {
         const auto gi = static_cast<size_t>(g);
         level[gi] =
@@ -141,12 +144,12 @@ Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rul
     std::array<double, kMaxGroups> level = level0;
     double v = v0, x = post.distance_m, t = t0;
     for (;;) {
-      // Groups whose hold has ended by now must be releasable at this speed.
-      double f = NetForce_N(v, x, level, 0.0);
+      // Groups whose hold has ended by now must be releasable at this speed (the force
+      // is needed only when the speed is below it).
       for (int g = 0; g < n_; ++g) {
         const auto gi = static_cast<size_t>(g);
         if (pending[gi] && t + 1e-9 >= hold_end[gi]) {
-          if (v < need && f < 0.0) {
+          if (v < need && NetForce_N(v, x, level, 0.0) < 0.0) {
             verdict.release_trap = true;
             return verdict;
           }
@@ -154,14 +157,15 @@ Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rul
         }
       }
       if (t >= last || x >= route_m_) break;
-      const double step = std::min(h, last - t);
+      const double step = opt_.step_s;  // a hold end inside a step is checked at its end (later,
+                                        // slower: conservative)
       for (int g = 0; g < n_; ++g) {
         const auto gi = static_cast<size_t>(g);
         const int notch = rules.group[gi].notch;
         level[gi] =
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
-      f = NetForce_N(v, x, level, 0.0);
+      const double f = NetForce_N(v, x, level, 0.0);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;

@@ -368,7 +368,7 @@ TableFile ReadCsv(const std::string& path) {
     std::stringstream ss(line);
     std::string c0, c1, c2;
     Need(std::getline(ss, c0, ',') && std::getline(ss, c1, ',') && std::getline(ss, c2, ','),
-         fmt::format("{}: expected at least 3 columns", where));
+         fmt::format("{}: expected at least 3 columns (truncated or corrupted file?)", where));
     const std::uint64_t visits = ParseU64(c2, where + ": visits");
     Need(visits <= 0xffffffffull, fmt::format("{}: visits {} out of range", where, visits));
     f.entries.push_back({ParseU64(c0, where + ": cell"), ParseDouble(c1, where + ": value_N2"),

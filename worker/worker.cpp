@@ -66,7 +66,8 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   if (r->scenario.hash != a.scenario_hash)
     throw InputError("run announcement: scenario hash does not match its scenario text");
   r->config = ParseTrainConfig(a.training_toml, "run announcement", r->scenario);
-  r->problem = std::make_unique<LearningProblem>(r->scenario, r->config.aggregation);
+  r->problem =
+      std::make_unique<LearningProblem>(r->scenario, r->config.aggregation, r->config.lookahead);
   r->problem->set_disturbance_levels(r->config.disturbance_levels);
   r->replica = std::make_unique<ValueTable>(a.table_cells, r->config.table);
   run_ = std::move(r);

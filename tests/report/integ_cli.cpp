@@ -166,8 +166,9 @@ TEST(Cli, DryRunOfEverySubcommandExitsZeroAndDoesNoWork) {
   ASSERT_EQ(
       Hhadp({"--quiet", "simulate", "--scenario", case1, "--rule", "lcs", "--out", traj}).exit_code,
       0);
-  const auto trained = Hhadp({"--quiet", "train", "--scenario", case1, "--iterations", "20",
-                              "--no-plots", "--out", (dir / "table").string()});
+  const auto trained =
+      Hhadp({"--quiet", "train", "--scenario", case1, "--workers", "0", "--iterations", "20",
+             "--no-plots", "--out", (dir / "table").string()});
   ASSERT_EQ(trained.exit_code, 0) << trained.output;
   const std::set<std::string> before = Listing(dir);
   const std::map<std::string, std::pair<std::vector<std::string>, std::string>> runs = {

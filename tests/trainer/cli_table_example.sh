@@ -9,7 +9,7 @@ WORK=$3
 rm -rf "$WORK"
 mkdir -p "$WORK"
 "$HHADP" train --scenario "$SRC/scenarios/case1.toml" --config "$SRC/scenarios/train/case1.train.toml" \
-  --iterations 300 --out "$WORK/case1" --no-plots > "$WORK/train.log"
+  --workers 0 --iterations 300 --out "$WORK/case1" --no-plots > "$WORK/train.log"
 /usr/bin/python3 "$SRC/examples/read_table.py" "$WORK/case1/value_table.h5" --cells 3 > "$WORK/read.log"
 cat "$WORK/read.log"
 grep -q "^scenario   case1 (hash " "$WORK/read.log"

@@ -1,5 +1,7 @@
 // Value-table files: HDF5 and CSV round trips; mismatched, truncated and corrupted
 // files are clear InputErrors, never crashes; TablePolicy lookups and fallbacks.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -29,7 +31,9 @@ struct Trained {
 };
 
 fs::path TempPath(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "hhadp_trainer_tests";
+  // Per process: two test runs at once (CI jobs, parallel ctest) must not share files.
+  const fs::path dir =
+      fs::temp_directory_path() / ("hhadp_trainer_tests_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir / name;
 }
