@@ -153,10 +153,10 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
 TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   TempDir dir("stop");
   RunSpec r;
-  // Long enough that w2 alone cannot finish while w1 is stopped, with a margin: the
-  // late result must reach the coordinator before the last path is applied (since the
-  // Fast DDS heartbeat fix w2 alone gets through ~1500 paths in the 4 s stop).
-  r.iterations = 4000;
+  // Long enough that w2 alone cannot finish during the three 3 s stops below, with a
+  // margin: a late result must reach the coordinator before the last path is applied
+  // (w2 alone gets through ~1500 paths in 4 s).
+  r.iterations = 9000;
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
@@ -166,12 +166,19 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
   ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 16; }, 120000ms))
       << coord.log();
-  ASSERT_TRUE(WaitMidPath(w1));
-  w1.Signal(SIGSTOP);
-  // Well past the lease deadline and the worker timeout: w1's paths go to w2.
-  std::this_thread::sleep_for(4000ms);
-  const std::uint64_t at_resume = CheckpointPaths(dir / "out/checkpoint");
-  w1.Signal(SIGCONT);
+  // A worker stopped between two paths drops its expired leases on resume and sends
+  // nothing stale; stopped inside a path it sends one stale result. "Inside" is seen
+  // from outside only approximately, so stop and resume w1 three times.
+  std::uint64_t at_resume = 0;
+  for (int cycle = 0; cycle < 3; ++cycle) {
+    ASSERT_TRUE(WaitMidPath(w1));
+    w1.Signal(SIGSTOP);
+    // Well past the lease deadline and the worker timeout: w1's paths go to w2.
+    std::this_thread::sleep_for(3000ms);
+    at_resume = CheckpointPaths(dir / "out/checkpoint");
+    w1.Signal(SIGCONT);
+    std::this_thread::sleep_for(300ms);
+  }
   ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   ASSERT_LT(at_resume, r.iterations) << "the run ended while w1 was stopped; nothing to refuse";
