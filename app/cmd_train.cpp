@@ -106,6 +106,14 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       a.no_plots = o->no_plots;
       a.eval_trips = o->eval_trips;
       a.coordinator.mode = o->mode;
+      // On loopback, fresh tables are cheap: deltas every 2 ms and 2-path leases keep
+      // the async staleness near 3 versions (20 at the coordinator's 20 ms / 4-path
+      // defaults). On deterministic Case 1 paths simulated on the same table repeat
+      // one another, so staleness divides the useful samples: with the defaults the
+      // 2e5-path main job ended with a late greedy policy (594.8 s), with these it is
+      // legal (549.6 s) at 5 % less throughput (docs/DISTRIBUTED.md "Staleness").
+      a.coordinator.delta_interval_s = 0.002;
+      a.coordinator.max_lease_paths = 2;
       a.coordinator.quiet = g.quiet;
       a.log.format = o->log_format;
       a.log.level = g.log_level;
