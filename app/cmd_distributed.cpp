@@ -356,6 +356,22 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
   return rc;
 }
 
+namespace {
+
+nlohmann::ordered_json DdsJson(const DdsArgs& d) {
+  return {{"vendor", d.vendor},
+          {"domain", d.domain_id},
+          {"run_id", d.run_id},
+          {"qos", d.qos_file},
+          {"participant_profiles", d.participant_profiles_file},
+          {"participant_profile", d.participant_profile},
+          {"cyclone_config", d.cyclone_config_uri},
+          {"security_dir", d.security_dir},
+          {"security_identity", d.security_identity}};
+}
+
+}  // namespace
+
 RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<CoordinatorArgs>();
   CLI::App* sub =
@@ -396,9 +412,39 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
                   "Greedy trips for the policy table (default: 1 without disturbance, 20 with)");
   AddTransportOptions(sub, a->dds);
   AddLogOptions(sub, a->log);
+  AddDryRunFlag(sub, g, "the resolved run (scenario, training file, coordinator, DDS) as JSON");
   return [a, &g]() {
     a->coordinator.quiet = g.quiet;
     a->log.level = g.log_level;
+    if (g.dry_run) {
+      const Scenario sc = LoadScenario(a->scenario);
+      TrainConfig tc = a->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a->config, sc);
+      if (a->iterations > 0) tc.learner.iterations = a->iterations;
+      if (a->seed_set) tc.learner.seed = a->seed;
+      if (!a->algorithm.empty())
+        tc.learner.algorithm = a->algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning;
+      a->coordinator.Validate();
+      const auto& c = a->coordinator;
+      nlohmann::ordered_json j;
+      j["command"] = "coordinator";
+      j["scenario"] = {{"path", a->scenario}, {"name", sc.name}, {"hash", sc.hash}};
+      j["training"] = ToJson(tc);
+      j["coordinator"] = {{"mode", c.mode},
+                          {"round_paths", c.round_paths},
+                          {"max_staleness", c.max_staleness},
+                          {"lease_timeout_ms", c.lease_timeout_ms},
+                          {"max_lease_paths", c.max_lease_paths},
+                          {"worker_timeout_s", c.worker_timeout_s},
+                          {"delta_interval_s", c.delta_interval_s},
+                          {"checkpoint_every_s", c.checkpoint_every_s},
+                          {"checkpoint_every_paths", c.checkpoint_every_paths},
+                          {"resume", a->resume},
+                          {"out", a->out}};
+      j["dds"] = DdsJson(a->dds);
+      j["log"] = {{"format", a->log.format}, {"level", a->log.level}};
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
     return RunCoordinator(*a);
   };
 }
@@ -415,9 +461,23 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--heartbeat-s", a->worker.heartbeat_s, "Heartbeat period");
   AddTransportOptions(sub, a->dds);
   AddLogOptions(sub, a->log);
+  AddDryRunFlag(sub, g, "the resolved worker and DDS settings as JSON");
   return [a, &g]() {
     a->worker.quiet = a->worker.quiet || g.quiet;
     a->log.level = g.log_level;
+    if (g.dry_run) {
+      const auto& w = a->worker;
+      nlohmann::ordered_json j;
+      j["command"] = "worker";
+      j["worker"] = {{"worker_id", w.worker_id.empty() ? "(host-pid)" : w.worker_id},
+                     {"credit", w.credit},
+                     {"heartbeat_s", w.heartbeat_s},
+                     {"coordinator_timeout_s", w.coordinator_timeout_s}};
+      j["dds"] = DdsJson(a->dds);
+      j["log"] = {{"format", a->log.format}, {"level", a->log.level}};
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
     return RunWorker(*a);
   };
 }

@@ -54,7 +54,7 @@ int Main(int argc, char** argv) {
   app.fallthrough();
   app.footer(
       "Every subcommand has --help with an example, and --dry-run: print the resolved\n"
-      "configuration and exit, no work done (not yet: coordinator, worker).\n"
+      "configuration and exit, no work done.\n"
       "Settings: defaults < files (--scenario, --config) < flags.\n"
       "Progress goes to stderr: a live line on a terminal, plain lines otherwise.\n"
       "Exit codes: 0 done, 1 runtime failure, 2 bad input or usage.\n"
