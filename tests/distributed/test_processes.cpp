@@ -320,31 +320,33 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 // Case 1 with a fixed budget. The first form of this test (6000 paths, one seed,
 // median of the last 1000 path objectives) was not sound: at 6000 paths neither run
 // has converged and the path objectives are dominated by the rule-violation penalty
-// (medians ~2.04e6 kN^2 against ~3.8e4 kN^2 for a legal trip, a multimodal mixture of
-// penalty levels), so the median jumps between penalty levels. Serial training with
-// the shipped configuration reaches legal trips (median 3.81e4 kN^2, seed 11) after
-// ~27 000 paths, so this form compares the median of the last 5000 of 40 000 paths.
-// DISABLED: measured (seed 11, Cyclone, mean staleness 15) async is still at the
-// penalty level (median 2.05e6 kN^2) at 40 000 paths, sync with 32-path rounds too
-// (docs/DISTRIBUTED.md, "Staleness"): training on tables a few dozen paths old
-// converges later on Case 1; the bound is not met. Run it with
-// --gtest_also_run_disabled_tests; the bound stays 2 %.
-TEST(DistributedProcesses, DISABLED_AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
+// (medians ~2.04e6 kN^2 against ~3.8e4 kN^2 for a legal trip). Serial training with
+// the shipped configuration reaches legal trips after ~27 000 paths; on deterministic
+// Case 1 paths simulated on the same (stale) table repeat one another, so async needs
+// more: at 40 000 paths it was still at the penalty level (staleness 15 with 20 ms
+// deltas, and still with 2 ms deltas, staleness 3). At 100 000 paths with the loopback
+// settings of `hhadp train --workers N` it is within the bound (measured 2026-12-13:
+// passed, 188 s with a CI build running alongside). Median of the last 5000 paths.
+TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
   r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 40000;
+  r.iterations = 100000;
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
-  Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
+  // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms
+  // deltas, 2-path leases (mean staleness ≈ 3.5 instead of ≈ 20).
+  Proc coord(
+      CoordinatorArgv(r, dir / "out", {"--delta-interval-s", "0.002", "--max-lease-paths", "2"}),
+      dir / "coordinator.log");
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
   ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
   const TrainConfig tc = Config(r);
-  LearningProblem problem(sc, tc.aggregation);
+  LearningProblem problem(sc, tc.aggregation, tc.lookahead);
   problem.set_disturbance_levels(tc.disturbance_levels);
   ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
   const TrainingSummary serial = Train(problem, tc.learner, table);
