@@ -1,6 +1,7 @@
 // `hhadp dp`: the exact dynamic program over the aggregated model on a small instance
 // (MODEL.md §7, trainer/exact_dp.h), optionally against Algorithm 1 trained on the
 // same aggregated MDP: the oracle that shows whether the learner finds the optimum.
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
