@@ -153,19 +153,35 @@ TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const 
   return t;
 }
 
-int RunCoordinator(const CoordinatorArgs& a) {
-  Scenario sc = LoadScenario(a.scenario);
+namespace {
+
+// The training file with the command-line overrides (defaults < file < flags), as
+// the run uses it; `coordinator --dry-run` prints the same.
+TrainConfig ResolveTrainConfig(const CoordinatorArgs& a, const Scenario& sc) {
   TrainConfig tc = a.config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a.config, sc);
   if (a.iterations) tc.learner.iterations = a.iterations;
   if (a.seed_set) tc.learner.seed = a.seed;
   if (!a.algorithm.empty())
     tc.learner.algorithm = a.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning;
   if (a.memory_limit_mb > 0) tc.table.memory_limit_mb = a.memory_limit_mb;
+  return tc;
+}
+
+CoordinatorOptions ResolveCoordinatorOptions(const CoordinatorArgs& a) {
   CoordinatorOptions co = a.coordinator;
   co.run_id = a.dds.run_id;
   co.log_format = a.log.format;
   co.log_level = a.log.level;
   if (co.checkpoint_dir.empty() && !a.out.empty()) co.checkpoint_dir = a.out + "/checkpoint";
+  return co;
+}
+
+}  // namespace
+
+int RunCoordinator(const CoordinatorArgs& a) {
+  Scenario sc = LoadScenario(a.scenario);
+  const TrainConfig tc = ResolveTrainConfig(a, sc);
+  const CoordinatorOptions co = ResolveCoordinatorOptions(a);
   LearningProblem probe(sc, tc.aggregation, tc.lookahead);
   const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
   ValueTable table(cells, tc.table);
@@ -418,13 +434,9 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
     a->log.level = g.log_level;
     if (g.dry_run) {
       const Scenario sc = LoadScenario(a->scenario);
-      TrainConfig tc = a->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(a->config, sc);
-      if (a->iterations > 0) tc.learner.iterations = a->iterations;
-      if (a->seed_set) tc.learner.seed = a->seed;
-      if (!a->algorithm.empty())
-        tc.learner.algorithm = a->algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning;
-      a->coordinator.Validate();
-      const auto& c = a->coordinator;
+      const TrainConfig tc = ResolveTrainConfig(*a, sc);
+      const CoordinatorOptions c = ResolveCoordinatorOptions(*a);
+      c.Validate();
       nlohmann::ordered_json j;
       j["command"] = "coordinator";
       j["scenario"] = {{"path", a->scenario}, {"name", sc.name}, {"hash", sc.hash}};
@@ -438,6 +450,7 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
                           {"delta_interval_s", c.delta_interval_s},
                           {"checkpoint_every_s", c.checkpoint_every_s},
                           {"checkpoint_every_paths", c.checkpoint_every_paths},
+                          {"checkpoint_dir", c.checkpoint_dir},
                           {"resume", a->resume},
                           {"out", a->out}};
       j["dds"] = DdsJson(a->dds);

@@ -89,9 +89,8 @@ RunFn SetupDp(CLI::App& app, GlobalOptions& g) {
     std::cout << fmt::format("optimal V_0(S_0)       {:.6g} kN^2\n", dp.initial_value_N2 * 1e-6);
     if (o->adp_iterations > 0) {
       problem.set_mdp(mdp);
-      TableOptions to = cfg.table;
-      to.bakf = cfg.learner.stepsize == StepsizeRule::kBakf;
-      ValueTable table(TableCells(problem, cfg.learner.algorithm), to);
+      ValueTable table(TableCells(problem, cfg.learner.algorithm),
+                       cfg.table);  // bakf: from the file
       Progress bar(ProgressFor(g, "dp: adp", static_cast<long>(cfg.learner.iterations)));
       ProgressCallback cb;
       cb.every = std::max<std::uint64_t>(1, cfg.learner.iterations / 200);

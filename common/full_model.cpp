@@ -159,9 +159,8 @@ FullModel::FullModel(const Scenario& scenario, const FullModelOptions& options)
   break_m_ = track_.profile_breaks_m();
   for (size_t k = 0; k + 1 < break_m_.size(); ++k) {
     const double a = break_m_[k], b = break_m_[k + 1];
-    line_specific_N_per_kg_.push_back(
-        kGravity_mps2 * 1e-3 *
-        (track_.mean_grade_permille(a, b) + track_.mean_curve_resistance_N_per_kN(a, b)));
+    line_specific_N_per_kg_.push_back(kGravity_mps2 * 1e-3 *
+                                      track_.mean_line_resistance_N_per_kN(a, b));
   }
 }
 

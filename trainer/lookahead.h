@@ -54,8 +54,8 @@ class Lookahead {
   const LookaheadOptions& options() const { return opt_; }
 
  private:
-  // Point-mass run: per group a target switch at `switch_s` from `first` to `then`
-  // (β values); returns false as soon as `watch` says so.
+  // Brake plan of the overspeed check: per group, target β `first` until `switch_s`
+  // (delay included), then `then`.
   struct Plan {
     std::array<double, kMaxGroups> first{};
     std::array<double, kMaxGroups> then{};
