@@ -4,9 +4,7 @@
 #include <unistd.h>
 
 #include <ctime>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -124,15 +122,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       return RunLocalTraining("/proc/self/exe", a, o->workers);
     }
     const Scenario sc = LoadScenario(o->scenario);
-    std::string config_text;
-    if (!o->config.empty()) {
-      std::ifstream in(o->config);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      config_text = ss.str();
-    }
-    TrainConfig cfg =
-        o->config.empty() ? DefaultTrainConfig(sc) : ParseTrainConfig(config_text, o->config, sc);
+    TrainConfig cfg = o->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(o->config, sc);
     if (sub->count("--iterations")) cfg.learner.iterations = o->iterations;
     if (sub->count("--seed")) cfg.learner.seed = o->seed;
     if (!o->algorithm.empty())
