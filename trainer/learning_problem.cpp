@@ -127,7 +127,7 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     size_t safe = 0;
     for (size_t i = 0; i < count; ++i) {
       Candidate& c = out[i];
-      c.lookahead_safe = c.terminal || lookahead_.Check(c.post, c.rules).safe();
+      c.lookahead_safe = c.terminal || lookahead_.Safe(c.post, c.rules);
       safe += c.lookahead_safe ? 1 : 0;
     }
     if (safe > 0 && safe < count) keep([](const Candidate& c) { return c.lookahead_safe; });

@@ -74,7 +74,8 @@ double Lookahead::LevelAfter(double level, double target, double h_s) const {
   return target + (level - target) * decay;
 }
 
-Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rules) const {
+Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules,
+                                  bool stop_when_unsafe) const {
   Verdict verdict;
   if (!opt_.enabled) return verdict;
   const double t0 = post.time_s;
@@ -125,6 +126,8 @@ Lookahead::Verdict Lookahead::Check(const GroupState& post, const RuleState& rul
       if (t >= last_switch && f < 0.0) break;  // every brake at its deepest and slowing down
     }
   }
+
+  if (stop_when_unsafe && verdict.overspeed) return verdict;
 
   // Release-trap check: hold every applied notch to its end, release there, w = 0.
   bool any_applied = false;

@@ -50,7 +50,14 @@ class Lookahead {
     bool safe() const { return !overspeed && !release_trap; }
   };
   // `post`: S^x (after Predict), `rules`: the rule state after the action.
-  Verdict Check(const GroupState& post, const RuleState& rules) const;
+  Verdict Check(const GroupState& post, const RuleState& rules) const {
+    return Run(post, rules, false);
+  }
+  // Check(...).safe(), without the release-trap run once an overspeed is predicted
+  // (the learners' hot path needs only the answer).
+  bool Safe(const GroupState& post, const RuleState& rules) const {
+    return Run(post, rules, true).safe();
+  }
   const LookaheadOptions& options() const { return opt_; }
 
  private:
@@ -64,6 +71,8 @@ class Lookahead {
   double NetForce_N(double speed_mps, double distance_m,
                     const std::array<double, kMaxGroups>& level, double w_mps2) const;
   double LevelAfter(double level, double target, double h_s) const;
+  // Both checks; with `stop_when_unsafe` the second is skipped after a failed first.
+  Verdict Run(const GroupState& post, const RuleState& rules, bool stop_when_unsafe) const;
 
   const GroupModel& model_;
   LookaheadOptions opt_;
