@@ -4,17 +4,22 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "common/error.h"
 #include "common/random.h"
 #include "trainer/exact_dp.h"
+#include "trainer/rule_policies.h"
 
 namespace hhadp {
 
 const char* AlgorithmName(Algorithm a) {
   return a == Algorithm::kAdp ? "adp" : "qlearning";
+}
+const char* GuideName(GuideRule g) {
+  return g == GuideRule::kNone ? "none" : "lcs";
 }
 const char* InitialValueName(InitialValueRule r) {
   return r == InitialValueRule::kZero ? "zero" : "heuristic";
@@ -57,6 +62,8 @@ void LearnerOptions::Validate() const {
     fail("bakf_nu_target", bakf_nu_target, "must be in (0, 1)");
   if (!(kappa >= 0 && kappa <= 1)) fail("kappa", kappa, "must be in [0, 1]");
   if (!(epsilon >= 0 && epsilon <= 1)) fail("epsilon", epsilon, "must be in [0, 1]");
+  if (guide == GuideRule::kNone && guided_paths > 0)
+    fail("guided_paths", static_cast<double>(guided_paths), "needs learner.guide (e.g. \"lcs\")");
   if (moving_average_window < 1)
     fail("moving_average_window", moving_average_window, "must be >= 1");
 }
@@ -120,11 +127,70 @@ struct Workspace {
   std::vector<NotchAction> allowed;
   std::vector<Candidate> candidates;
   std::vector<double> score;
+  std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
+  std::vector<size_t> kept;       // indices the look-ahead filter keeps
   Workspace() {
     allowed.reserve(81);
     candidates.reserve(81);
     score.reserve(81);
+    safe.reserve(81);
+    kept.reserve(81);
   }
+};
+
+// The rule look-ahead filter of LearningProblem::EvaluateCandidates, applied lazily:
+// the filter keeps the safe candidates if any is safe, else all of them. The greedy
+// choice (first minimum in enumeration order over the kept ones) asks the guard only
+// for the best-scored candidates until one is safe, which gives the same choice and
+// the same v̂ as filtering first; exploration and the guide need the whole kept set.
+class LazyGuard {
+ public:
+  LazyGuard(const LearningProblem& p, Workspace& ws)
+      : p_(p), ws_(ws), applies_(p.LookaheadApplies(ws.candidates)) {
+    ws_.safe.assign(ws_.candidates.size(), -1);
+  }
+  bool Safe(size_t i) {
+    if (!applies_) return true;
+    signed char& v = ws_.safe[i];
+    if (v < 0) {
+      const Candidate& c = ws_.candidates[i];
+      v = c.terminal || p_.lookahead().Safe(c.post, c.rules) ? 1 : 0;
+    }
+    return v == 1;
+  }
+  // Index of the first minimum of ws.score over the kept candidates.
+  size_t Greedy() {
+    const auto& score = ws_.score;
+    const size_t n = score.size();
+    auto first_min = [&](auto&& allowed) {
+      size_t best = n;
+      for (size_t i = 0; i < n; ++i)
+        if (allowed(i) && (best == n || score[i] < score[best])) best = i;
+      return best;
+    };
+    if (!applies_) return first_min([](size_t) { return true; });
+    // Unsafe candidates are dropped one at a time, best-scored first.
+    std::vector<signed char>& s = ws_.safe;
+    for (;;) {
+      const size_t best = first_min([&](size_t i) { return s[i] != 0; });
+      if (best == n) return first_min([](size_t) { return true; });  // none safe: keep all
+      if (Safe(best)) return best;
+    }
+  }
+  const std::vector<size_t>& Kept() {
+    auto& k = ws_.kept;
+    k.clear();
+    for (size_t i = 0; i < ws_.candidates.size(); ++i)
+      if (Safe(i)) k.push_back(i);
+    if (k.empty())
+      for (size_t i = 0; i < ws_.candidates.size(); ++i) k.push_back(i);
+    return k;
+  }
+
+ private:
+  const LearningProblem& p_;
+  Workspace& ws_;
+  bool applies_;
 };
 
 // Value of a candidate under the table: ADP: C_t + V̄(S^x_t); Q: Q(s_t, x). With the
@@ -157,6 +223,10 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
   const RandomStream explore(opt.seed, path_id, Stream::kExploration);
   const std::uint64_t disturbance_path = path_id / opt.resample_every;
   const AggregatedMdp* mdp = problem.mdp();
+  const bool guided = opt.guide != GuideRule::kNone && path_id >= opt.first_path_id &&
+                      path_id - opt.first_path_id < opt.guided_paths;
+  std::optional<RulePolicy> guide;
+  if (guided) guide.emplace(RuleKind::kLcs, RulePolicyOptions{});
 
   PathResult r;
   r.path_id = path_id;
@@ -186,33 +256,44 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
       observe(late);
       break;
     }
-    problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates);
+    problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates, /*with_lookahead=*/false);
     const auto& cand = ws.candidates;
     const std::uint64_t state_cell =
         alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
+    ws.score.resize(cand.size());
+    for (size_t i = 0; i < cand.size(); ++i)
+      ws.score[i] = Score(opt, problem, table, cand[i], state_cell);
+    LazyGuard guard(problem, ws);
     // Eq (24): the greedy action; first minimum in enumeration order.
-    size_t best = 0;
-    double best_score = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < cand.size(); ++i) {
-      const double sc = Score(opt, problem, table, cand[i], state_cell);
-      if (sc < best_score) {
-        best_score = sc;
-        best = i;
-      }
-    }
+    const size_t best = guard.Greedy();
+    const double best_score = ws.score[best];
     // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
     observe(best_score);
     if (t == 0) r.initial_value_N2 = best_score;
-    // Exploration: with probability η a uniformly random action among the candidates.
     size_t chosen = best;
-    if (cand.size() > 1) {
+    if (guide && cand.size() > 1) {
+      const DecisionContext ctx{model, problem.rules(), s, rs, t, ws.allowed};
+      const NotchAction a = guide->Decide(ctx);
+      for (const size_t i : guard.Kept())
+        if (cand[i].action == a) {
+          chosen = i;
+          ++r.guided_steps;
+          break;
+        }
+    } else if (cand.size() > 1) {
+      // Exploration: with probability η a uniformly random action among the kept
+      // candidates (legal, feasible if any is, look-ahead safe if any is).
       const double eta = ExplorationRate(
           opt, table.visits(GreedyVisitsCell(alg, problem, cand[best], state_cell)));
       if (explore.Uniform(static_cast<std::uint64_t>(t), 0) < eta) {
-        chosen = std::min(cand.size() - 1,
-                          static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
-                                              static_cast<double>(cand.size())));
-        ++r.explored_steps;
+        const auto& kept = guard.Kept();
+        if (kept.size() > 1) {
+          const size_t k = std::min(
+              kept.size() - 1, static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
+                                                   static_cast<double>(kept.size())));
+          chosen = kept[k];
+          ++r.explored_steps;
+        }
       }
     }
     const Candidate& c = cand[chosen];
@@ -304,6 +385,8 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
   };
   double window_sum = 0.0;
   std::uint64_t epochs = 0;
+  std::uint64_t touched = 0;
+  double touched_at_s = -1e9;
   const auto w = static_cast<size_t>(opt.moving_average_window);
   for (std::uint64_t it = 0; it < opt.iterations; ++it) {
     const PathResult r = SimulatePath(problem, table, opt.first_path_id + it, opt);
@@ -321,7 +404,12 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
     ++sum.iterations;
     if (progress.fn && progress.every > 0 && (it + 1) % progress.every == 0) {
       TrainingProgress p{it + 1, obj, sum.moving_average_N2.back(), elapsed(), 0};
-      p.cells_touched = table.touched();
+      // touched() scans a dense table: at most once a second (and at the end).
+      if (p.elapsed_s - touched_at_s >= 1.0 || it + 1 == opt.iterations) {
+        touched = table.touched();
+        touched_at_s = p.elapsed_s;
+      }
+      p.cells_touched = touched;
       if (!progress.fn(p)) break;
     }
   }

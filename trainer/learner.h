@@ -34,7 +34,16 @@ enum class InitialValueRule {
   kZero,       // V̄^0 = 0 (Algorithm 1 step 1)
   kHeuristic,  // LearningProblem::PriorValue_N2 (docs/LEARNING.md "Initial values")
 };
+// Behaviour policy of guided paths (docs/LEARNING.md "Guided paths"): on those paths
+// the action taken is the guide's, not the greedy one (the observations are Algorithm
+// 1's, v̂ = min_x C_t + V̄(S^x)); the guide's action must be a remaining candidate,
+// otherwise the greedy action is taken.
+enum class GuideRule {
+  kNone,
+  kLcs,  // trainer/rule_policies.h, tuned defaults
+};
 const char* AlgorithmName(Algorithm a);
+const char* GuideName(GuideRule g);
 const char* InitialValueName(InitialValueRule r);
 const char* StepsizeName(StepsizeRule s);
 const char* ExplorationName(ExplorationRule e);
@@ -55,6 +64,11 @@ struct LearnerOptions {
   double kappa = 0.2;  // paper: κ = 0.2
   double epsilon = 0.05;
   InitialValueRule initial_value = InitialValueRule::kZero;
+  // The first guided_paths iterations (path ids first_path_id ..) follow `guide`
+  // instead of the greedy policy, with no exploration: a warm start of the table
+  // with the values along the guide's trajectories (departure from Algorithm 1).
+  GuideRule guide = GuideRule::kNone;
+  std::uint64_t guided_paths = 0;
   int moving_average_window = 1000;  // of the convergence curve
   void Validate() const;             // throws InputError naming the field
 };
@@ -75,6 +89,7 @@ struct PathResult {
   double initial_value_N2 = 0.0;          // v̂_0: the table's estimate of V_0(S_0)
   int epochs = 0;
   int explored_steps = 0;     // decisions taken at random
+  int guided_steps = 0;       // decisions taken by the guide (LearnerOptions::guide)
   int forced_violations = 0;  // decisions where no action was feasible
   bool arrived = false;
   double end_time_s = 0.0;

@@ -86,7 +86,8 @@ double LearningProblem::LatenessCost_N2(const GroupState& s) const {
 
 void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                          std::vector<NotchAction>& allowed,
-                                         std::vector<Candidate>& out) const {
+                                         std::vector<Candidate>& out,
+                                         bool with_lookahead) const {
   rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
   if (out.size() < allowed.size()) out.resize(allowed.size());
   const int n = model_.groups();
@@ -123,7 +124,7 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     count = k;
   };
   if (feasible > 0 && feasible < count) keep([](const Candidate& c) { return c.feasible; });
-  if (feasible > 0 && lookahead_.options().enabled && count > 1) {
+  if (with_lookahead && feasible > 0 && lookahead_.options().enabled && count > 1) {
     size_t safe = 0;
     for (size_t i = 0; i < count; ++i) {
       Candidate& c = out[i];

@@ -74,9 +74,18 @@ class LearningProblem {
 
   // Evaluates every legal action at pre-decision state (s, rs, epoch) and applies the
   // feasibility filter. `out` is resized (no allocation once it has grown).
+  // with_lookahead = false skips the rule look-ahead filter (every lookahead_safe stays
+  // true): the learner applies it lazily, to the best-scored candidates first, with
+  // LookaheadApplies() and the same result (trainer/learner.cpp).
   void EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
-                          std::vector<NotchAction>& allowed_scratch,
-                          std::vector<Candidate>& out) const;
+                          std::vector<NotchAction>& allowed_scratch, std::vector<Candidate>& out,
+                          bool with_lookahead = true) const;
+  // Whether the look-ahead filter applies to the feasibility-filtered candidates `c`:
+  // the guard is on, there is a choice, and the candidates are feasible (it never
+  // filters forced violations).
+  bool LookaheadApplies(const std::vector<Candidate>& c) const {
+    return lookahead_.options().enabled && c.size() > 1 && c.front().feasible;
+  }
   // Lateness cost of a path that ends unarrived at `s`.
   double LatenessCost_N2(const GroupState& s) const;
 

@@ -98,6 +98,9 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     r.number("epsilon", l.epsilon);
     const int iv = r.choice("initial_value", {"zero", "heuristic"});
     if (iv >= 0) l.initial_value = static_cast<InitialValueRule>(iv);
+    const int gd = r.choice("guide", {"none", "lcs"});
+    if (gd >= 0) l.guide = static_cast<GuideRule>(gd);
+    r.integer("guided_paths", l.guided_paths, 0);
     r.integer("moving_average_window", l.moving_average_window, 1);
     r.finish();
     try {
@@ -162,6 +165,8 @@ nlohmann::json ToJson(const LearnerOptions& l) {
   j["kappa"] = l.kappa;
   j["epsilon"] = l.epsilon;
   j["initial_value"] = InitialValueName(l.initial_value);
+  j["guide"] = GuideName(l.guide);
+  j["guided_paths"] = l.guided_paths;
   j["moving_average_window"] = l.moving_average_window;
   return j;
 }
