@@ -128,6 +128,7 @@ struct Workspace {
   std::vector<Candidate> candidates;
   std::vector<double> score;
   std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
+  std::vector<char> visited;      // candidate's cell visited (or terminal)
   std::vector<size_t> kept;       // indices the look-ahead filter keeps
   Workspace() {
     allowed.reserve(81);
@@ -158,24 +159,42 @@ class LazyGuard {
     }
     return v == 1;
   }
-  // Index of the first minimum of ws.score over the kept candidates.
-  size_t Greedy() {
+  // Index of the first minimum of ws.score over the kept candidates; with
+  // visited_first, over the kept candidates with a visited cell if there is one.
+  size_t Greedy(bool visited_first) {
+    if (visited_first) {
+      const size_t best = GreedyAmong([this](size_t i) { return ws_.visited[i] != 0; });
+      if (best < ws_.score.size()) return best;
+    }
+    return GreedyAmong([](size_t) { return true; });
+  }
+  // Greedy() among the candidates `in` accepts: n (= none) if it accepts no kept one.
+  template <class In>
+  size_t GreedyAmong(In&& in) {
     const auto& score = ws_.score;
     const size_t n = score.size();
     auto first_min = [&](auto&& allowed) {
       size_t best = n;
       for (size_t i = 0; i < n; ++i)
-        if (allowed(i) && (best == n || score[i] < score[best])) best = i;
+        if (in(i) && allowed(i) && (best == n || score[i] < score[best])) best = i;
       return best;
     };
     if (!applies_) return first_min([](size_t) { return true; });
-    // Unsafe candidates are dropped one at a time, best-scored first.
+    // Unsafe candidates are dropped one at a time, best-scored first; when none is
+    // safe the filter keeps them all.
     std::vector<signed char>& s = ws_.safe;
     for (;;) {
       const size_t best = first_min([&](size_t i) { return s[i] != 0; });
-      if (best == n) return first_min([](size_t) { return true; });  // none safe: keep all
+      if (best == n) break;
       if (Safe(best)) return best;
     }
+    if (AnySafe()) return n;  // safe ones exist, but `in` accepts none of them
+    return first_min([](size_t) { return true; });
+  }
+  bool AnySafe() {
+    for (size_t i = 0; i < ws_.candidates.size(); ++i)
+      if (Safe(i)) return true;
+    return false;
   }
   const std::vector<size_t>& Kept() {
     auto& k = ws_.kept;
@@ -261,11 +280,15 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     const std::uint64_t state_cell =
         alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
     ws.score.resize(cand.size());
-    for (size_t i = 0; i < cand.size(); ++i)
+    ws.visited.resize(cand.size());
+    for (size_t i = 0; i < cand.size(); ++i) {
       ws.score[i] = Score(opt, problem, table, cand[i], state_cell);
+      ws.visited[i] =
+          cand[i].terminal || table.visits(GreedyVisitsCell(alg, problem, cand[i], state_cell)) > 0;
+    }
     LazyGuard guard(problem, ws);
     // Eq (24): the greedy action; first minimum in enumeration order.
-    const size_t best = guard.Greedy();
+    const size_t best = guard.Greedy(opt.visited_first);
     const double best_score = ws.score[best];
     // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
     observe(best_score);
@@ -288,9 +311,10 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
       if (explore.Uniform(static_cast<std::uint64_t>(t), 0) < eta) {
         const auto& kept = guard.Kept();
         if (kept.size() > 1) {
-          const size_t k = std::min(
-              kept.size() - 1, static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
-                                                   static_cast<double>(kept.size())));
+          const size_t k =
+              std::min(kept.size() - 1,
+                       static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
+                                           static_cast<double>(kept.size())));
           chosen = kept[k];
           ++r.explored_steps;
         }

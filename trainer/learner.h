@@ -69,6 +69,10 @@ struct LearnerOptions {
   // with the values along the guide's trajectories (departure from Algorithm 1).
   GuideRule guide = GuideRule::kNone;
   std::uint64_t guided_paths = 0;
+  // The greedy choice takes a candidate whose cell was visited when there is one (as
+  // the table policy of `drive`/`evaluate` does); unvisited cells, scored by the
+  // initial value, only compete when no candidate has been visited.
+  bool visited_first = false;
   int moving_average_window = 1000;  // of the convergence curve
   void Validate() const;             // throws InputError naming the field
 };

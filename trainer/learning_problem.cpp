@@ -86,8 +86,7 @@ double LearningProblem::LatenessCost_N2(const GroupState& s) const {
 
 void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                          std::vector<NotchAction>& allowed,
-                                         std::vector<Candidate>& out,
-                                         bool with_lookahead) const {
+                                         std::vector<Candidate>& out, bool with_lookahead) const {
   rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
   if (out.size() < allowed.size()) out.resize(allowed.size());
   const int n = model_.groups();

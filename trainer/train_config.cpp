@@ -101,6 +101,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     const int gd = r.choice("guide", {"none", "lcs"});
     if (gd >= 0) l.guide = static_cast<GuideRule>(gd);
     r.integer("guided_paths", l.guided_paths, 0);
+    r.boolean("visited_first", l.visited_first);
     r.integer("moving_average_window", l.moving_average_window, 1);
     r.finish();
     try {
@@ -167,6 +168,7 @@ nlohmann::json ToJson(const LearnerOptions& l) {
   j["initial_value"] = InitialValueName(l.initial_value);
   j["guide"] = GuideName(l.guide);
   j["guided_paths"] = l.guided_paths;
+  j["visited_first"] = l.visited_first;
   j["moving_average_window"] = l.moving_average_window;
   return j;
 }
