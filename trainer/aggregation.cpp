@@ -325,6 +325,7 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
   out["cells"] = size_;
   out["order"] = "row-major, last axis fastest";
   out["per_group_rules"] = per_group_rules_;
+  if (config_.tie_groups) out["tie_groups"] = true;  // absent: older tables stay loadable
   return out;
 }
 

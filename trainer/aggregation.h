@@ -57,6 +57,11 @@ struct AggregationConfig {
   // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
   // all groups to one notch, which makes their rule states identical). Default: auto.
   enum class PerGroup { kAuto, kYes, kNo } per_group_rules = PerGroup::kAuto;
+  // The learner gives every group the same notch (a restriction of the policy class,
+  // not of the scenario): LearningProblem sees the scenario with
+  // rules.same_notch_all_groups = true, so the groups' rule states stay identical and
+  // one notch and one timer axis describe them (docs/LEARNING.md "Tied groups").
+  bool tie_groups = false;
 
   void Validate(const std::string& where) const;  // throws InputError naming the key
 };

@@ -12,21 +12,32 @@
 
 namespace hhadp {
 
-LearningProblem::LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation,
+namespace {
+// The scenario as the learner sees it: with aggregation.tie_groups, one notch for all
+// groups (the scenario's hash is kept: tables still belong to the scenario file).
+Scenario LearnerView(const Scenario& scenario, const AggregationConfig& aggregation) {
+  Scenario s = scenario;
+  if (aggregation.tie_groups) s.rules.same_notch_all_groups = true;
+  return s;
+}
+}  // namespace
+
+LearningProblem::LearningProblem(const Scenario& original, const AggregationConfig& aggregation,
                                  const LookaheadOptions& lookahead)
-    : model_(scenario),
-      rules_(scenario.rules, scenario.train.groups(),
-             static_cast<int>(scenario.brake.notches_kPa.size()), scenario.trip.decision_step_s),
-      aggregation_(aggregation, scenario),
+    : model_(LearnerView(original, aggregation)),
+      rules_(model_.scenario().rules, model_.scenario().train.groups(),
+             static_cast<int>(model_.scenario().brake.notches_kPa.size()),
+             model_.scenario().trip.decision_step_s),
+      aggregation_(aggregation, model_.scenario()),
       lookahead_(model_, lookahead),
-      horizon_(scenario.epochs()),
-      route_m_(scenario.trip.route_length_m),
-      w_max_(scenario.trip.disturbance_max_mps2),
-      penalty_N2_(scenario.trip.violation_penalty_N2) {
+      horizon_(model_.scenario().epochs()),
+      route_m_(model_.scenario().trip.route_length_m),
+      w_max_(model_.scenario().trip.disturbance_max_mps2),
+      penalty_N2_(model_.scenario().trip.violation_penalty_N2) {
   const int n = model_.groups();
-  const int notches = static_cast<int>(scenario.brake.notches_kPa.size());
+  const int notches = static_cast<int>(model_.scenario().brake.notches_kPa.size());
   action_count_ = 1;
-  if (scenario.rules.same_notch_all_groups)
+  if (model_.scenario().rules.same_notch_all_groups)
     action_count_ = notches;
   else
     for (int g = 0; g < n; ++g) action_count_ *= notches;

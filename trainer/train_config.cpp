@@ -75,6 +75,7 @@ TrainConfig ParseTrainConfig(const std::string& text, const std::string& where,
     r.number("slack_max_s", a.slack_max_s);
     const int pg = r.choice("per_group_rules", {"auto", "yes", "no"});
     if (pg >= 0) a.per_group_rules = static_cast<AggregationConfig::PerGroup>(pg);
+    r.boolean("tie_groups", a.tie_groups);
     r.finish();
     a.Validate(where);
   }
@@ -192,7 +193,8 @@ nlohmann::json ToJson(const TrainConfig& c) {
                       {"slack_width_s", a.slack_width_s},
                       {"slack_min_s", a.slack_min_s},
                       {"slack_max_s", a.slack_max_s},
-                      {"per_group_rules", kPerGroup[static_cast<int>(a.per_group_rules)]}};
+                      {"per_group_rules", kPerGroup[static_cast<int>(a.per_group_rules)]},
+                      {"tie_groups", a.tie_groups}};
   j["learner"] = ToJson(c.learner);
   j["table"] = {{"storage", StorageName(c.table.storage)},
                 {"dense_max_mb", c.table.dense_max_mb},

@@ -170,3 +170,37 @@ TEST(LearnerChoices, VisitedFirstPrefersVisitedCells) {
 
 }  // namespace
 }  // namespace hhadp
+
+namespace hhadp {
+namespace {
+
+TEST(LearnerChoices, TiedGroupsGiveEveryGroupTheSameNotch) {
+  const Scenario sc = Case2();
+  ASSERT_FALSE(sc.rules.same_notch_all_groups);  // the scenario allows per-group notches
+  AggregationConfig a = Case2Aggregation();
+  a.tie_groups = true;
+  const LearningProblem p(sc, a);
+  EXPECT_EQ(p.action_count(), 3);
+  EXPECT_EQ(p.scenario().hash, sc.hash);  // tables still belong to the scenario file
+  EXPECT_EQ(p.aggregation().Summary().find("notch_g2"), std::string::npos);
+  const LearningProblem free(sc, Case2Aggregation());
+  EXPECT_EQ(free.action_count(), 81);
+  EXPECT_LT(p.aggregation().size() * 100, free.aggregation().size());
+  LearnerOptions o;
+  o.epsilon = 1.0;  // every decision with a choice is random
+  o.exploration = ExplorationRule::kEpsilonGreedy;
+  ValueTable t(p.aggregation().size(), TableOptions{});
+  const PathResult r = SimulatePath(p, t, 7, o, true);
+  EXPECT_GT(r.explored_steps, 2);
+  int applied = 0;
+  for (const NotchAction& act : r.actions) {
+    for (int g = 1; g < 4; ++g) EXPECT_EQ(act.notch[static_cast<size_t>(g)], act.notch[0]);
+    applied += act.notch[0] != 0 ? 1 : 0;
+  }
+  EXPECT_GT(applied, 0);
+  // The signature differs, so a tied table does not load as a per-group one.
+  EXPECT_NE(p.aggregation().Signature(sc), free.aggregation().Signature(sc));
+}
+
+}  // namespace
+}  // namespace hhadp
