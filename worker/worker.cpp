@@ -33,8 +33,10 @@ struct Worker::Run_ {
   TrainConfig config;
   std::unique_ptr<LearningProblem> problem;
   std::unique_ptr<ValueTable> replica;
-  std::uint64_t version = 0;  // replica version
-  bool have_table = false;    // holds a snapshot or started at version 0
+  // Coordinator table version the replica was last synced to (delta or snapshot). Local
+  // applications (WorkerOptions::local_apply) do not change it.
+  std::uint64_t version = 0;
+  bool have_table = false;  // holds a snapshot or started at version 0
   // Chunks of a delta or snapshot being assembled, keyed by (snapshot, from, to).
   std::map<std::tuple<bool, std::uint64_t, std::uint64_t>, std::vector<wire::TableChunk>> partial;
   // Whole deltas that start past the replica, kept (by from version) while a snapshot is
@@ -263,6 +265,13 @@ bool Worker::SimulateOne() {
   ++sum_.paths_done;
   sum_.observations_sent += b.cells.size();
   r.work.pop_front();
+  if (opt_.local_apply && r.mode == "async") {
+    // The replica's own version counter (ValueTable::version) moves, r.version does
+    // not: r.version is the coordinator version last synced by delta or snapshot, the
+    // one results are tagged with and the next delta must continue from.
+    ApplyObservations(*r.replica, res, r.config.learner);
+    ++sum_.paths_applied_locally;
+  }
   return true;
 }
 

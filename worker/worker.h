@@ -24,6 +24,12 @@ struct WorkerOptions {
   double heartbeat_s = 1.0;
   double request_interval_s = 0.25;  // re-ask for work this often when idle
   double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long
+  // Async runs: apply each path's own observations to the replica right after the path
+  // (the learner's ApplyObservations), so this worker's consecutive paths see each other
+  // as in serial training. Coordinator deltas still overwrite the cells they carry, and
+  // results stay tagged with the coordinator version the replica was last synced to.
+  // Ignored in sync mode (every path of a round must see the round's table).
+  bool local_apply = true;
   bool quiet = false;
   std::string log_format = "text";  // "text" or "json" (trainer/coordinator.h DistributedLog)
   std::string log_level = "info";
@@ -35,6 +41,7 @@ struct WorkerSummary {
   std::uint64_t observations_sent = 0;
   std::uint64_t leases_received = 0;
   std::uint64_t deltas_applied = 0;
+  std::uint64_t paths_applied_locally = 0;  // own paths applied to the replica (local_apply)
   std::uint64_t snapshots_applied = 0;
   std::uint64_t reconnects = 0;  // coordinator incarnations seen after the first
   double wall_time_s = 0.0;

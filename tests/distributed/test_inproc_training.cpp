@@ -27,7 +27,8 @@ TrainConfig Config(const Scenario& s, std::uint64_t iterations) {
 
 std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, int workers,
                                       std::uint32_t round_paths, const std::string& mode,
-                                      CoordinatorSummary* summary = nullptr) {
+                                      CoordinatorSummary* summary = nullptr,
+                                      std::vector<WorkerSummary>* worker_summaries = nullptr) {
   auto hub = MakeInProcHub();
   TransportOptions to;
   to.vendor = "inproc";
@@ -57,10 +58,13 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
     opt.coordinator_timeout_s = 30;
     ws.push_back(std::make_unique<Worker>(*wts.back(), opt));
   }
-  for (auto& w : ws) threads.emplace_back([&w] { w->Run(); });
+  std::vector<WorkerSummary> wsum(ws.size());
+  for (std::size_t i = 0; i < ws.size(); ++i)
+    threads.emplace_back([&ws, &wsum, i] { wsum[i] = ws[i]->Run(); });
   const CoordinatorSummary sum = coord.Run();
   for (auto& w : ws) w->Stop();
   for (auto& t : threads) t.join();
+  if (worker_summaries) *worker_summaries = wsum;
   EXPECT_TRUE(sum.completed);
   EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
   EXPECT_EQ(sum.refused.total(), 0u);
@@ -98,6 +102,31 @@ TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
   RunDistributed(s, rc, 2, 8, "async", &sum);
   EXPECT_EQ(sum.objective_N2.size(), 40u);
   EXPECT_LE(sum.max_staleness_seen, 64u);
+}
+
+// WorkerOptions::local_apply (default on): in async mode every simulated path is also
+// applied to the worker's own replica; in sync mode never (the round's table must stay
+// exactly the coordinator's, which the bit-for-bit tests above check).
+TEST(InProcTraining, AsyncWorkersApplyTheirOwnPathsToTheirReplicaSyncWorkersDoNot) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 40);
+  std::vector<WorkerSummary> ws;
+  RunDistributed(s, rc, 2, 8, "async", nullptr, &ws);
+  std::uint64_t done = 0, local = 0;
+  for (const auto& w : ws) {
+    done += w.paths_done;
+    local += w.paths_applied_locally;
+  }
+  EXPECT_GE(done, 40u);
+  EXPECT_EQ(local, done);
+  RunDistributed(s, rc, 2, 8, "sync", nullptr, &ws);
+  done = local = 0;
+  for (const auto& w : ws) {
+    done += w.paths_done;
+    local += w.paths_applied_locally;
+  }
+  EXPECT_GE(done, 40u);
+  EXPECT_EQ(local, 0u);
 }
 
 }  // namespace
