@@ -297,6 +297,7 @@ int RunWorker(const WorkerArgs& a) {
                               {"observations_sent", s.observations_sent},
                               {"leases_received", s.leases_received},
                               {"deltas_applied", s.deltas_applied},
+                              {"paths_applied_locally", s.paths_applied_locally},
                               {"snapshots_applied", s.snapshots_applied},
                               {"reconnects", s.reconnects},
                               {"wall_time_s", s.wall_time_s}};
@@ -326,6 +327,8 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
                                      fmt::format("local-{}-w{}", getpid(), i + 1),
                                      "--coordinator-timeout-s",
                                      "60"};
+    // Ask for as many paths as a lease may hold: fewer request/lease round trips per path.
+    args.insert(args.end(), {"--credit", std::to_string(a.coordinator.max_lease_paths)});
     if (!a.dds.qos_file.empty()) args.insert(args.end(), {"--qos", a.dds.qos_file});
     if (!a.dds.participant_profiles_file.empty())
       args.insert(args.end(), {"--participant-profiles", a.dds.participant_profiles_file,
@@ -416,6 +419,9 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
                   "A worker unheard for this long is lost; its paths are re-issued");
   sub->add_option("--delta-interval-s", a->coordinator.delta_interval_s,
                   "Async: period of table deltas to the workers");
+  sub->add_option("--loop-period-s", a->coordinator.loop_period_s,
+                  "Async: least time between passes of the coordinator loop (0: one pass per "
+                  "arriving sample)");
   sub->add_option("--progress-every-s", a->coordinator.progress_every_s,
                   "Period of the progress line");
   sub->add_option("--crash-after-paths", a->coordinator.crash_after_paths,
@@ -448,6 +454,7 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
                           {"max_lease_paths", c.max_lease_paths},
                           {"worker_timeout_s", c.worker_timeout_s},
                           {"delta_interval_s", c.delta_interval_s},
+                          {"loop_period_s", c.loop_period_s},
                           {"checkpoint_every_s", c.checkpoint_every_s},
                           {"checkpoint_every_paths", c.checkpoint_every_paths},
                           {"checkpoint_dir", c.checkpoint_dir},
@@ -472,6 +479,9 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--coordinator-timeout-s", a->worker.coordinator_timeout_s,
                   "Exit if no coordinator is heard for this long (0: wait forever)");
   sub->add_option("--heartbeat-s", a->worker.heartbeat_s, "Heartbeat period");
+  sub->add_flag("--local-apply,!--no-local-apply", a->worker.local_apply,
+                "Async runs: apply each path's own observations to the replica at once, so "
+                "consecutive paths of this worker see each other (default on; sync ignores it)");
   AddTransportOptions(sub, a->dds);
   AddLogOptions(sub, a->log);
   AddDryRunFlag(sub, g, "the resolved worker and DDS settings as JSON");
@@ -485,7 +495,8 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
       j["worker"] = {{"worker_id", w.worker_id.empty() ? "(host-pid)" : w.worker_id},
                      {"credit", w.credit},
                      {"heartbeat_s", w.heartbeat_s},
-                     {"coordinator_timeout_s", w.coordinator_timeout_s}};
+                     {"coordinator_timeout_s", w.coordinator_timeout_s},
+                     {"local_apply", w.local_apply}};
       j["dds"] = DdsJson(a->dds);
       j["log"] = {{"format", a->log.format}, {"level", a->log.level}};
       std::cout << j.dump(2) << "\n";

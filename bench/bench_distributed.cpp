@@ -1,9 +1,11 @@
 // Benchmarks of the distributed trainer (docs/PERFORMANCE.md, "Distributed trainer").
 // Prints figures; asserts nothing. Subcommands:
 //
-//   scaling  [--vendor V] [--paths N] [--workers 1,2,4,8]
+//   scaling  [--vendor V] [--paths N] [--workers 1,2,4,8] [--delta-interval-s S]
+//            [--max-lease-paths P] [--local-apply 1|0] [--loop-period-s L]
 //       serial Case 1 sample paths/s (in process) against `hhadp coordinator --mode
-//       async` plus K `hhadp worker` processes over DDS, for each K.
+//       async` plus K `hhadp worker` processes over DDS, for each K. The coordinator
+//       and worker settings default to those of `hhadp train --workers K`.
 //   ingest   [--vendor V] [--workers K] [--paths N] [--obs-per-path M]
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
@@ -136,11 +138,16 @@ int Scaling(const Args& a, const std::string& self_dir) {
   std::vector<int> counts;
   std::stringstream ws(a.get("--workers", "1,2,4,8"));
   for (std::string t; std::getline(ws, t, ',');) counts.push_back(std::stoi(t));
+  // Defaults: the loopback settings of `hhadp train --workers N` (app/cmd_train.cpp).
+  const std::string delta_s = a.get("--delta-interval-s", "0.002");
+  const std::string lease_paths = a.get("--max-lease-paths", "2");
+  const bool local_apply = a.get("--local-apply", "1") != "0";
+  const std::string loop_s = a.get("--loop-period-s", "0");
 
   const Scenario sc = LoadScenario(kCase1);
   TrainConfig tc = DefaultTrainConfig(sc);
   tc.learner.iterations = paths;
-  LearningProblem problem(sc, tc.aggregation);
+  LearningProblem problem(sc, tc.aggregation, tc.lookahead);
   problem.set_disturbance_levels(tc.disturbance_levels);
   ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
   const TrainingSummary serial = Train(problem, tc.learner, table);
@@ -166,7 +173,13 @@ int Scaling(const Args& a, const std::string& self_dir) {
                                   "--iterations",
                                   std::to_string(paths),
                                   "--checkpoint-every-s",
-                                  "3600"};
+                                  "3600",
+                                  "--delta-interval-s",
+                                  delta_s,
+                                  "--max-lease-paths",
+                                  lease_paths,
+                                  "--loop-period-s",
+                                  loop_s};
     for (auto& s : DdsCli(vendor, run, Domain())) c.push_back(s);
     const pid_t coord = Spawn(c, out + ".coordinator.log");
     for (int i = 0; i < k; ++i) {
@@ -176,7 +189,10 @@ int Scaling(const Args& a, const std::string& self_dir) {
                                     "--worker-id",
                                     fmt::format("w{}", i),
                                     "--coordinator-timeout-s",
-                                    "60"};
+                                    "60",
+                                    "--credit",
+                                    lease_paths,
+                                    local_apply ? "--local-apply" : "--no-local-apply"};
       for (auto& s : DdsCli(vendor, run, Domain())) w.push_back(s);
       pids.push_back(Spawn(w, fmt::format("{}.w{}.log", out, i)));
     }

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -94,13 +95,15 @@ void CoordinatorOptions::Validate() const {
     bad("log_format", log_format, "must be text or json");
   if (!(progress_every_s > 0))
     bad("progress_every_s", fmt::format("{}", progress_every_s), "must be > 0");
+  if (!(loop_period_s >= 0 && loop_period_s <= 0.1))
+    bad("loop_period_s", fmt::format("{}", loop_period_s), "must be between 0 and 0.1");
 }
 
 Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTable& table,
                          Transport& transport, CoordinatorOptions options)
     : scenario_(scenario),
       config_(std::move(config)),
-      problem_(scenario_, config_.aggregation),
+      problem_(scenario_, config_.aggregation, config_.lookahead),
       table_(table),
       transport_(transport),
       opt_(std::move(options)) {
@@ -579,6 +582,12 @@ CoordinatorSummary Coordinator::Run() {
          round_results_.empty())) {
       sum_.completed = true;
       break;
+    }
+    if (opt_.mode == "async" && opt_.loop_period_s > 0) {
+      // Let samples gather: one pass for all of them instead of a wake-up each (the
+      // doorbell stays rung, so the wait below returns at once if any came).
+      const double rest = opt_.loop_period_s - (Now_s() - now);
+      if (rest > 0) std::this_thread::sleep_for(std::chrono::duration<double>(rest));
     }
     transport_.wait(std::chrono::milliseconds(5));
   }

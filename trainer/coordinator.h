@@ -35,6 +35,11 @@ struct CoordinatorOptions {
   std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
   double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
   double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
+  // async: least time between two passes of the main loop. 0: a pass per arriving sample
+  // (every sample wakes the loop). > 0: the loop sleeps the rest of the period, so the
+  // samples that arrived meanwhile are handled in one pass and the transport's receive
+  // threads do not wake it one by one (docs/PERFORMANCE.md, "Coordinator wake-ups").
+  double loop_period_s = 0.0;
   double announce_interval_s = 1.0;
   std::string checkpoint_dir;  // empty: no checkpoints
   double checkpoint_every_s = 30.0;
