@@ -3,6 +3,7 @@
 // convergence curve, summary JSON (docs/LEARNING.md).
 #include <unistd.h>
 
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
 
@@ -25,6 +26,21 @@ constexpr int kDefaultWorkers = 2;
 #else
 constexpr int kDefaultWorkers = 0;  // no DDS in this build: serial only
 #endif
+
+// Cyclone DDS config of `train --workers N`: coordinator and workers all on this host,
+// so loopback only, no multicast, unicast discovery to 127.0.0.1 (as
+// deploy/dds/cyclone-loopback.xml, inline so that an installed binary needs no file;
+// participant indices up to 99 for the 64 workers allowed). Cyclone's default picks the
+// first network interface and sends deltas by multicast through the NIC driver: 12 %
+// fewer paths/s measured (docs/PERFORMANCE.md). CYCLONEDDS_URI, if set, wins.
+constexpr const char* kLocalCycloneConfig =
+    "<CycloneDDS><Domain id=\"any\"><General><Interfaces>"
+    "<NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+    "<AllowMulticast>false</AllowMulticast></General><Discovery>"
+    "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>99"
+    "</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery>"
+    "<Internal><SocketReceiveBufferSize min=\"4MB\"/><SocketSendBufferSize min=\"1MB\"/>"
+    "</Internal></Domain></CycloneDDS>";
 
 }  // namespace
 
@@ -104,20 +120,26 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       a.no_plots = o->no_plots;
       a.eval_trips = o->eval_trips;
       a.coordinator.mode = o->mode;
-      // On loopback, fresh tables are cheap: deltas every 2 ms and 2-path leases keep
-      // the async staleness near 3 versions (20 at the coordinator's 20 ms / 4-path
-      // defaults). On deterministic Case 1 paths simulated on the same table repeat
-      // one another, so staleness divides the useful samples: with the defaults the
-      // 2e5-path main job ended with a late greedy policy (594.8 s), with these it is
-      // legal (549.6 s) at 5 % less throughput (docs/DISTRIBUTED.md "Staleness").
+      // On loopback, fresh tables are cheap: deltas every 2 ms keep the async staleness
+      // near 3-5 versions (20 at the coordinator's 20 ms default). On deterministic
+      // Case 1 paths simulated on the same table repeat one another, so staleness
+      // divides the useful samples (docs/DISTRIBUTED.md "Staleness").
       a.coordinator.delta_interval_s = 0.002;
-      a.coordinator.max_lease_paths = 2;
+      // Workers ask for (and get) 4 paths at a time, the coordinator's loop takes the
+      // samples of 0.5 ms in one pass, and each worker applies its own paths to its
+      // replica at once (the worker's default --local-apply): 2 workers gave 1.6-1.7x the
+      // serial paths/s on this 2-core box instead of 1.4x, and converge as serial does
+      // (docs/PERFORMANCE.md, docs/DISTRIBUTED.md "Local apply").
+      a.coordinator.max_lease_paths = 4;
+      a.coordinator.loop_period_s = 0.0005;
       a.coordinator.quiet = g.quiet;
       a.log.format = o->log_format;
       a.log.level = g.log_level;
       a.dds.vendor = o->dds;
       a.dds.domain_id = o->domain;
       a.dds.security_dir = o->security_dir;
+      if (o->dds == "cyclone" && std::getenv("CYCLONEDDS_URI") == nullptr)
+        a.dds.cyclone_config_uri = kLocalCycloneConfig;
       a.dds.run_id = fmt::format("local-{}-{}", getpid(), time(nullptr));
       return RunLocalTraining("/proc/self/exe", a, o->workers);
     }

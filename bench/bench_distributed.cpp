@@ -140,9 +140,9 @@ int Scaling(const Args& a, const std::string& self_dir) {
   for (std::string t; std::getline(ws, t, ',');) counts.push_back(std::stoi(t));
   // Defaults: the loopback settings of `hhadp train --workers N` (app/cmd_train.cpp).
   const std::string delta_s = a.get("--delta-interval-s", "0.002");
-  const std::string lease_paths = a.get("--max-lease-paths", "2");
+  const std::string lease_paths = a.get("--max-lease-paths", "4");
   const bool local_apply = a.get("--local-apply", "1") != "0";
-  const std::string loop_s = a.get("--loop-period-s", "0");
+  const std::string loop_s = a.get("--loop-period-s", "0.0005");
 
   const Scenario sc = LoadScenario(kCase1);
   TrainConfig tc = DefaultTrainConfig(sc);
