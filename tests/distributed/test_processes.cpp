@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <iostream>
 #include <regex>
 
 #include <fmt/format.h>
@@ -293,15 +295,34 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
-// The converged objective: median of the last `tail` path objectives. Case 1's path
-// objectives sit within a few per cent of each other once learned, but an explored
-// decision now and then costs a rule penalty 10-100 times larger; the median is
-// insensitive to those spikes, the mean is not (one spike moves a 1000-path mean by
-// ~10 %).
-double TailMedian(std::vector<double> v, std::size_t tail) {
-  v.erase(v.begin(), v.end() - static_cast<std::ptrdiff_t>(std::min(tail, v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
+// Case 1's path objectives are of two kinds: a legal trip (≈ 3.84e4 kN^2 once learned,
+// all legal trips of a learned table within 0.1 % of each other) and a trip that breaks a
+// rule (≈ 2.04e6 kN^2, the rule penalty). Serial training itself keeps alternating
+// between stretches of legal and of penalized paths long after it first reaches legal
+// trips (per 5000-path window, seed 11: 45 %, 100 %, 59 %, 41 %, 96 %, ... legal;
+// docs/DISTRIBUTED.md), so the median of the last paths flips between the two levels
+// and is no sound "converged objective". The tail is split instead: which fraction of
+// it is legal, and the median of its legal trips (the objective of the learned policy).
+constexpr double kLegalBelow_N2 = 1e11;  // 1e5 kN^2: far above a legal trip, far below a penalty
+
+struct TailStats {
+  double legal_fraction = 0.0;
+  double legal_median_N2 = std::nan("");
+};
+
+TailStats Tail(const std::vector<double>& v, std::size_t tail) {
+  const std::size_t n = std::min(tail, v.size());
+  std::vector<double> legal;
+  for (std::size_t i = v.size() - n; i < v.size(); ++i)
+    if (v[i] < kLegalBelow_N2) legal.push_back(v[i]);
+  TailStats t;
+  t.legal_fraction = n ? static_cast<double>(legal.size()) / static_cast<double>(n) : 0.0;
+  if (!legal.empty()) {
+    std::nth_element(legal.begin(), legal.begin() + static_cast<std::ptrdiff_t>(legal.size() / 2),
+                     legal.end());
+    t.legal_median_N2 = legal[legal.size() / 2];
+  }
+  return t;
 }
 
 std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
@@ -317,34 +338,38 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 }
 
 // The bound: async training's converged objective within 2 % of serial on
-// Case 1 with a fixed budget. The first form of this test (6000 paths, one seed,
-// median of the last 1000 path objectives) was not sound: at 6000 paths neither run
-// has converged and the path objectives are dominated by the rule-violation penalty
-// (medians ~2.04e6 kN^2 against ~3.8e4 kN^2 for a legal trip). Serial training with
-// the shipped configuration reaches legal trips after ~27 000 paths; on deterministic
-// Case 1 paths simulated on the same (stale) table repeat one another, so async needs
-// more: at 40 000 paths it was still at the penalty level (staleness 15 with 20 ms
-// deltas, and still with 2 ms deltas, staleness 3). At 100 000 paths with the loopback
-// settings of `hhadp train --workers N` it passed once (188 s, a CI build alongside)
-// and failed once in a clean-clone CI run (async median 2.04e6 kN^2 against serial
-// 3.84e4, mean staleness 3.5): async convergence on this deterministic case is not
-// reliable at this budget. DISABLED until it is; run it with
-// --gtest_also_run_disabled_tests. Median of the last 5000 paths; the bound stays 2 %.
-TEST(DistributedProcesses, DISABLED_AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
+// Case 1 with a fixed budget (60 000 paths, the settings of `hhadp train --workers 2`).
+// History: without local apply (workers simulating on the coordinator's table only),
+// consecutive paths on a stale table repeated one another and async stayed at the
+// penalty level at 40 000 paths and at 100 000 paths in one run of two. Workers now
+// apply their own paths to their replica at once (WorkerOptions::local_apply), so
+// async escapes the penalty level as serial does. Measured (docs/DISTRIBUTED.md): over
+// the last 20 000 of 60 000 paths, serial 84-100 % legal, async 73-100 % legal, legal
+// medians within 0.1 %. The test asks that async escaped the penalty level (at least
+// 25 % legal trips in the tail, serial at least 50 % for the budget to be sound) and
+// that the median legal trip is within 2 % of serial's.
+TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
   r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 100000;
+  r.iterations = 60000;
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
-  // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms
-  // deltas, 2-path leases (mean staleness ≈ 3.5 instead of ≈ 20).
-  Proc coord(
-      CoordinatorArgv(r, dir / "out", {"--delta-interval-s", "0.002", "--max-lease-paths", "2"}),
-      dir / "coordinator.log");
-  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
-  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
+  // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms deltas,
+  // 4-path leases asked for with credit 4, a 0.5 ms coordinator loop; local apply is
+  // the worker's default.
+  Proc coord(CoordinatorArgv(r, dir / "out",
+                             {"--delta-interval-s", "0.002", "--max-lease-paths", "4",
+                              "--loop-period-s", "0.0005"}),
+             dir / "coordinator.log");
+  auto worker = [&](const std::string& id) {
+    auto a = WorkerArgv(r, id);
+    a.insert(a.end(), {"--credit", "4"});
+    return a;
+  };
+  Proc w1(worker("w1"), dir / "w1.log");
+  Proc w2(worker("w2"), dir / "w2.log");
   ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
@@ -360,12 +385,21 @@ TEST(DistributedProcesses, DISABLED_AsyncTwoWorkersConvergeWithinTwoPercentOfSer
   EXPECT_GT(s["paths_by_worker"].value("w2", 0), 0);
   const auto dist = ConvergenceObjectives(dir / "out");
   ASSERT_EQ(dist.size(), r.iterations);
-  const double want = TailMedian(serial.objective_N2, 5000);
-  const double got = TailMedian(dist, 5000);
-  EXPECT_LT(want * 1e-6, 1e5) << "serial training did not reach legal trips: the budget is too "
-                                 "small for a sound comparison";
-  EXPECT_NEAR(got / want, 1.0, 0.02) << "async " << got * 1e-6 << " kN^2, serial " << want * 1e-6
-                                     << " kN^2, mean staleness " << s["mean_staleness"];
+  constexpr std::size_t kTail = 20000;
+  const TailStats want = Tail(serial.objective_N2, kTail);
+  const TailStats got = Tail(dist, kTail);
+  const std::string both = fmt::format(
+      "async: {:.0f} % legal, legal median {:.6g} kN^2; serial: {:.0f} % legal, legal median "
+      "{:.6g} kN^2; mean staleness {}",
+      100 * got.legal_fraction, got.legal_median_N2 * 1e-6, 100 * want.legal_fraction,
+      want.legal_median_N2 * 1e-6, s["mean_staleness"].dump());
+  std::cout << both << "\n";  // the figures, also when the test passes
+  ASSERT_GE(want.legal_fraction, 0.5)
+      << "serial training did not reach legal trips: the budget is too small for a sound "
+         "comparison; "
+      << both;
+  ASSERT_GE(got.legal_fraction, 0.25) << "async training stayed at the penalty level; " << both;
+  EXPECT_NEAR(got.legal_median_N2 / want.legal_median_N2, 1.0, 0.02) << both;
 }
 
 }  // namespace
