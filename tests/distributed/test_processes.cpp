@@ -338,22 +338,25 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 }
 
 // The bound: async training's converged objective within 2 % of serial on
-// Case 1 with a fixed budget (60 000 paths, the settings of `hhadp train --workers 2`).
+// Case 1 with a fixed budget (80 000 paths, the settings of `hhadp train --workers 2`).
 // History: without local apply (workers simulating on the coordinator's table only),
 // consecutive paths on a stale table repeated one another and async stayed at the
 // penalty level at 40 000 paths and at 100 000 paths in one run of two. Workers now
 // apply their own paths to their replica at once (WorkerOptions::local_apply), so
-// async escapes the penalty level as serial does. Measured (docs/DISTRIBUTED.md): over
-// the last 20 000 of 60 000 paths, serial 84-100 % legal, async 73-100 % legal, legal
-// medians within 0.1 %. The test asks that async escaped the penalty level (at least
-// 25 % legal trips in the tail, serial at least 50 % for the budget to be sound) and
-// that the median legal trip is within 2 % of serial's.
+// async escapes the penalty level as serial does, though at a budget that varies from
+// run to run as serial's does with the seed (first legal 5000-path window at 15-50k
+// paths in 10 async runs, 15-40k for serial). Measured (docs/DISTRIBUTED.md): over the
+// last 20 000 of 60 000 paths, serial 59-92 % legal, async 45-100 % legal; legal
+// medians within 0.1 %. 80 000 paths leave every measured run 25k paths past its
+// escape. The test asks that async escaped the penalty level (at least 25 % legal trips
+// in the tail; serial at least 50 % for the budget to be sound) and that the median
+// legal trip is within 2 % of serial's.
 TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
   r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 60000;
+  r.iterations = 80000;
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
   // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms deltas,
