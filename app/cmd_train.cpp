@@ -128,8 +128,9 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       // Workers ask for (and get) 4 paths at a time, the coordinator's loop takes the
       // samples of 0.5 ms in one pass, and each worker applies its own paths to its
       // replica at once (the worker's default --local-apply): 2 workers gave 1.6-1.7x the
-      // serial paths/s on this 2-core box instead of 1.4x, and converge as serial does
-      // (docs/PERFORMANCE.md, docs/DISTRIBUTED.md "Local apply").
+      // serial paths/s on this 2-core box instead of 1.4x, and converge as serial does;
+      // since the lazy look-ahead made a path 40 % cheaper, 1.3-1.5x (docs/PERFORMANCE.md,
+      // docs/DISTRIBUTED.md "Local apply").
       a.coordinator.max_lease_paths = 4;
       a.coordinator.loop_period_s = 0.0005;
       a.coordinator.quiet = g.quiet;
