@@ -128,7 +128,7 @@ struct Workspace {
   std::vector<Candidate> candidates;
   std::vector<double> score;
   std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
-  std::vector<char> visited;      // candidate's cell visited (or terminal)
+  std::vector<char> visited;      // candidate's cell visited (or terminal); visited_first
   std::vector<size_t> kept;       // indices the look-ahead filter keeps
   Workspace() {
     allowed.reserve(81);
@@ -280,11 +280,13 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     const std::uint64_t state_cell =
         alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
     ws.score.resize(cand.size());
-    ws.visited.resize(cand.size());
-    for (size_t i = 0; i < cand.size(); ++i) {
+    for (size_t i = 0; i < cand.size(); ++i)
       ws.score[i] = Score(opt, problem, table, cand[i], state_cell);
-      ws.visited[i] =
-          cand[i].terminal || table.visits(GreedyVisitsCell(alg, problem, cand[i], state_cell)) > 0;
+    if (opt.visited_first) {  // one more table lookup per candidate: only when asked
+      ws.visited.resize(cand.size());
+      for (size_t i = 0; i < cand.size(); ++i)
+        ws.visited[i] = cand[i].terminal ||
+                        table.visits(GreedyVisitsCell(alg, problem, cand[i], state_cell)) > 0;
     }
     LazyGuard guard(problem, ws);
     // Eq (24): the greedy action; first minimum in enumeration order.
