@@ -295,16 +295,20 @@ int RunWorker(const WorkerArgs& a) {
     const nlohmann::json f = {{"worker_id", wo.worker_id},
                               {"paths_done", s.paths_done},
                               {"observations_sent", s.observations_sent},
+                              {"batches_sent", s.batches_sent},
                               {"leases_received", s.leases_received},
                               {"deltas_applied", s.deltas_applied},
                               {"paths_applied_locally", s.paths_applied_locally},
                               {"snapshots_applied", s.snapshots_applied},
                               {"reconnects", s.reconnects},
-                              {"wall_time_s", s.wall_time_s}};
+                              {"wall_time_s", s.wall_time_s},
+                              {"simulate_cpu_s", s.simulate_cpu_s},
+                              {"local_apply_cpu_s", s.local_apply_cpu_s},
+                              {"thread_cpu_s", s.thread_cpu_s}};
     DistributedLog(a.log.format, a.log.level, "info", "worker " + wo.worker_id, "finished",
-                   fmt::format("{} paths, {} observations, {} leases, {} deltas, {} "
+                   fmt::format("{} paths, {} observations in {} samples, {} leases, {} deltas, {} "
                                "snapshots, {} reconnects, {:.1f} s",
-                               s.paths_done, s.observations_sent, s.leases_received,
+                               s.paths_done, s.observations_sent, s.batches_sent, s.leases_received,
                                s.deltas_applied, s.snapshots_applied, s.reconnects, s.wall_time_s),
                    &f);
   }
@@ -327,8 +331,10 @@ int RunLocalTraining(const std::string& self, const CoordinatorArgs& a, int work
                                      fmt::format("local-{}-w{}", getpid(), i + 1),
                                      "--coordinator-timeout-s",
                                      "60"};
-    // Ask for as many paths as a lease may hold: fewer request/lease round trips per path.
-    args.insert(args.end(), {"--credit", std::to_string(a.coordinator.max_lease_paths)});
+    // Ask for two leases' worth: one lease is worked while the next waits in the queue,
+    // and each lease's results then carry the request for the one after (worker/worker.cpp
+    // RequestWork): one sample per lease each way, and no idling for a round trip.
+    args.insert(args.end(), {"--credit", std::to_string(2 * a.coordinator.max_lease_paths)});
     if (!a.dds.qos_file.empty()) args.insert(args.end(), {"--qos", a.dds.qos_file});
     if (!a.dds.participant_profiles_file.empty())
       args.insert(args.end(), {"--participant-profiles", a.dds.participant_profiles_file,
@@ -479,6 +485,8 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--coordinator-timeout-s", a->worker.coordinator_timeout_s,
                   "Exit if no coordinator is heard for this long (0: wait forever)");
   sub->add_option("--heartbeat-s", a->worker.heartbeat_s, "Heartbeat period");
+  sub->add_option("--batch-paths", a->worker.max_batch_paths,
+                  "Send a lease's results in samples of at most N paths (1: each path at once)");
   sub->add_flag("--local-apply,!--no-local-apply", a->worker.local_apply,
                 "Async runs: apply each path's own observations to the replica at once, so "
                 "consecutive paths of this worker see each other (default on; sync ignores it)");
@@ -496,7 +504,8 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
                      {"credit", w.credit},
                      {"heartbeat_s", w.heartbeat_s},
                      {"coordinator_timeout_s", w.coordinator_timeout_s},
-                     {"local_apply", w.local_apply}};
+                     {"local_apply", w.local_apply},
+                     {"batch_paths", w.max_batch_paths}};
       j["dds"] = DdsJson(a->dds);
       j["log"] = {{"format", a->log.format}, {"level", a->log.level}};
       std::cout << j.dump(2) << "\n";

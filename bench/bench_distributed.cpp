@@ -223,10 +223,13 @@ int SyntheticWorker(const Args& a) {
   const std::string id = a.get("--id", "syn");
   const auto obs = std::stoull(a.get("--obs-per-path", "300"));
   const auto credit = static_cast<std::uint32_t>(std::stoul(a.get("--credit", "64")));
+  // Paths per ObservationBatch sample; the default is the worker's (a whole lease).
+  const auto per_sample = std::max<std::size_t>(1, std::stoull(a.get("--batch-paths", "64")));
   auto t = MakeTransport(Loopback(a.get("--vendor", "fastdds"), a.get("--run-id", ""),
                                   std::stoi(a.get("--domain", "0")), TransportRole::kWorker, id));
   std::uint64_t cells = 0;
-  wire::ObservationBatch batch;  // pre-made: only the ids change from path to path
+  wire::PathObservations path;  // pre-made: only the ids change from path to path
+  wire::ObservationBatch batch;
   batch.run_id = a.get("--run-id", "");
   batch.worker_id = id;
   std::vector<wire::Lease> leases;
@@ -244,13 +247,13 @@ int SyntheticWorker(const Args& a) {
       if (!cells) {
         cells = an.table_cells;
         std::mt19937_64 rng(std::hash<std::string>{}(id));
-        batch.cells.resize(obs);
-        batch.values.resize(obs);
+        path.cells.resize(obs);
+        path.values.resize(obs);
         for (std::uint64_t i = 0; i < obs; ++i) {
-          batch.cells[i] = rng() % cells;
-          batch.values[i] = 1.0e6 + static_cast<double>(i);
+          path.cells[i] = rng() % cells;
+          path.values[i] = 1.0e6 + static_cast<double>(i);
         }
-        batch.path_objective_N2 = 4.0e10;
+        path.path_objective_N2 = 4.0e10;
       }
     chunks.clear();
     t->take(chunks);  // deltas are part of the real load; their content is not needed
@@ -264,11 +267,17 @@ int SyntheticWorker(const Args& a) {
     for (const auto& l : leases) {
       if (l.worker_id != id) continue;
       batch.lease_id = l.lease_id;
-      batch.table_version = l.table_version;
+      path.table_version = l.table_version;
+      batch.paths.clear();
       for (std::uint64_t p : l.path_ids) {
-        batch.path_id = p;
-        t->publish(batch);
+        path.path_id = p;
+        batch.paths.push_back(path);
+        if (batch.paths.size() == per_sample) {
+          t->publish(batch);
+          batch.paths.clear();
+        }
       }
+      if (!batch.paths.empty()) t->publish(batch);
       queued = 0;
     }
     if (queued == 0 || Clock::now() - last_request > 100ms) {

@@ -22,6 +22,8 @@ namespace hhadp {
 namespace {
 
 constexpr std::size_t kMaxObservationsPerPath = 100000;
+// A worker batches the paths of one lease (WorkerOptions::credit <= 1024 paths).
+constexpr std::size_t kMaxPathsPerBatch = 1024;
 
 int LevelRank(const std::string& level) {
   if (level == "trace") return 0;
@@ -158,7 +160,9 @@ void Coordinator::StartRound() {
 }
 
 void Coordinator::HandleRequests() {
-  std::vector<wire::WorkRequest> reqs;
+  // Requests that rode on observation batches (HandleObservations) come first: they
+  // were sent before anything taken now.
+  std::vector<wire::WorkRequest>& reqs = request_buf_;
   transport_.take(reqs);
   for (const auto& r : reqs) {
     auto& w = workers_[r.worker_id];
@@ -195,6 +199,7 @@ void Coordinator::HandleRequests() {
     transport_.publish(lease);
     ++sum_.leases_granted;
   }
+  reqs.clear();
 }
 
 void Coordinator::HandleHeartbeats() {
@@ -220,9 +225,9 @@ void Coordinator::HandleControl() {
   }
 }
 
-bool Coordinator::Validate(const wire::ObservationBatch& b) {
+bool Coordinator::Validate(const wire::PathObservations& b) {
   // Cheapest checks first; nothing here allocates. Every refusal is counted by
-  // reason and the sample is dropped: a bad sample never reaches the table.
+  // reason and the path is dropped: a bad sample never reaches the table.
   if (b.cells.size() != b.values.size() || b.cells.size() > kMaxObservationsPerPath) {
     ++sum_.refused.bad_length;
     return false;
@@ -252,7 +257,7 @@ bool Coordinator::Validate(const wire::ObservationBatch& b) {
   return true;
 }
 
-void Coordinator::ApplyResult(const wire::ObservationBatch& b) {
+void Coordinator::ApplyResult(const std::string& worker_id, const wire::PathObservations& b) {
   const std::uint64_t staleness = table_.version() - std::min(table_.version(), b.table_version);
   staleness_sum_ += static_cast<double>(staleness);
   sum_.max_staleness_seen = std::max(sum_.max_staleness_seen, staleness);
@@ -280,7 +285,7 @@ void Coordinator::ApplyResult(const wire::ObservationBatch& b) {
     dirty_.insert(dirty_.end(), b.cells.begin(), b.cells.end());
   }
   ++sum_.paths_applied;
-  ++sum_.paths_by_worker[b.worker_id];
+  ++sum_.paths_by_worker[worker_id];
   sum_.observations_applied += b.cells.size();
   last_apply_s_ = Now_s();
   if (first_apply_s_ < 0) {  // the first applied path opens the interval of the active rates
@@ -294,37 +299,53 @@ void Coordinator::ApplyResult(const wire::ObservationBatch& b) {
 void Coordinator::HandleObservations() {
   obs_buf_.clear();
   transport_.take(obs_buf_);
-  for (auto& b : obs_buf_) {
-    if (!Validate(b)) continue;
-    const bool stale = opt_.mode == "sync"
-                           // Sync: only the current round's table counts, whatever the worker.
-                           ? b.table_version != round_version_ || b.path_id < round_first_ ||
-                                 b.path_id >= round_end_
-                           : table_.version() - b.table_version > opt_.max_staleness;
-    if (stale) {
-      // If the sample's lease still holds the path, hand it out again now rather
-      // than at the deadline; otherwise it already went back (or is done).
-      book_.Release(b.worker_id, b.lease_id, b.path_id);
-      ++sum_.refused.stale;
+  for (auto& batch : obs_buf_) {
+    if (batch.paths.empty() || batch.paths.size() > kMaxPathsPerBatch) {
+      ++sum_.refused.bad_length;  // one refusal for the whole sample
       continue;
     }
-    if (!book_.Accept(b.worker_id, b.lease_id, b.path_id)) {
-      ++sum_.refused.unknown_lease;
-      continue;
+    if (batch.credit > 0) {  // a work request riding on the results
+      wire::WorkRequest& r = request_buf_.emplace_back();
+      r.run_id = batch.run_id;
+      r.worker_id = batch.worker_id;
+      r.credit = batch.credit;
+      r.table_version = batch.table_version;
     }
-    if (opt_.mode == "sync") {
-      round_results_.emplace(b.path_id, std::move(b));
-      continue;
+    // Each path of a batch is judged on its own: one bad or stale path does not take
+    // the others with it.
+    for (auto& b : batch.paths) {
+      if (!Validate(b)) continue;
+      const bool stale = opt_.mode == "sync"
+                             // Sync: only the current round's table counts, whatever the worker.
+                             ? b.table_version != round_version_ || b.path_id < round_first_ ||
+                                   b.path_id >= round_end_
+                             : table_.version() - b.table_version > opt_.max_staleness;
+      if (stale) {
+        // If the sample's lease still holds the path, hand it out again now rather
+        // than at the deadline; otherwise it already went back (or is done).
+        book_.Release(batch.worker_id, batch.lease_id, b.path_id);
+        ++sum_.refused.stale;
+        continue;
+      }
+      if (!book_.Accept(batch.worker_id, batch.lease_id, b.path_id)) {
+        ++sum_.refused.unknown_lease;
+        continue;
+      }
+      if (opt_.mode == "sync") {
+        const std::uint64_t id = b.path_id;
+        round_results_.emplace(id, RoundResult{batch.worker_id, std::move(b)});
+        continue;
+      }
+      ApplyResult(batch.worker_id, b);
+      if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) return;
     }
-    ApplyResult(b);
-    if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) return;
   }
 }
 
 void Coordinator::FinishRoundIfComplete() {
   if (round_results_.size() < round_end_ - round_first_) return;
   // Apply in path-id order (std::map is ordered): deterministic whatever the arrival.
-  for (auto& [path, b] : round_results_) ApplyResult(b);
+  for (auto& [path, r] : round_results_) ApplyResult(r.worker_id, r.path);
   round_results_.clear();
   sync_applied_through_ = round_end_;
   BroadcastDelta(true);

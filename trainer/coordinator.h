@@ -177,8 +177,8 @@ class Coordinator {
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();
-  bool Validate(const wire::ObservationBatch& b);
-  void ApplyResult(const wire::ObservationBatch& b);
+  bool Validate(const wire::PathObservations& b);
+  void ApplyResult(const std::string& worker_id, const wire::PathObservations& b);
   void FinishRoundIfComplete();
   void StartRound();
   // Splits entries into TableChunk samples (delta from from_version, or snapshot).
@@ -210,7 +210,11 @@ class Coordinator {
   std::uint64_t round_first_ = 0, round_end_ = 0;
   std::uint64_t round_version_ = 0;
   std::uint64_t sync_applied_through_ = 0;  // sync: first path id not in the table
-  std::map<std::uint64_t, wire::ObservationBatch> round_results_;
+  struct RoundResult {
+    std::string worker_id;
+    wire::PathObservations path;
+  };
+  std::map<std::uint64_t, RoundResult> round_results_;
   std::uint64_t broadcast_version_ = 0;  // replicas can be at this version by deltas
   double last_delta_s_ = 0.0, last_announce_s_ = -1e9, last_checkpoint_s_ = 0.0,
          last_progress_s_ = 0.0, last_snapshot_s_ = -1e9;
@@ -229,6 +233,7 @@ class Coordinator {
   std::size_t live_width_ = 0;                // characters of the last live line
   int live_ = -1;                             // -1: not decided, 0: plain lines, 1: live line
   std::vector<wire::ObservationBatch> obs_buf_;
+  std::vector<wire::WorkRequest> request_buf_;  // from batches, then from the topic
   PathResult apply_buf_;
   std::vector<std::uint64_t> dirty_;       // cells applied since the last delta
   std::vector<std::uint64_t> dirty_mark_;  // bit per cell in dirty_ (empty: dirty_ repeats)

@@ -64,18 +64,19 @@ void RunWorker(hhadp::Transport& t, double seconds, std::size_t batch) {
   hhadp::wire::ObservationBatch m;
   m.run_id = kRun;
   m.worker_id = "bench-worker";
-  m.cells.resize(batch);
-  m.values.resize(batch);
+  auto& p = m.paths.emplace_back();  // one path of `batch` observations per sample
+  p.cells.resize(batch);
+  p.values.resize(batch);
   for (std::size_t i = 0; i < batch; ++i) {
-    m.cells[i] = i * 7;
-    m.values[i] = static_cast<double>(i) * 0.5;
+    p.cells[i] = i * 7;
+    p.values[i] = static_cast<double>(i) * 0.5;
   }
   std::uint64_t n = 0;
   double max_publish_ms = 0.0;
   std::uint64_t failures = 0;
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
   while (Clock::now() < end) {
-    m.path_id = n++;
+    p.path_id = n++;
     const auto t0 = Clock::now();
     t.publish(m);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -114,7 +115,8 @@ void Drain(hhadp::Transport& t, Tally& tally) {
     tally.last = Clock::now();
   }
   tally.batches += got.size();
-  for (const auto& b : got) tally.observations += b.cells.size();
+  for (const auto& b : got)
+    for (const auto& p : b.paths) tally.observations += p.cells.size();
   std::vector<hhadp::wire::Control> ctl;
   t.take(ctl);
   for (const auto& c : ctl) {

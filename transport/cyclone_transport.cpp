@@ -23,6 +23,8 @@
 #include <set>
 #include <stdexcept>
 #include <tuple>
+#include <type_traits>
+#include <vector>
 
 #include "common/error.h"
 #include "cyclone_gen/hhadp.h"
@@ -103,22 +105,39 @@ void FromC(const hhadp_idl_Lease& c, wire::Lease& m) {
   m.deadline_unix_ms = c.deadline_unix_ms;
 }
 
-hhadp_idl_ObservationBatch ToC(const wire::ObservationBatch& m) {
-  return {m.schema_version,    Borrow(m.run_id), Borrow(m.worker_id), m.lease_id,
-          m.path_id,           m.table_version,  Borrow(m.cells),     Borrow(m.values),
-          m.path_objective_N2, m.explored_steps};
+// The batch's paths need C structs of their own: they live in `scratch` until the write.
+hhadp_idl_ObservationBatch ToC(const wire::ObservationBatch& m,
+                               std::vector<hhadp_idl_PathObservations>& scratch) {
+  scratch.clear();
+  for (const auto& p : m.paths)
+    scratch.push_back({p.path_id, p.table_version, Borrow(p.cells), Borrow(p.values),
+                       p.path_objective_N2, p.explored_steps});
+  return {m.schema_version,
+          Borrow(m.run_id),
+          Borrow(m.worker_id),
+          m.lease_id,
+          {Length(scratch), Length(scratch), scratch.data(), false},
+          m.credit,
+          m.table_version};
 }
 void FromC(const hhadp_idl_ObservationBatch& c, wire::ObservationBatch& m) {
   m.schema_version = c.schema_version;
   m.run_id = Copy(c.run_id);
   m.worker_id = Copy(c.worker_id);
   m.lease_id = c.lease_id;
-  m.path_id = c.path_id;
+  m.paths.resize(c.paths._length);
+  for (std::uint32_t i = 0; i < c.paths._length; ++i) {
+    const hhadp_idl_PathObservations& cp = c.paths._buffer[i];
+    wire::PathObservations& p = m.paths[i];
+    p.path_id = cp.path_id;
+    p.table_version = cp.table_version;
+    Copy(cp.cells, p.cells);
+    Copy(cp.values, p.values);
+    p.path_objective_N2 = cp.path_objective_N2;
+    p.explored_steps = cp.explored_steps;
+  }
+  m.credit = c.credit;
   m.table_version = c.table_version;
-  Copy(c.cells, m.cells);
-  Copy(c.values, m.values);
-  m.path_objective_N2 = c.path_objective_N2;
-  m.explored_steps = c.explored_steps;
 }
 
 hhadp_idl_TableChunk ToC(const wire::TableChunk& m) {
@@ -416,6 +435,8 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
     if (ch.reader < 0) Fail(std::string("cannot create reader ") + info.reader_profile, ch.reader);
   }
 
+  std::vector<hhadp_idl_PathObservations> path_scratch_;  // send(ObservationBatch) only
+
   void Destroy() {
     if (participant_ > 0) dds_delete(participant_);  // deletes every contained entity
     participant_ = 0;
@@ -424,7 +445,11 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
 
   template <class W>
   void send(const W& m) {
-    const typename Gen<W>::Type sample = ToC(m);
+    typename Gen<W>::Type sample;
+    if constexpr (std::is_same_v<W, wire::ObservationBatch>)
+      sample = ToC(m, path_scratch_);
+    else
+      sample = ToC(m);
     const dds_return_t rc = dds_write(std::get<Channel<W>>(channels_).writer, &sample);
     rc == DDS_RETCODE_OK ? stats_.published() : stats_.publish_failure();
   }

@@ -121,24 +121,40 @@ void ToIdl(const wire::ObservationBatch& m, gen::ObservationBatch& d) {
   d.run_id(m.run_id);
   d.worker_id(m.worker_id);
   d.lease_id(m.lease_id);
-  d.path_id(m.path_id);
+  auto& paths = d.paths();
+  paths.resize(m.paths.size());
+  for (std::size_t i = 0; i < m.paths.size(); ++i) {
+    const wire::PathObservations& p = m.paths[i];
+    gen::PathObservations& g = paths[i];
+    g.path_id(p.path_id);
+    g.table_version(p.table_version);
+    g.cells(p.cells);
+    g.values(p.values);
+    g.path_objective_N2(p.path_objective_N2);
+    g.explored_steps(p.explored_steps);
+  }
+  d.credit(m.credit);
   d.table_version(m.table_version);
-  d.cells(m.cells);
-  d.values(m.values);
-  d.path_objective_N2(m.path_objective_N2);
-  d.explored_steps(m.explored_steps);
 }
 void FromIdl(gen::ObservationBatch& d, wire::ObservationBatch& m) {
   m.schema_version = d.schema_version();
   m.run_id = std::move(d.run_id());
   m.worker_id = std::move(d.worker_id());
   m.lease_id = d.lease_id();
-  m.path_id = d.path_id();
+  auto& paths = d.paths();
+  m.paths.resize(paths.size());
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    gen::PathObservations& g = paths[i];
+    wire::PathObservations& p = m.paths[i];
+    p.path_id = g.path_id();
+    p.table_version = g.table_version();
+    p.cells = std::move(g.cells());
+    p.values = std::move(g.values());
+    p.path_objective_N2 = g.path_objective_N2();
+    p.explored_steps = g.explored_steps();
+  }
+  m.credit = d.credit();
   m.table_version = d.table_version();
-  m.cells = std::move(d.cells());
-  m.values = std::move(d.values());
-  m.path_objective_N2 = d.path_objective_N2();
-  m.explored_steps = d.explored_steps();
 }
 
 void ToIdl(const wire::TableChunk& m, gen::TableChunk& d) {

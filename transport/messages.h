@@ -8,7 +8,8 @@
 
 namespace hhadp::wire {
 
-inline constexpr std::uint32_t kSchemaVersion = 1;
+// 2: ObservationBatch carries several paths (PathObservations) instead of one.
+inline constexpr std::uint32_t kSchemaVersion = 2;
 
 // Coordinator -> all (transient-local): what this run is.
 struct RunAnnouncement {
@@ -44,18 +45,30 @@ struct Lease {
   std::int64_t deadline_unix_ms = 0;    // coordinator re-issues the paths after this
 };
 
-// Worker -> coordinator: the post-decision observations of one sample path, in order.
+// The post-decision observations of one sample path, in path order.
+struct PathObservations {
+  std::uint64_t path_id = 0;
+  std::uint64_t table_version = 0;   // table version the path was computed on
+  std::vector<std::uint64_t> cells;  // table cell of each observation (in path order)
+  std::vector<double> values;        // observed value v̂ for that cell (N²)
+  double path_objective_N2 = 0.0;    // Σ C_t (plus penalties) along the path
+  std::uint32_t explored_steps = 0;
+  friend bool operator==(const PathObservations&, const PathObservations&) = default;
+};
+
+// Worker -> coordinator: the results of one or more sample paths of one lease, in the
+// order they were simulated. One sample per lease rather than one per path: on this
+// 2-core box every UDP packet costs a wake-up on the other core (docs/PERFORMANCE.md).
 struct ObservationBatch {
   std::uint32_t schema_version = kSchemaVersion;
   std::string run_id;
   std::string worker_id;
   std::uint64_t lease_id = 0;
-  std::uint64_t path_id = 0;
-  std::uint64_t table_version = 0;   // table version the path was computed on
-  std::vector<std::uint64_t> cells;  // table cell of each observation (in path order)
-  std::vector<double> values;        // observed value v̂ for that cell (N²)
-  double path_objective_N2 = 0.0;    // Σ C_t along the path
-  std::uint32_t explored_steps = 0;
+  std::vector<PathObservations> paths;
+  // > 0: the worker also asks for this many more paths, as WorkRequest does (the request
+  // rides on the result: one packet fewer per lease). table_version is then its replica's.
+  std::uint32_t credit = 0;
+  std::uint64_t table_version = 0;
 };
 
 // Coordinator -> workers: part of a table. A delta holds the cells changed

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <time.h>
+
 #include <chrono>
 #include <deque>
 #include <iostream>
@@ -20,6 +22,9 @@ void WorkerOptions::Validate() const {
   if (worker_id.empty()) throw InputError("worker.worker_id: must not be empty");
   if (credit < 1 || credit > 1024)
     throw InputError(fmt::format("worker.credit = {}: must be between 1 and 1024", credit));
+  if (max_batch_paths < 1 || max_batch_paths > 1024)
+    throw InputError(
+        fmt::format("worker.max_batch_paths = {}: must be between 1 and 1024", max_batch_paths));
   if (!(heartbeat_s > 0))
     throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
 }
@@ -44,7 +49,8 @@ struct Worker::Run_ {
   // deltas continue from the snapshot's version.
   std::map<std::uint64_t, std::pair<std::uint64_t, std::vector<wire::TableChunk>>> ahead;
   std::deque<std::pair<wire::Lease, std::uint64_t>> work;  // (lease, path id)
-  bool awaiting_lease = false;  // a request was sent and no lease has come since
+  wire::ObservationBatch results;  // simulated paths of one lease not yet published
+  bool awaiting_lease = false;     // a request was sent and no lease has come since
 };
 
 Worker::Worker(Transport& transport, WorkerOptions options)
@@ -53,6 +59,14 @@ Worker::Worker(Transport& transport, WorkerOptions options)
 }
 
 Worker::~Worker() = default;
+
+namespace {
+double ThreadCpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
 
 double Worker::Now_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -182,6 +196,13 @@ void Worker::RequestWork(bool force) {
     const bool low = run_->work.size() < opt_.credit || !run_->have_table;
     if (!low) return;
     if (run_->awaiting_lease && now - last_request_s_ < opt_.request_interval_s) return;
+    // While a lease's results are being gathered and a later lease is queued behind it,
+    // the request waits for those results and rides on their sample (FlushResults): one
+    // packet fewer per lease, and no idling, since the later lease is there to work on.
+    const auto& r = *run_;
+    if (!r.awaiting_lease && r.have_table && !r.results.paths.empty() && !r.work.empty() &&
+        r.work.back().first.lease_id != r.results.lease_id)
+      return;
   }
   last_request_s_ = now;
   run_->awaiting_lease = true;
@@ -226,6 +247,7 @@ bool Worker::SimulateOne() {
                                   .count();
   if (now_ms > lease.deadline_unix_ms) {  // the coordinator has given it to someone else
     r.work.pop_front();
+    FlushResults(false);
     return true;
   }
   if (r.mode == "sync") {
@@ -238,6 +260,7 @@ bool Worker::SimulateOne() {
     }
     if (r.version > lease.table_version) {  // a stale lease from an earlier round
       r.work.pop_front();
+      FlushResults(false);
       return true;
     }
   } else if (!r.have_table && r.version == 0 && lease.table_version == 0) {
@@ -245,11 +268,12 @@ bool Worker::SimulateOne() {
   } else if (!r.have_table) {
     return false;
   }
+  const double cpu0 = ThreadCpu_s();
   const PathResult res = SimulatePath(*r.problem, *r.replica, path, r.config.learner);
-  wire::ObservationBatch b;
-  b.run_id = r.run_id;
-  b.worker_id = opt_.worker_id;
-  b.lease_id = lease.lease_id;
+  sum_.simulate_cpu_s += ThreadCpu_s() - cpu0;
+  if (!r.results.paths.empty() && r.results.lease_id != lease.lease_id) FlushResults(true);
+  r.results.lease_id = lease.lease_id;
+  wire::PathObservations& b = r.results.paths.emplace_back();
   b.path_id = path;
   b.table_version = r.version;
   b.cells.reserve(res.observations.size());
@@ -261,22 +285,56 @@ bool Worker::SimulateOne() {
   // Σ C_t plus penalties, as serial training records it (its convergence curve).
   b.path_objective_N2 = res.objective_N2 + res.penalty_N2;
   b.explored_steps = static_cast<std::uint32_t>(res.explored_steps);
-  transport_.publish(b);
   ++sum_.paths_done;
   sum_.observations_sent += b.cells.size();
   r.work.pop_front();
+  FlushResults(false);
   if (opt_.local_apply && r.mode == "async") {
     // The replica's own version counter (ValueTable::version) moves, r.version does
     // not: r.version is the coordinator version last synced by delta or snapshot, the
     // one results are tagged with and the next delta must continue from.
+    const double cpu1 = ThreadCpu_s();
     ApplyObservations(*r.replica, res, r.config.learner);
+    sum_.local_apply_cpu_s += ThreadCpu_s() - cpu1;
     ++sum_.paths_applied_locally;
   }
   return true;
 }
 
+// Publishes the results gathered for the current lease when it has no more queued
+// paths (the next one belongs to another lease, or none is queued), when the batch is
+// full (max_batch_paths, or 2048 observations), or always with `force`. Waiting for a later path of
+// the same lease costs the coordinator at most one lease's worth of latency.
+void Worker::FlushResults(bool force) {
+  if (!run_) return;
+  auto& r = *run_;
+  if (r.results.paths.empty()) return;
+  // Samples stay well under 64 KB (16 bytes per observation).
+  constexpr std::size_t kMaxBatchObservations = 2048;
+  std::size_t observations = 0;
+  for (const auto& p : r.results.paths) observations += p.cells.size();
+  const bool lease_done = r.work.empty() || r.work.front().first.lease_id != r.results.lease_id;
+  if (!force && !lease_done && r.results.paths.size() < opt_.max_batch_paths &&
+      observations < kMaxBatchObservations)
+    return;
+  r.results.run_id = r.run_id;
+  r.results.worker_id = opt_.worker_id;
+  // The next request rides on these results when one is due (see RequestWork).
+  r.results.credit = 0;
+  if (r.have_table && r.work.size() < opt_.credit && !r.awaiting_lease) {
+    r.results.credit = opt_.credit;
+    r.results.table_version = r.version;
+    r.awaiting_lease = true;
+    last_request_s_ = Now_s();
+  }
+  transport_.publish(r.results);
+  ++sum_.batches_sent;
+  r.results.paths.clear();
+}
+
 WorkerSummary Worker::Run() {
   const double start = Now_s();
+  const double cpu_start = ThreadCpu_s();
   paths_rate_start_s_ = start;
   last_coordinator_s_ = start;
   while (!stop_.load()) {
@@ -291,9 +349,13 @@ WorkerSummary Worker::Run() {
     if (opt_.coordinator_timeout_s > 0 &&
         Now_s() - last_coordinator_s_ > opt_.coordinator_timeout_s)
       break;
-    if (!worked) transport_.wait(std::chrono::milliseconds(5));
+    if (!worked) {
+      FlushResults(true);  // nothing to simulate now: do not sit on finished paths
+      transport_.wait(std::chrono::milliseconds(5));
+    }
   }
   sum_.wall_time_s = Now_s() - start;
+  sum_.thread_cpu_s = ThreadCpu_s() - cpu_start;
   return sum_;
 }
 

@@ -30,6 +30,9 @@ struct WorkerOptions {
   // results stay tagged with the coordinator version the replica was last synced to.
   // Ignored in sync mode (every path of a round must see the round's table).
   bool local_apply = true;
+  // Results of one lease go out together, at most this many paths per sample (1: each
+  // path at once). Fewer samples mean fewer wake-ups of the coordinator's core.
+  std::uint32_t max_batch_paths = 64;
   bool quiet = false;
   std::string log_format = "text";  // "text" or "json" (trainer/coordinator.h DistributedLog)
   std::string log_level = "info";
@@ -39,12 +42,18 @@ struct WorkerOptions {
 struct WorkerSummary {
   std::uint64_t paths_done = 0;
   std::uint64_t observations_sent = 0;
+  std::uint64_t batches_sent = 0;  // ObservationBatch samples (one or more paths each)
   std::uint64_t leases_received = 0;
   std::uint64_t deltas_applied = 0;
   std::uint64_t paths_applied_locally = 0;  // own paths applied to the replica (local_apply)
   std::uint64_t snapshots_applied = 0;
   std::uint64_t reconnects = 0;  // coordinator incarnations seen after the first
   double wall_time_s = 0.0;
+  // Where this process's time goes (CPU time of the worker's own thread, not of the DDS
+  // threads): simulating sample paths, applying own paths to the replica, and the rest.
+  double simulate_cpu_s = 0.0;
+  double local_apply_cpu_s = 0.0;
+  double thread_cpu_s = 0.0;
   bool stopped_by_coordinator = false;
 };
 
@@ -66,6 +75,7 @@ class Worker {
   void RequestWork(bool force);
   void Heartbeat();
   bool SimulateOne();
+  void FlushResults(bool force);
 
   Transport& transport_;
   WorkerOptions opt_;

@@ -101,35 +101,41 @@ int main(int argc, char** argv) {
     good.run_id = to.run_id;
     good.worker_id = lease.worker_id;
     good.lease_id = lease.lease_id;
-    good.path_id = lease.path_ids.front();
-    good.table_version = lease.table_version;
-    good.cells = {0, 1, 2, 3};
-    good.values = {1.0e6, 2.0e6, 3.0e6, 4.0e6};
-    good.path_objective_N2 = 5.0e6;
-    for (auto& c : good.cells) c = std::min<std::uint64_t>(c, cells - 1);
+    auto& gp = good.paths.emplace_back();
+    gp.path_id = lease.path_ids.front();
+    gp.table_version = lease.table_version;
+    gp.cells = {0, 1, 2, 3};
+    gp.values = {1.0e6, 2.0e6, 3.0e6, 4.0e6};
+    gp.path_objective_N2 = 5.0e6;
+    for (auto& c : gp.cells) c = std::min<std::uint64_t>(c, cells - 1);
 
+    // `b.paths[0]` is the one path of `good`.
     std::map<std::string, std::function<void(hhadp::wire::ObservationBatch&)>> kinds = {
         {"foreign_run", [&](auto& b) { b.run_id = to.run_id + "-other"; }},
         {"schema", [](auto& b) { b.schema_version = hhadp::wire::kSchemaVersion + 7; }},
-        {"cell_out_of_range", [&](auto& b) { b.cells[1] = cells; }},
-        {"cell_huge", [](auto& b) { b.cells[2] = std::numeric_limits<std::uint64_t>::max(); }},
-        {"value_nan", [](auto& b) { b.values[0] = std::nan(""); }},
-        {"value_inf", [](auto& b) { b.values[3] = std::numeric_limits<double>::infinity(); }},
-        {"objective_nan", [](auto& b) { b.path_objective_N2 = std::nan(""); }},
-        {"length_mismatch", [](auto& b) { b.values.pop_back(); }},
+        {"cell_out_of_range", [&](auto& b) { b.paths[0].cells[1] = cells; }},
+        {"cell_huge",
+         [](auto& b) { b.paths[0].cells[2] = std::numeric_limits<std::uint64_t>::max(); }},
+        {"value_nan", [](auto& b) { b.paths[0].values[0] = std::nan(""); }},
+        {"value_inf",
+         [](auto& b) { b.paths[0].values[3] = std::numeric_limits<double>::infinity(); }},
+        {"objective_nan", [](auto& b) { b.paths[0].path_objective_N2 = std::nan(""); }},
+        {"length_mismatch", [](auto& b) { b.paths[0].values.pop_back(); }},
         {"absurd_size",
          [](auto& b) {
-           b.cells.assign(250000, 0);
-           b.values.assign(250000, 1.0);
+           b.paths[0].cells.assign(250000, 0);
+           b.paths[0].values.assign(250000, 1.0);
          }},
-        {"future_version", [](auto& b) { b.table_version = 1'000'000'000'000ull; }},
-        {"duplicate_path", [](auto& b) { b.path_id = 0; }},
+        {"no_paths", [](auto& b) { b.paths.clear(); }},
+        {"too_many_paths", [](auto& b) { b.paths.assign(5000, b.paths[0]); }},
+        {"future_version", [](auto& b) { b.paths[0].table_version = 1'000'000'000'000ull; }},
+        {"duplicate_path", [](auto& b) { b.paths[0].path_id = 0; }},
         // The lease's last path is the one its worker reaches last, so it is most
         // likely still outstanding when this arrives.
         {"forged_lease",
          [&](auto& b) {
            b.lease_id += 1'000'000;
-           b.path_id = lease.path_ids.back();
+           b.paths[0].path_id = lease.path_ids.back();
          }},
     };
     nlohmann::json sent = nlohmann::json::object();

@@ -74,13 +74,14 @@ TrainConfig Config(const RunSpec& r) {
   return tc;
 }
 
-// "[worker w1] 12 paths, 3400 observations, 5 leases, 7 deltas, 1 snapshots, 0 reconnects"
+// "[worker w1] 12 paths, 3400 observations in 6 samples, 5 leases, 7 deltas, 1 snapshots, 0
+// reconnects"
 struct WorkerLine {
   long paths = -1, snapshots = -1, reconnects = -1;
 };
 WorkerLine ParseWorkerLine(const std::string& log) {
   static const std::regex re(
-      R"(\] (\d+) paths, \d+ observations, \d+ leases, \d+ deltas, (\d+) snapshots, (\d+) reconnects)");
+      R"(\] (\d+) paths, \d+ observations in \d+ samples, \d+ leases, \d+ deltas, (\d+) snapshots, (\d+) reconnects)");
   WorkerLine w;
   std::smatch m;
   if (std::regex_search(log, m, re)) {
@@ -276,13 +277,14 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
   const auto& ref = s["refused"];
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
-  // 3 × (out of range + huge) cells, 3 × (NaN, inf, NaN objective), 3 × (mismatch + absurd).
+  // 3 × (out of range + huge) cells, 3 × (NaN, inf, NaN objective), 3 × (mismatch,
+  // absurd size, no paths, too many paths).
   EXPECT_GE(ref["bad_cell"].get<int>(), 1) << s.dump(2);
   EXPECT_LE(ref["bad_cell"].get<int>(), 6);
   EXPECT_GE(ref["bad_value"].get<int>(), 1);
   EXPECT_LE(ref["bad_value"].get<int>(), 9);
   EXPECT_GE(ref["bad_length"].get<int>(), 1);
-  EXPECT_LE(ref["bad_length"].get<int>(), 6);
+  EXPECT_LE(ref["bad_length"].get<int>(), 12);
   EXPECT_GE(ref["future_version"].get<int>(), 1);
   // Path 0 again (duplicate) and the forged lease id, which is refused as not the live
   // lease, as another round's, or as a duplicate when the real result came first.

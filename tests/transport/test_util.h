@@ -99,22 +99,28 @@ inline wire::Lease MakeLease(const std::string& run, std::uint64_t tag) {
   return m;
 }
 
+// Three paths of n, n/4 and 1 observations (the nested sequence of the wire type).
 inline wire::ObservationBatch MakeObservations(const std::string& run, std::uint64_t tag,
                                                std::size_t n = 300) {
   wire::ObservationBatch m;
   m.run_id = run;
   m.worker_id = "worker-2";
-  m.lease_id = 5;
-  m.path_id = tag;
-  m.table_version = 41;
-  m.cells.resize(n);
-  m.values.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    m.cells[i] = i * 2654435761u + tag;
-    m.values[i] = -1.5e3 + static_cast<double>(i) * 0.125 + static_cast<double>(tag);
+  m.lease_id = tag;
+  m.credit = 3;
+  m.table_version = 77;
+  for (const std::size_t len : {n, n / 4, std::size_t{1}}) {
+    auto& p = m.paths.emplace_back();
+    p.path_id = tag * 10 + m.paths.size();
+    p.table_version = 41 + m.paths.size();
+    p.cells.resize(len);
+    p.values.resize(len);
+    for (std::size_t i = 0; i < len; ++i) {
+      p.cells[i] = i * 2654435761u + tag;
+      p.values[i] = -1.5e3 + static_cast<double>(i) * 0.125 + static_cast<double>(tag);
+    }
+    p.path_objective_N2 = 3.25e7 + static_cast<double>(len);
+    p.explored_steps = 12 + static_cast<std::uint32_t>(len);
   }
-  m.path_objective_N2 = 3.25e7;
-  m.explored_steps = 12;
   return m;
 }
 
@@ -176,8 +182,8 @@ inline auto Fields(const wire::Lease& m) {
                   m.deadline_unix_ms);
 }
 inline auto Fields(const wire::ObservationBatch& m) {
-  return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.path_id, m.table_version,
-                  m.cells, m.values, m.path_objective_N2, m.explored_steps);
+  return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.paths, m.credit,
+                  m.table_version);
 }
 inline auto Fields(const wire::TableChunk& m) {
   return std::tie(m.schema_version, m.run_id, m.from_version, m.to_version, m.chunk_index,
@@ -206,7 +212,7 @@ inline std::uint64_t Tag(const wire::Lease& m) {
   return m.lease_id;
 }
 inline std::uint64_t Tag(const wire::ObservationBatch& m) {
-  return m.path_id;
+  return m.lease_id;
 }
 inline std::uint64_t Tag(const wire::TableChunk& m) {
   return m.to_version;
