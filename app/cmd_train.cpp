@@ -32,11 +32,14 @@ constexpr int kDefaultWorkers = 0;  // no DDS in this build: serial only
 // deploy/dds/cyclone-loopback.xml, inline so that an installed binary needs no file;
 // participant indices up to 99 for the 64 workers allowed). Cyclone's default picks the
 // first network interface and sends deltas by multicast through the NIC driver: 12 %
-// fewer paths/s measured (docs/PERFORMANCE.md). CYCLONEDDS_URI, if set, wins.
+// fewer paths/s measured (docs/PERFORMANCE.md). Loopback datagrams may be 64 KB, so
+// results and deltas go out whole rather than in 14.7 KB messages. CYCLONEDDS_URI, if
+// set, wins.
 constexpr const char* kLocalCycloneConfig =
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces>"
     "<NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
-    "<AllowMulticast>false</AllowMulticast></General><Discovery>"
+    "<AllowMulticast>false</AllowMulticast><MaxMessageSize>65500B</MaxMessageSize>"
+    "<FragmentSize>64000B</FragmentSize></General><Discovery>"
     "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>99"
     "</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery>"
     "<Internal><SocketReceiveBufferSize min=\"4MB\"/><SocketSendBufferSize min=\"1MB\"/>"
