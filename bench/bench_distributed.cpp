@@ -6,7 +6,7 @@
 //       serial Case 1 sample paths/s (in process) against `hhadp coordinator --mode
 //       async` plus K `hhadp worker` processes over DDS, for each K. The coordinator
 //       and worker settings default to those of `hhadp train --workers K`.
-//   ingest   [--vendor V] [--workers K] [--paths N] [--obs-per-path M]
+//   ingest   [--vendor V] [--workers K] [--paths N] [--obs-per-path M] [--batch-paths P]
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
 //       coordinator's ingest rate in observations/s.
@@ -21,6 +21,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -118,9 +119,34 @@ pid_t Spawn(std::vector<std::string> argv, const std::string& log) {
   return pid;
 }
 
-void Reap(const std::vector<pid_t>& pids) {
+// Waits for `pid`; returns its CPU time (user + system, all threads) in seconds.
+double WaitCpu_s(pid_t pid) {
+  int status = 0;
+  rusage ru{};
+  if (::wait4(pid, &status, 0, &ru) != pid) return 0.0;
+  auto s = [](const timeval& t) {
+    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+  };
+  return s(ru.ru_utime) + s(ru.ru_stime);
+}
+
+// Stops the children; returns their CPU time in seconds.
+double Reap(const std::vector<pid_t>& pids) {
   for (pid_t p : pids) ::kill(p, SIGTERM);
-  for (pid_t p : pids) ::waitpid(p, nullptr, 0);
+  double cpu_s = 0.0;
+  for (pid_t p : pids) cpu_s += WaitCpu_s(p);
+  return cpu_s;
+}
+
+// simulate_cpu_s of the worker's JSON "finished" line in its log (0 if none).
+double WorkerSimulateCpu_s(const std::string& log) {
+  std::ifstream in(log);
+  for (std::string line; std::getline(in, line);) {
+    if (line.find("\"event\":\"finished\"") == std::string::npos) continue;
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_object() && j.contains("simulate_cpu_s")) return j["simulate_cpu_s"].get<double>();
+  }
+  return 0.0;
 }
 
 std::string RunId(const std::string& tag) {
@@ -184,21 +210,23 @@ int Scaling(const Args& a, const std::string& self_dir) {
     const pid_t coord = Spawn(c, out + ".coordinator.log");
     for (int i = 0; i < k; ++i) {
       std::vector<std::string> w = {hhadp,
-                                    "--quiet",
                                     "worker",
+                                    "--log-format",
+                                    "json",
                                     "--worker-id",
                                     fmt::format("w{}", i),
                                     "--coordinator-timeout-s",
                                     "60",
-                                    "--credit",
-                                    lease_paths,
+                                    "--credit",  // two leases, as train --workers N
+                                    std::to_string(2 * std::stoi(lease_paths)),
                                     local_apply ? "--local-apply" : "--no-local-apply"};
       for (auto& s : DdsCli(vendor, run, Domain())) w.push_back(s);
       pids.push_back(Spawn(w, fmt::format("{}.w{}.log", out, i)));
     }
-    int status = 0;
-    ::waitpid(coord, &status, 0);
-    Reap(pids);
+    const double coord_cpu_s = WaitCpu_s(coord);
+    const double workers_cpu_s = Reap(pids);
+    double sim_cpu_s = 0.0;
+    for (int i = 0; i < k; ++i) sim_cpu_s += WorkerSimulateCpu_s(fmt::format("{}.w{}.log", out, i));
     std::ifstream in(out + "/coordinator_summary.json");
     if (!in) {
       fmt::print("workers {:2}        failed (see {}.coordinator.log)\n", k, out);
@@ -211,6 +239,14 @@ int Scaling(const Args& a, const std::string& self_dir) {
         "wall {:.1f} s\n",
         k, vendor, rate, rate / serial.paths_per_s, j["mean_staleness"].get<double>(),
         j["max_staleness_seen"].get<std::uint64_t>(), j["wall_time_s"].get<double>());
+    // The cost of distribution, independent of how fast the machine is at the moment:
+    // all CPU the processes used beyond simulating paths, over the simulation itself.
+    if (sim_cpu_s > 0)
+      fmt::print(
+          "            cpu: workers {:.1f} s (simulating paths {:.1f} s), coordinator {:.1f} s; "
+          "overhead {:.2f} of the simulation\n",
+          workers_cpu_s, sim_cpu_s, coord_cpu_s,
+          (workers_cpu_s + coord_cpu_s - sim_cpu_s) / sim_cpu_s);
   }
   std::error_code ec;
   std::filesystem::remove_all(tmp, ec);
@@ -223,8 +259,11 @@ int SyntheticWorker(const Args& a) {
   const std::string id = a.get("--id", "syn");
   const auto obs = std::stoull(a.get("--obs-per-path", "300"));
   const auto credit = static_cast<std::uint32_t>(std::stoul(a.get("--credit", "64")));
-  // Paths per ObservationBatch sample; the default is the worker's (a whole lease).
-  const auto per_sample = std::max<std::size_t>(1, std::stoull(a.get("--batch-paths", "64")));
+  // Paths per ObservationBatch sample; by default as the worker batches a lease: as many
+  // paths as fit in 2048 observations (32 KB), at least one.
+  const auto per_sample = std::max<std::size_t>(
+      1,
+      std::stoull(a.get("--batch-paths", std::to_string(std::max<std::uint64_t>(1, 2048 / obs)))));
   auto t = MakeTransport(Loopback(a.get("--vendor", "fastdds"), a.get("--run-id", ""),
                                   std::stoi(a.get("--domain", "0")), TransportRole::kWorker, id));
   std::uint64_t cells = 0;
@@ -317,11 +356,23 @@ int Ingest(const Args& a, const std::string& self) {
   co.quiet = true;
   Coordinator coord(sc, tc, table, *transport, co);
   std::vector<pid_t> pids;
-  for (int i = 0; i < workers; ++i)
-    pids.push_back(
-        Spawn({self, "synthetic-worker", "--vendor", vendor, "--run-id", run, "--domain",
-               std::to_string(domain), "--id", fmt::format("syn{}", i), "--obs-per-path", obs},
-              fmt::format("/tmp/{}-syn{}.log", run, i)));
+  const std::string per_sample = a.get("--batch-paths", "");
+  for (int i = 0; i < workers; ++i) {
+    std::vector<std::string> argv = {self,
+                                     "synthetic-worker",
+                                     "--vendor",
+                                     vendor,
+                                     "--run-id",
+                                     run,
+                                     "--domain",
+                                     std::to_string(domain),
+                                     "--id",
+                                     fmt::format("syn{}", i),
+                                     "--obs-per-path",
+                                     obs};
+    if (!per_sample.empty()) argv.insert(argv.end(), {"--batch-paths", per_sample});
+    pids.push_back(Spawn(argv, fmt::format("/tmp/{}-syn{}.log", run, i)));
+  }
   const CoordinatorSummary s = coord.Run();
   Reap(pids);
   fmt::print(

@@ -259,6 +259,13 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
         check.objective_min_N2 * 1e-6, check.rule_violations, check.speed_violation_epochs,
         check.latest_arrival_s, check.fallbacks);
     *opt.log << fmt::format("greedy notch shares    {}\n", shares);
+    if (check.rule_violations > 0 || check.speed_violation_epochs > 0)
+      *opt.log << fmt::format(
+          "hhadp: warning: the greedy policy of this table breaks {} rule(s) (latest arrival "
+          "{:.1f} s); learning on a deterministic route alternates between legal and "
+          "penalized stretches (docs/DISTRIBUTED.md), so train longer (--iterations) or "
+          "with another --seed, and check with hhadp drive before using it\n",
+          check.rule_violations, check.latest_arrival_s);
     *opt.log << fmt::format(
         "wrote                  {}/{{value_table.h5,policy.csv,convergence.csv,summary.json,"
         "greedy_trajectory.csv,train.toml{}}}\n",

@@ -362,15 +362,15 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
   // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms deltas,
-  // 4-path leases asked for with credit 4, a 0.5 ms coordinator loop; local apply is
-  // the worker's default.
+  // 4-path leases asked for with credit 8 (two leases, so requests ride on results), a
+  // 0.5 ms coordinator loop; local apply is the worker's default.
   Proc coord(CoordinatorArgv(r, dir / "out",
                              {"--delta-interval-s", "0.002", "--max-lease-paths", "4",
                               "--loop-period-s", "0.0005"}),
              dir / "coordinator.log");
   auto worker = [&](const std::string& id) {
     auto a = WorkerArgv(r, id);
-    a.insert(a.end(), {"--credit", "4"});
+    a.insert(a.end(), {"--credit", "8"});
     return a;
   };
   Proc w1(worker("w1"), dir / "w1.log");
