@@ -303,8 +303,9 @@ bool Worker::SimulateOne() {
 
 // Publishes the results gathered for the current lease when it has no more queued
 // paths (the next one belongs to another lease, or none is queued), when the batch is
-// full (max_batch_paths, or 2048 observations), or always with `force`. Waiting for a later path of
-// the same lease costs the coordinator at most one lease's worth of latency.
+// full (max_batch_paths, or 2048 observations), or always with `force`. Waiting for a
+// later path of the same lease costs the coordinator at most one lease's worth of
+// latency.
 void Worker::FlushResults(bool force) {
   if (!run_) return;
   auto& r = *run_;
