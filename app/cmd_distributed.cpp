@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -181,7 +182,12 @@ CoordinatorOptions ResolveCoordinatorOptions(const CoordinatorArgs& a) {
 int RunCoordinator(const CoordinatorArgs& a) {
   Scenario sc = LoadScenario(a.scenario);
   const TrainConfig tc = ResolveTrainConfig(a, sc);
-  const CoordinatorOptions co = ResolveCoordinatorOptions(a);
+  CoordinatorOptions co = ResolveCoordinatorOptions(a);
+  std::optional<LegalTableKeeper> keeper;  // made once the coordinator's problem exists
+  if (a.keep_legal_every > 0)
+    co.on_applied = [&keeper](const ValueTable& t, std::uint64_t paths) {
+      if (keeper) keeper->Offer(t, paths);
+    };
   LearningProblem probe(sc, tc.aggregation, tc.lookahead);
   const std::uint64_t cells = TableCells(probe, tc.learner.algorithm);
   ValueTable table(cells, tc.table);
@@ -206,6 +212,9 @@ int RunCoordinator(const CoordinatorArgs& a) {
   auto transport = MakeTransport(
       ToTransportOptions(a.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
   Coordinator coord(sc, tc, table, *transport, co);
+  if (a.keep_legal_every > 0)
+    keeper.emplace(coord.problem(), tc.learner.algorithm, a.keep_legal_every,
+                   GreedyTrips(sc, a.eval_trips));
   if (a.resume && !coord.Resume())
     throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
   g_coordinator.store(&coord);
@@ -255,6 +264,7 @@ int RunCoordinator(const CoordinatorArgs& a) {
       po.config_text = text.str();
     }
     po.iterations = s.paths_applied;
+    if (keeper) po.legal_fallback = &*keeper;
     std::ostringstream products_log;
     po.log = json ? static_cast<std::ostream*>(&products_log) : &std::cout;
     WriteTrainingProducts(a.out, sc, tc, coord.problem(), table, s.objective_N2, extra, po);
@@ -438,6 +448,9 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
   sub->add_flag("--no-plots", a->no_plots, "Skip the plots (no gnuplot needed)");
   sub->add_option("--eval-trips", a->eval_trips,
                   "Greedy trips for the policy table (default: 1 without disturbance, 20 with)");
+  sub->add_option("--keep-legal-every", a->keep_legal_every,
+                  "Check the greedy policy every N paths and export the last table whose trips "
+                  "broke no rule if the final one's do (0: off, the default here)");
   AddTransportOptions(sub, a->dds);
   AddLogOptions(sub, a->log);
   AddDryRunFlag(sub, g, "the resolved run (scenario, training file, coordinator, DDS) as JSON");

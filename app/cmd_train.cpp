@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <iostream>
+#include <optional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -54,6 +55,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     double memory_limit_mb = 0.0;
     bool csv = false, no_plots = false;
     int eval_trips = 0;
+    std::uint64_t keep_legal_every = 10000;
     int workers = kDefaultWorkers;  // > 0: local coordinator + N worker processes over DDS
     std::string dds = "cyclone", mode = "async", security_dir, log_format = "text";
     int domain = 0;
@@ -89,6 +91,10 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--eval-trips", o->eval_trips,
                   "Greedy trips for the policy table and the final check (default: 1 without "
                   "disturbance, 20 with)");
+  sub->add_option("--keep-legal-every", o->keep_legal_every,
+                  "Check the greedy policy every N paths; if the final table's greedy trips "
+                  "break a rule, export the last checked table whose trips broke none "
+                  "(0: always the final table)");
   sub->add_flag("--dry-run", g.dry_run, "Print the resolved training configuration and exit");
   sub->add_option("--workers", o->workers,
                   fmt::format("Train with a local coordinator and N worker processes over DDS; 0: "
@@ -122,6 +128,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
       a.csv = o->csv;
       a.no_plots = o->no_plots;
       a.eval_trips = o->eval_trips;
+      a.keep_legal_every = o->keep_legal_every;
       a.coordinator.mode = o->mode;
       // On loopback, fresh tables are cheap: deltas every 2 ms keep the async staleness
       // near 3-5 versions (20 at the coordinator's 20 ms default). On deterministic
@@ -182,10 +189,14 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     // Live line on a terminal (paths/s, objective moving average, ETA), plain lines
     // every 10 s otherwise; --quiet / --log-level as every long command.
     Progress bar(ProgressFor(g, "train", static_cast<long>(cfg.learner.iterations)));
+    std::optional<LegalTableKeeper> keeper;
+    if (o->keep_legal_every > 0)
+      keeper.emplace(problem, alg, o->keep_legal_every, GreedyTrips(sc, o->eval_trips));
     ProgressCallback progress;
     progress.every = std::max<std::uint64_t>(1, cfg.learner.iterations / 2000);
     progress.fn = [&](const TrainingProgress& p) {
       bar.Update(static_cast<long>(p.iteration), p.objective_N2 * 1e-6);
+      if (keeper) keeper->Offer(table, p.iteration);
       return true;
     };
     const TrainingSummary ts = Train(problem, cfg.learner, table, progress);
@@ -205,6 +216,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     po.scenario_path = o->scenario;
     po.iterations = ts.iterations;
     po.log = &std::cout;
+    if (keeper) po.legal_fallback = &*keeper;
     WriteTrainingProducts(o->out, sc, cfg, problem, table, ts.objective_N2, extra, po);
     return kExitOk;
   };

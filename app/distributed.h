@@ -43,6 +43,9 @@ struct CoordinatorArgs {
   bool csv = false;
   bool no_plots = false;
   int eval_trips = 0;  // 0: 1 without disturbance, 20 with
+  // > 0: check the greedy policy every this many paths and export the last table whose
+  // trips broke no rule if the final one's do (trainer/products.h LegalTableKeeper).
+  std::uint64_t keep_legal_every = 0;
   CoordinatorOptions coordinator;
   DdsArgs dds;
   LogArgs log;

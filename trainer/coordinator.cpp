@@ -594,6 +594,10 @@ CoordinatorSummary Coordinator::Run() {
       BroadcastDelta(false);
       MaybeCheckpoint(false);
     }
+    if (opt_.on_applied && sum_.paths_applied != paths_offered_) {
+      paths_offered_ = sum_.paths_applied;
+      opt_.on_applied(table_, sum_.paths_applied);
+    }
     SendSnapshot();
     HandleRequests();
     CheckLiveness();

@@ -49,6 +49,9 @@ struct CoordinatorOptions {
   std::string log_level = "info";   // trace|debug|info|warn|error; progress is info
   double stop_linger_s = 1.0;       // after completion: keep re-sending "stop" this long
   bool quiet = false;
+  // Called in the main loop with the table whenever paths were applied since the last
+  // call (async: after each pass; sync: after each round), e.g. LegalTableKeeper::Offer.
+  std::function<void(const ValueTable&, std::uint64_t paths_applied)> on_applied;
   // Test hook: stop (as if killed) after this many applied paths; 0 = never.
   std::uint64_t crash_after_paths = 0;
   void Validate() const;  // throws InputError naming the field
@@ -233,7 +236,9 @@ class Coordinator {
   std::size_t live_width_ = 0;                // characters of the last live line
   int live_ = -1;                             // -1: not decided, 0: plain lines, 1: live line
   std::vector<wire::ObservationBatch> obs_buf_;
-  std::vector<wire::WorkRequest> request_buf_;  // from batches, then from the topic
+  std::vector<wire::WorkRequest> request_buf_;
+  std::uint64_t paths_offered_ =
+      0;  // paths_applied at the last on_applied call  // from batches, then from the topic
   PathResult apply_buf_;
   std::vector<std::uint64_t> dirty_;       // cells applied since the last delta
   std::vector<std::uint64_t> dirty_mark_;  // bit per cell in dirty_ (empty: dirty_ repeats)

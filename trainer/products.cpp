@@ -158,19 +158,80 @@ GreedyCheck RunGreedyTrips(const LearningProblem& problem, const ValueTable& tab
   return RunTrips(problem, trips, rec, nullptr);
 }
 
+int GreedyTrips(const Scenario& sc, int eval_trips) {
+  const bool stochastic = sc.trip.disturbance_max_mps2 > 0.0;
+  return eval_trips > 0 ? eval_trips : (stochastic ? 20 : 1);
+}
+
+bool BreaksNoRule(const GreedyCheck& c) {
+  return c.trips > 0 && c.rule_violations == 0 && c.speed_violation_epochs == 0;
+}
+
+LegalTableKeeper::LegalTableKeeper(const LearningProblem& problem, Algorithm algorithm,
+                                   std::uint64_t every_paths, int trips)
+    : problem_(problem),
+      algorithm_(algorithm),
+      every_paths_(every_paths),
+      trips_(trips),
+      next_check_(every_paths) {
+  HHADP_CHECK(every_paths > 0 && trips > 0, "keeper checks every > 0 paths, > 0 trips");
+}
+
+void LegalTableKeeper::Offer(const ValueTable& table, std::uint64_t paths_applied) {
+  if (paths_applied < next_check_) return;
+  next_check_ = paths_applied + every_paths_;
+  ++checks_;
+  const GreedyCheck c = RunGreedyTrips(problem_, table, algorithm_, trips_);
+  if (!BreaksNoRule(c)) return;
+  kept_ = table;
+  kept_paths_ = paths_applied;
+  kept_check_ = c;
+}
+
 GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc,
                                   const TrainConfig& cfg, const LearningProblem& problem,
-                                  const ValueTable& table, const std::vector<double>& objective_N2,
+                                  const ValueTable& final_table,
+                                  const std::vector<double>& objective_N2,
                                   const nlohmann::json& summary_extra, const ProductOptions& opt) {
   const Algorithm alg = cfg.learner.algorithm;
-  HHADP_CHECK(table.cells() == TableCells(problem, alg), "table sized for the problem");
+  HHADP_CHECK(final_table.cells() == TableCells(problem, alg), "table sized for the problem");
   HHADP_CHECK(sc.hash == problem.scenario().hash, "products of the problem's scenario");
   const fs::path dir(out_dir);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create: {}", out_dir, ec.message()));
-  const std::uint64_t iterations =
+  const std::uint64_t final_iterations =
       opt.iterations > 0 ? opt.iterations : static_cast<std::uint64_t>(objective_N2.size());
+  const int trips = GreedyTrips(sc, opt.eval_trips);
+
+  // Policy selection (ProductOptions::legal_fallback): the final table unless its greedy
+  // trips break a rule and a checked table whose trips broke none was kept.
+  const ValueTable* chosen = &final_table;
+  std::uint64_t iterations = final_iterations;
+  nlohmann::json exported = {{"source", "final"}, {"paths", final_iterations}};
+  if (opt.legal_fallback != nullptr) {
+    exported["checks"] = opt.legal_fallback->checks();
+    const GreedyCheck final_check = RunGreedyTrips(problem, final_table, alg, trips);
+    if (BreaksNoRule(final_check) || !opt.legal_fallback->has()) {
+      fs::remove(dir / "value_table_final.h5", ec);  // none from an earlier run either
+    } else {
+      WriteTableFile((dir / "value_table_final.h5").string(),
+                     MakeTableFile(problem, alg, final_table, final_iterations));
+      chosen = &opt.legal_fallback->table();
+      iterations = opt.legal_fallback->paths();
+      exported = {
+          {"source", "last legal check"},           {"paths", iterations},
+          {"checks", opt.legal_fallback->checks()}, {"final_paths", final_iterations},
+          {"final_greedy", ToJson(final_check)},    {"final_table_file", "value_table_final.h5"}};
+      if (opt.log != nullptr)
+        *opt.log << fmt::format(
+            "hhadp: warning: the final table's greedy policy breaks {} rule(s) (latest "
+            "arrival {:.1f} s); exporting the table of path {} instead, the last one checked "
+            "whose greedy trips broke none (final table in value_table_final.h5)\n",
+            final_check.rule_violations, final_check.latest_arrival_s, iterations);
+    }
+  }
+  const ValueTable& table = *chosen;
   const int window =
       opt.moving_average_window > 0 ? opt.moving_average_window : cfg.learner.moving_average_window;
 
@@ -183,8 +244,6 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
                                                           : opt.config_text);
 
   // Greedy trips with the learned table: the policy table and a final check.
-  const bool stochastic = sc.trip.disturbance_max_mps2 > 0.0;
-  const int trips = opt.eval_trips > 0 ? opt.eval_trips : (stochastic ? 20 : 1);
   auto greedy = MakeGreedy(problem, table, alg);
   Recorder rec(*greedy, problem);
   TripSummary first;
@@ -220,6 +279,7 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
     for (const auto& [k, v] : summary_extra.items()) training[k] = v;
   j["training"] = training;
   j["greedy"] = ToJson(check);
+  j["exported_table"] = exported;
   OpenOut(dir / "summary.json") << j.dump(2) << "\n";
 
   if (opt.plots) {

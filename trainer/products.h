@@ -2,7 +2,9 @@
 // The products of a training run (docs/LEARNING.md "Training products"), written the
 // same way by the serial `hhadp train` and the distributed coordinator:
 //
-//   value_table.h5        the learned table (HDF5, self-describing; trainer/table_io.h)
+//   value_table.h5        the learned table (HDF5, self-describing; trainer/table_io.h);
+//                         with ProductOptions::legal_fallback possibly a checked earlier
+//                         one, the final table then in value_table_final.h5
 //   value_table.csv       the same as CSV (ProductOptions::csv)
 //   policy.csv            greedy action per pre-decision cell met in the greedy trips
 //   convergence.csv       iteration,objective_kN2,moving_average_kN2 (one row per path)
@@ -15,6 +17,7 @@
 //                         a missing gnuplot is a warning, never a failure)
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,8 @@
 
 namespace hhadp {
 
+class LegalTableKeeper;
+
 struct ProductOptions {
   bool csv = false;           // also write value_table.csv
   bool plots = true;          // trajectory, couplers and convergence plots (gnuplot)
@@ -37,6 +42,10 @@ struct ProductOptions {
   std::uint64_t iterations = 0;
   int moving_average_window = 0;  // 0: config.learner.moving_average_window
   std::ostream* log = nullptr;    // one-line results ("greedy trips ...", "wrote ..."); null: none
+  // Policy selection: when the final table's greedy trips break a rule and this keeper
+  // holds a table whose trips broke none, that table is exported instead (the final one
+  // goes to value_table_final.h5, and summary.json "exported_table" says so).
+  const LegalTableKeeper* legal_fallback = nullptr;
 };
 
 // What the greedy trips with the learned table did (also in summary.json "greedy").
@@ -70,5 +79,41 @@ void WriteConvergenceCsv(const std::string& path, const std::vector<double>& obj
 // Greedy trips of a table policy on the group model (no files).
 GreedyCheck RunGreedyTrips(const LearningProblem& problem, const ValueTable& table,
                            Algorithm algorithm, int trips);
+// The greedy trips the products run: `eval_trips` if > 0, else 1 without disturbance and
+// 20 with.
+int GreedyTrips(const Scenario& scenario, int eval_trips);
+// No rule broken, no epoch over a speed limit, in any trip.
+bool BreaksNoRule(const GreedyCheck& check);
+
+// Keeps a copy of the latest table, checked every `every_paths` applied paths, whose
+// greedy trips broke no rule. Learning on a deterministic route alternates between
+// legal and penalized stretches long after it first finds legal trips
+// (docs/DISTRIBUTED.md), so a budget can end in a penalized one; the products then
+// export the kept table (ProductOptions::legal_fallback). A check is `trips` greedy
+// trips (GreedyTrips) and a table copy: about a millisecond per trip plus the table's
+// size in memory.
+class LegalTableKeeper {
+ public:
+  LegalTableKeeper(const LearningProblem& problem, Algorithm algorithm, std::uint64_t every_paths,
+                   int trips);
+  // Called with the table after `paths_applied` paths; checks when a check is due.
+  void Offer(const ValueTable& table, std::uint64_t paths_applied);
+  bool has() const { return kept_.has_value(); }
+  const ValueTable& table() const { return *kept_; }
+  std::uint64_t paths() const { return kept_paths_; }  // paths applied to the kept table
+  const GreedyCheck& check() const { return kept_check_; }
+  int checks() const { return checks_; }
+
+ private:
+  const LearningProblem& problem_;
+  Algorithm algorithm_;
+  std::uint64_t every_paths_;
+  int trips_;
+  std::uint64_t next_check_;
+  int checks_ = 0;
+  std::optional<ValueTable> kept_;
+  std::uint64_t kept_paths_ = 0;
+  GreedyCheck kept_check_;
+};
 
 }  // namespace hhadp

@@ -8,12 +8,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <regex>
 
 #include <fmt/format.h>
 
 #include "tests/distributed/process_util.h"
+#include "trainer/products.h"
 
 namespace hhadp::dtest {
 namespace {
@@ -350,9 +352,10 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 // paths in 10 async runs, 15-40k for serial). Measured (docs/DISTRIBUTED.md): over the
 // last 20 000 of 60 000 paths, serial 59-92 % legal, async 45-100 % legal; legal
 // medians within 0.1 %. 80 000 paths leave every measured run 25k paths past its
-// escape. The test asks that async escaped the penalty level (at least 25 % legal trips
-// in the tail; serial at least 50 % for the budget to be sound) and that the median
-// legal trip is within 2 % of serial's.
+// escape. The test asks that async escaped the penalty level (legal trips in the tail;
+// serial at least 50 % for the budget to be sound), that the median legal trip is
+// within 2 % of serial's, and that the exported policies (the last table checked legal,
+// --keep-legal-every) are legal and within 2 % of each other.
 TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
@@ -364,10 +367,13 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms deltas,
   // 4-path leases asked for with credit 8 (two leases, so requests ride on results), a
   // 0.5 ms coordinator loop; local apply is the worker's default.
-  Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--delta-interval-s", "0.002", "--max-lease-paths", "4",
-                              "--loop-period-s", "0.0005"}),
-             dir / "coordinator.log");
+  // The exported table is the last one checked (every 5000 paths) whose greedy trip broke
+  // no rule, as `train` does with --keep-legal-every.
+  Proc coord(
+      CoordinatorArgv(r, dir / "out",
+                      {"--delta-interval-s", "0.002", "--max-lease-paths", "4", "--loop-period-s",
+                       "0.0005", "--keep-legal-every", "5000", "--no-plots"}),
+      dir / "coordinator.log");
   auto worker = [&](const std::string& id) {
     auto a = WorkerArgv(r, id);
     a.insert(a.end(), {"--credit", "8"});
@@ -382,7 +388,14 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   LearningProblem problem(sc, tc.aggregation, tc.lookahead);
   problem.set_disturbance_levels(tc.disturbance_levels);
   ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
-  const TrainingSummary serial = Train(problem, tc.learner, table);
+  LegalTableKeeper serial_keeper(problem, tc.learner.algorithm, 5000, 1);
+  ProgressCallback keep;
+  keep.every = 100;
+  keep.fn = [&](const TrainingProgress& p) {
+    serial_keeper.Offer(table, p.iteration);
+    return true;
+  };
+  const TrainingSummary serial = Train(problem, tc.learner, table, keep);
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -403,8 +416,25 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
       << "serial training did not reach legal trips: the budget is too small for a sound "
          "comparison; "
       << both;
-  ASSERT_GE(got.legal_fraction, 0.25) << "async training stayed at the penalty level; " << both;
+  // Async reaches legal trips, and they are as good as serial's. How much of the tail is
+  // legal varies from run to run in both (serial seeds: 41-100 % per 5000-path window),
+  // so the share is not compared.
+  ASSERT_GT(got.legal_fraction, 0.0) << "async training stayed at the penalty level; " << both;
   EXPECT_NEAR(got.legal_median_N2 / want.legal_median_N2, 1.0, 0.02) << both;
+  // The exported policies: legal, and within 2 % of each other.
+  const GreedyCheck serial_final = RunGreedyTrips(problem, table, tc.learner.algorithm, 1);
+  const GreedyCheck& serial_policy =
+      BreaksNoRule(serial_final) || !serial_keeper.has() ? serial_final : serial_keeper.check();
+  std::ifstream in(dir / "out/summary.json");
+  const auto products = nlohmann::json::parse(in);
+  const auto& greedy = products["greedy"];
+  std::cout << "exported: " << products["exported_table"].dump() << "\n";
+  ASSERT_TRUE(BreaksNoRule(serial_policy)) << "serial found no legal policy; " << both;
+  EXPECT_EQ(greedy["rule_violations"].get<long>(), 0) << products["exported_table"].dump();
+  EXPECT_EQ(greedy["speed_violation_epochs"].get<int>(), 0);
+  EXPECT_NEAR(greedy["objective_mean_kN2"].get<double>() * 1e6 / serial_policy.objective_mean_N2,
+              1.0, 0.02)
+      << products["exported_table"].dump();
 }
 
 }  // namespace
