@@ -316,5 +316,30 @@ TEST(Cli, EvaluateWritesTablesPlotsAndReport) {
   fs::remove_all(out);
 }
 
+// Serial Case 1 training is deterministic, and at 9e4 paths it ends in a penalized
+// stretch (its greedy trip is late) after legal ones: train exports the last table
+// checked legal (--keep-legal-every, default 10000) and keeps the final one aside
+// (docs/LEARNING.md, "Which table is exported"). About 45 s.
+TEST(TrainProducts, ExportsTheLastLegalTableWhenTheFinalOneBreaksARule) {
+  const fs::path dir = Temp("keep_legal");
+  const auto r = Hhadp({"--quiet", "train", "--scenario", kScenarios + "case1.toml", "--workers",
+                        "0", "--iterations", "90000", "--no-plots", "--out", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(dir / "summary.json");
+  const auto s = nlohmann::json::parse(in);
+  const auto& exported = s["exported_table"];
+  ASSERT_EQ(exported["source"], "last legal check") << exported.dump(2);
+  EXPECT_TRUE(Has(r.output, "exporting the table of path")) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "value_table_final.h5"));
+  EXPECT_GT(exported["final_greedy"]["rule_violations"].get<long>(), 0);
+  EXPECT_EQ(s["greedy"]["rule_violations"].get<long>(), 0);
+  EXPECT_EQ(s["greedy"]["speed_violation_epochs"].get<int>(), 0);
+  const auto kept = exported["paths"].get<std::uint64_t>();
+  EXPECT_GE(kept, 10000u);
+  EXPECT_LT(kept, 90000u);
+  EXPECT_EQ(s["iterations"].get<std::uint64_t>(), kept);  // the exported table's own count
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace hhadp::report
