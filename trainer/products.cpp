@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <ostream>
 
 #include <fmt/format.h>
@@ -151,11 +152,28 @@ void WriteConvergenceCsv(const std::string& path, const std::vector<double>& obj
   if (!cc) throw InputError(fmt::format("{}: write failed", path));
 }
 
+namespace {
+// The greedy trips of one table with what the products need of them: the check, trip 0's
+// records (`first`, when asked) and the actions per cell (`rec`).
+struct GreedyRun {
+  std::unique_ptr<TablePolicy> greedy;
+  std::unique_ptr<Recorder> rec;
+  TripSummary first;
+  GreedyCheck check;
+};
+GreedyRun RunRecorded(const LearningProblem& problem, const ValueTable& table, Algorithm algorithm,
+                      int trips, bool keep_first) {
+  GreedyRun g;
+  g.greedy = MakeGreedy(problem, table, algorithm);
+  g.rec = std::make_unique<Recorder>(*g.greedy, problem);
+  g.check = RunTrips(problem, trips, *g.rec, keep_first ? &g.first : nullptr);
+  return g;
+}
+}  // namespace
+
 GreedyCheck RunGreedyTrips(const LearningProblem& problem, const ValueTable& table,
                            Algorithm algorithm, int trips) {
-  auto greedy = MakeGreedy(problem, table, algorithm);
-  Recorder rec(*greedy, problem);
-  return RunTrips(problem, trips, rec, nullptr);
+  return RunRecorded(problem, table, algorithm, trips, false).check;
 }
 
 int GreedyTrips(const Scenario& sc, int eval_trips) {
@@ -204,6 +222,9 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
       opt.iterations > 0 ? opt.iterations : static_cast<std::uint64_t>(objective_N2.size());
   const int trips = GreedyTrips(sc, opt.eval_trips);
 
+  // Greedy trips with the learned table: the policy table and a final check.
+  GreedyRun run = RunRecorded(problem, final_table, alg, trips, true);
+
   // Policy selection (ProductOptions::legal_fallback): the final table unless its greedy
   // trips break a rule and a checked table whose trips broke none was kept.
   const ValueTable* chosen = &final_table;
@@ -211,7 +232,7 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   nlohmann::json exported = {{"source", "final"}, {"paths", final_iterations}};
   if (opt.legal_fallback != nullptr) {
     exported["checks"] = opt.legal_fallback->checks();
-    const GreedyCheck final_check = RunGreedyTrips(problem, final_table, alg, trips);
+    const GreedyCheck final_check = run.check;
     if (BreaksNoRule(final_check) || !opt.legal_fallback->has()) {
       fs::remove(dir / "value_table_final.h5", ec);  // none from an earlier run either
     } else {
@@ -219,6 +240,7 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
                      MakeTableFile(problem, alg, final_table, final_iterations));
       chosen = &opt.legal_fallback->table();
       iterations = opt.legal_fallback->paths();
+      run = RunRecorded(problem, *chosen, alg, trips, true);
       exported = {
           {"source", "last legal check"},           {"paths", iterations},
           {"checks", opt.legal_fallback->checks()}, {"final_paths", final_iterations},
@@ -243,13 +265,9 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   OpenOut(dir / "train.toml") << (opt.config_text.empty() ? TrainConfigToToml(cfg)
                                                           : opt.config_text);
 
-  // Greedy trips with the learned table: the policy table and a final check.
-  auto greedy = MakeGreedy(problem, table, alg);
-  Recorder rec(*greedy, problem);
-  TripSummary first;
-  const GreedyCheck check = RunTrips(problem, trips, rec, &first);
-  WriteTrajectoryCsv((dir / "greedy_trajectory.csv").string(), first, sc);
-  WritePolicyCsv(dir / "policy.csv", problem, rec, trips);
+  const GreedyCheck& check = run.check;
+  WriteTrajectoryCsv((dir / "greedy_trajectory.csv").string(), run.first, sc);
+  WritePolicyCsv(dir / "policy.csv", problem, *run.rec, trips);
 
   nlohmann::json j;
   j["hhadp_version"] = kVersion;

@@ -168,12 +168,6 @@ TEST(LearnerChoices, VisitedFirstPrefersVisitedCells) {
   EXPECT_DOUBLE_EQ(first.initial_value_N2, c[worst].cost_N2 + 1e9);
 }
 
-}  // namespace
-}  // namespace hhadp
-
-namespace hhadp {
-namespace {
-
 TEST(LearnerChoices, TiedGroupsGiveEveryGroupTheSameNotch) {
   const Scenario sc = Case2();
   ASSERT_FALSE(sc.rules.same_notch_all_groups);  // the scenario allows per-group notches
