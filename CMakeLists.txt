@@ -31,6 +31,13 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
+# toml++ header-only, with <charconv> float output: numbers are written in their
+# shortest form that reads back exactly (0.28, not 0.28000000000000003). Every file
+# that includes toml++ links this target, so all of them agree on the settings.
+add_library(hhadp_toml INTERFACE)
+target_include_directories(hhadp_toml SYSTEM INTERFACE
+  $<TARGET_PROPERTY:tomlplusplus::tomlplusplus,INTERFACE_INCLUDE_DIRECTORIES>)
+target_compile_definitions(hhadp_toml INTERFACE TOML_HEADER_ONLY=1 TOML_FLOAT_CHARCONV=1)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)

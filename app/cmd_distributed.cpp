@@ -243,7 +243,7 @@ int RunCoordinator(const CoordinatorArgs& a) {
     j["dds"] = a.dds.vendor;
     j["run_id"] = co.run_id;
     j["iterations"] = tc.learner.iterations;
-    j["config"] = ToJson(tc);
+    j["config"] = FieldsToJson(tc);
     std::filesystem::create_directories(a.out);
     std::ofstream(a.out + "/coordinator_summary.json") << j.dump(2) << "\n";
     // The same products as serial `hhadp train`; the coordinator's figures go into
@@ -465,7 +465,7 @@ RunFn SetupCoordinator(CLI::App& app, GlobalOptions& g) {
       nlohmann::ordered_json j;
       j["command"] = "coordinator";
       j["scenario"] = {{"path", a->scenario}, {"name", sc.name}, {"hash", sc.hash}};
-      j["training"] = ToJson(tc);
+      j["training"] = FieldsToJson(tc);
       j["coordinator"] = {{"mode", c.mode},
                           {"round_paths", c.round_paths},
                           {"max_staleness", c.max_staleness},

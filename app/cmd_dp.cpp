@@ -56,7 +56,7 @@ RunFn SetupDp(CLI::App& app, GlobalOptions& g) {
     nlohmann::ordered_json j;
     j["command"] = "dp";
     j["scenario"] = {{"path", o->scenario}, {"name", sc.name}, {"hash", ScenarioHash(sc)}};
-    j["config"] = ToJson(cfg);
+    j["config"] = FieldsToJson(cfg);
     j["adp_iterations"] = o->adp_iterations;
     j["max_states"] = o->max_states;
     if (g.dry_run) {
@@ -103,17 +103,16 @@ RunFn SetupDp(CLI::App& app, GlobalOptions& g) {
       const double greedy = mdp->EvaluateGreedy(table);
       const double value_gap = s.initial_value_N2 / dp.initial_value_N2 - 1.0;
       const double greedy_gap = greedy / dp.initial_value_N2 - 1.0;
-      j["adp"] = {{"algorithm", AlgorithmName(cfg.learner.algorithm)},
-                  {"stepsize", StepsizeName(cfg.learner.stepsize)},
+      j["adp"] = {{"algorithm", ToString(cfg.learner.algorithm)},
+                  {"stepsize", ToString(cfg.learner.stepsize)},
                   {"iterations", s.iterations},
                   {"wall_time_s", s.wall_time_s},
                   {"initial_value_kN2", s.initial_value_N2 * 1e-6},
                   {"greedy_cost_kN2", greedy * 1e-6},
                   {"value_gap", value_gap},
                   {"greedy_gap", greedy_gap}};
-      std::cout << fmt::format("{} ({}, {} paths, {:.1f} s)\n",
-                               AlgorithmName(cfg.learner.algorithm),
-                               StepsizeName(cfg.learner.stepsize), s.iterations, s.wall_time_s);
+      std::cout << fmt::format("{} ({}, {} paths, {:.1f} s)\n", ToString(cfg.learner.algorithm),
+                               ToString(cfg.learner.stepsize), s.iterations, s.wall_time_s);
       std::cout << fmt::format("  V̄_0(S_0)             {:.6g} kN^2 ({:+.3f} % vs DP)\n",
                                s.initial_value_N2 * 1e-6, 100.0 * value_gap);
       std::cout << fmt::format("  greedy policy cost   {:.6g} kN^2 ({:+.3f} % vs DP)\n",

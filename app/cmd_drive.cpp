@@ -60,7 +60,7 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
       nlohmann::ordered_json j;
       j["command"] = "drive";
       j["policy"] = {{"dir", o->policy},
-                     {"algorithm", AlgorithmName(policy.algorithm())},
+                     {"algorithm", ToString(policy.algorithm())},
                      {"visited_cells", policy.table().touched()}};
       j["scenario"] = {{"path", o->scenario}, {"name", sc.name}, {"hash", sc.hash}};
       j["model"] = o->model;
@@ -87,7 +87,7 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
     WriteTrajectoryCsv(csv.string(), s, sc);
     std::cout << fmt::format("scenario               {} ({})\n", sc.name, sc.hash.substr(0, 12));
     std::cout << fmt::format("policy                 {} ({} table, {} visited cells)\n", o->policy,
-                             AlgorithmName(policy.algorithm()), policy.table().touched());
+                             ToString(policy.algorithm()), policy.table().touched());
     std::cout << FormatSummary(s);
     std::cout << fmt::format("fallbacks              {} of {} decisions (LCS decided)\n",
                              s.fallbacks, s.epochs);

@@ -163,7 +163,7 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
     if (sub->count("--memory-limit-mb")) cfg.table.memory_limit_mb = o->memory_limit_mb;
     if (cfg.learner.iterations < 1) throw InputError("train: --iterations must be >= 1");
     if (g.dry_run) {
-      std::cout << ToJson(cfg).dump(2) << "\n";
+      std::cout << FieldsToJson(cfg).dump(2) << "\n";
       return kExitOk;
     }
     LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
@@ -182,8 +182,8 @@ RunFn SetupTrain(CLI::App& app, GlobalOptions& g) {
         table.dense() ? "dense" : "hash", table.bytes_per_entry(),
         table.dense() ? fmt::format(", {:.1f} MiB", static_cast<double>(table.bytes()) / 1048576.0)
                       : fmt::format(", limit {} MiB", cfg.table.memory_limit_mb));
-    std::cout << fmt::format("learner                {} , {} iterations, seed {}\n",
-                             AlgorithmName(alg), cfg.learner.iterations, cfg.learner.seed);
+    std::cout << fmt::format("learner                {} , {} iterations, seed {}\n", ToString(alg),
+                             cfg.learner.iterations, cfg.learner.seed);
     std::cout.flush();
 
     // Live line on a terminal (paths/s, objective moving average, ETA), plain lines

@@ -12,7 +12,7 @@
 #include <fmt/format.h>
 
 #include "common/error.h"
-#include "common/toml_reader.h"
+#include "common/toml_archive.h"
 #include "common/units.h"
 
 namespace hhadp {
@@ -179,126 +179,9 @@ void Scenario::Validate(const std::string& w) const {
                     min_time_s));
 }
 
-namespace {
-
-// Array of tables, each a section {from_m, to_m, <value_key>}, values scaled to SI.
-std::vector<TrackSection> Sections(StrictTomlTable& t, std::string_view key,
-                                   std::string_view value_key, double value_scale, bool required) {
-  std::vector<TrackSection> out;
-  const toml::node* n = t.node(key);
-  if (!n) {
-    if (required) t.missing(key);
-    return out;
-  }
-  const toml::array* arr = n->as_array();
-  if (!arr) t.type_error(key, *n, "an array of tables");
-  for (size_t i = 0; i < arr->size(); ++i) {
-    const toml::node& e = *arr->get(i);
-    const std::string item = fmt::format("{}[{}]", t.key_path(key), i);
-    if (!e.is_table())
-      throw InputError(
-          fmt::format("{}: {}: expected a table {{from_m, to_m, {}}}", t.where(), item, value_key));
-    StrictTomlTable row(e.as_table(), item, t.where());
-    TrackSection sec;
-    row.number("from_m", sec.from_m, true);
-    row.number("to_m", sec.to_m, true);
-    row.number(value_key, sec.value, true);
-    sec.value *= value_scale;
-    row.finish();
-    out.push_back(sec);
-  }
-  return out;
-}
-
-}  // namespace
-
 Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
-  const toml::table root = ParseTomlText(toml_text, where);
   Scenario s;
-  StrictTomlTable top(&root, "", where);
-  {
-    auto t = top.sub("scenario");
-    t.string("name", s.name);
-    std::string description;
-    t.string("description", description);
-    t.finish();
-  }
-  {
-    auto t = top.sub("train");
-    auto& p = s.train;
-    t.integer("locomotives", p.locomotives);
-    t.integer("wagons_per_group", p.wagons_per_group);
-    t.number("locomotive_mass_kg", p.locomotive_mass_kg);
-    t.number("wagon_mass_kg", p.wagon_mass_kg);
-    t.number("locomotive_length_m", p.locomotive_length_m);
-    t.number("wagon_length_m", p.wagon_length_m);
-    t.number("coupler_gap_m", p.coupler_gap_m);
-    t.number("coupler_stiffness_N_per_m", p.coupler_stiffness_N_per_m);
-    t.number("coupler_damping_Ns_per_m", p.coupler_damping_Ns_per_m);
-    t.number("davis_c0_N_per_kg", p.davis_c0_N_per_kg);
-    t.number("davis_c1_Ns_per_m_kg", p.davis_c1_Ns_per_m_kg);
-    t.number("davis_c2_Ns2_per_m2_kg", p.davis_c2_Ns2_per_m2_kg);
-    t.number("rheostatic_brake_max_N", p.rheostatic_brake_max_N);
-    t.finish();
-  }
-  {
-    auto t = top.sub("brake");
-    auto& p = s.brake;
-    t.numbers("notches_kPa", p.notches_kPa);
-    t.numbers("service_reductions_kPa", p.service_reductions_kPa);
-    t.numbers("service_coefficients", p.service_coefficients);
-    t.number("braking_ratio", p.braking_ratio);
-    t.number("friction_a", p.friction_a);
-    t.number("friction_b_kmh", p.friction_b_kmh);
-    t.number("friction_c", p.friction_c);
-    t.number("friction_d_kmh", p.friction_d_kmh);
-    t.number("pipe_pressure_kPa", p.pipe_pressure_kPa);
-    t.number("pipe_propagation_speed_mps", p.pipe_propagation_speed_mps);
-    t.number("radio_delay_s", p.radio_delay_s);
-    t.number("apply_time_constant_s", p.apply_time_constant_s);
-    t.number("release_time_constant_s", p.release_time_constant_s);
-    t.boolean("ecp", p.ecp);
-    t.boolean("locomotive_air_brake", p.locomotive_air_brake);
-    t.finish();
-  }
-  {
-    auto t = top.sub("rules");
-    auto& p = s.rules;
-    t.number("air_filled_time_s", p.air_filled_time_s);
-    t.number("min_hold_s", p.min_hold_s);
-    t.boolean("graduated_release", p.graduated_release);
-    t.number("min_release_speed_kmh", p.min_release_speed_kmh);
-    t.boolean("same_notch_all_groups", p.same_notch_all_groups);
-    t.finish();
-  }
-  {
-    auto t = top.sub("case", true);
-    auto& p = s.trip;
-    t.number("route_length_m", p.route_length_m, true);
-    t.number("initial_speed_kmh", p.initial_speed_kmh, true);
-    t.number("trip_time_s", p.trip_time_s, true);
-    t.number("decision_step_s", p.decision_step_s);
-    t.number("disturbance_max_mps2", p.disturbance_max_mps2);
-    t.integer("seed", p.seed, 0);
-    t.number("violation_penalty_N2", p.violation_penalty_N2);
-    t.finish();
-  }
-  {
-    auto t = top.sub("simulation");
-    auto& p = s.sim;
-    t.integer("group_substeps", p.group_substeps);
-    t.number("full_model_step_s", p.full_model_step_s);
-    t.boolean("initial_equilibrium", p.initial_equilibrium);
-    t.finish();
-  }
-  {
-    auto t = top.sub("track", true);
-    s.track.grade_permille = Sections(t, "grade", "grade_permille", 1.0, true);
-    s.track.speed_limit_mps = Sections(t, "speed_limit", "speed_limit_kmh", 1.0 / kKmhPerMps, true);
-    s.track.curve_radius_m = Sections(t, "curve", "radius_m", 1.0, false);
-    t.finish();
-  }
-  top.finish();
+  FieldsFromToml(toml_text, where, &s);
   s.Validate(where);
   s.hash = ScenarioHash(s);
   return s;
@@ -319,78 +202,8 @@ Scenario LoadScenario(const std::string& path) {
   return s;
 }
 
-namespace {
-
-std::string Num(double v) {
-  return fmt::format("{}", v);
-}  // shortest round-trip form
-
-std::string NumList(const std::vector<double>& v) {
-  std::vector<std::string> parts;
-  for (double x : v) parts.push_back(Num(x));
-  return fmt::format("[{}]", fmt::join(parts, ", "));
-}
-
-std::string Sections(const char* name, const std::vector<TrackSection>& table,
-                     const char* value_key, double scale) {
-  std::string out;
-  // Converted values (m/s -> km/h) are printed to 12 digits so the text round-trips.
-  auto value = [scale](double v) {
-    return scale == 1.0 ? Num(v) : fmt::format("{:.12g}", v * scale);
-  };
-  for (const auto& s : table)
-    out += fmt::format("[[track.{}]]\nfrom_m = {}\nto_m = {}\n{} = {}\n\n", name, Num(s.from_m),
-                       Num(s.to_m), value_key, value(s.value));
-  return out;
-}
-
-}  // namespace
-
 std::string ScenarioToToml(const Scenario& s) {
-  const auto& t = s.train;
-  const auto& b = s.brake;
-  const auto& r = s.rules;
-  const auto& c = s.trip;
-  auto B = [](bool x) { return x ? "true" : "false"; };
-  std::string out;
-  out += fmt::format("[scenario]\nname = \"{}\"\n\n", s.name);
-  out += fmt::format(
-      "[train]\nlocomotives = {}\nwagons_per_group = {}\nlocomotive_mass_kg = {}\nwagon_mass_kg = "
-      "{}\nlocomotive_length_m = {}\nwagon_length_m = {}\ncoupler_gap_m = {}\n"
-      "coupler_stiffness_N_per_m = {}\ncoupler_damping_Ns_per_m = {}\ndavis_c0_N_per_kg = {}\n"
-      "davis_c1_Ns_per_m_kg = {}\ndavis_c2_Ns2_per_m2_kg = {}\nrheostatic_brake_max_N = {}\n\n",
-      t.locomotives, t.wagons_per_group, Num(t.locomotive_mass_kg), Num(t.wagon_mass_kg),
-      Num(t.locomotive_length_m), Num(t.wagon_length_m), Num(t.coupler_gap_m),
-      Num(t.coupler_stiffness_N_per_m), Num(t.coupler_damping_Ns_per_m), Num(t.davis_c0_N_per_kg),
-      Num(t.davis_c1_Ns_per_m_kg), Num(t.davis_c2_Ns2_per_m2_kg), Num(t.rheostatic_brake_max_N));
-  out += fmt::format(
-      "[brake]\nnotches_kPa = {}\nservice_reductions_kPa = {}\nservice_coefficients = {}\n"
-      "braking_ratio = {}\nfriction_a = {}\nfriction_b_kmh = {}\nfriction_c = {}\n"
-      "friction_d_kmh = {}\npipe_pressure_kPa = {}\npipe_propagation_speed_mps = {}\n"
-      "radio_delay_s = {}\napply_time_constant_s = {}\nrelease_time_constant_s = {}\necp = {}\n"
-      "locomotive_air_brake = {}\n\n",
-      NumList(b.notches_kPa), NumList(b.service_reductions_kPa), NumList(b.service_coefficients),
-      Num(b.braking_ratio), Num(b.friction_a), Num(b.friction_b_kmh), Num(b.friction_c),
-      Num(b.friction_d_kmh), Num(b.pipe_pressure_kPa), Num(b.pipe_propagation_speed_mps),
-      Num(b.radio_delay_s), Num(b.apply_time_constant_s), Num(b.release_time_constant_s), B(b.ecp),
-      B(b.locomotive_air_brake));
-  out += fmt::format(
-      "[rules]\nair_filled_time_s = {}\nmin_hold_s = {}\ngraduated_release = {}\n"
-      "min_release_speed_kmh = {}\nsame_notch_all_groups = {}\n\n",
-      Num(r.air_filled_time_s), Num(r.min_hold_s), B(r.graduated_release),
-      Num(r.min_release_speed_kmh), B(r.same_notch_all_groups));
-  out += fmt::format(
-      "[case]\nroute_length_m = {}\ninitial_speed_kmh = {}\ntrip_time_s = {}\ndecision_step_s = "
-      "{}\ndisturbance_max_mps2 = {}\nseed = {}\nviolation_penalty_N2 = {}\n\n",
-      Num(c.route_length_m), Num(c.initial_speed_kmh), Num(c.trip_time_s), Num(c.decision_step_s),
-      Num(c.disturbance_max_mps2), c.seed, Num(c.violation_penalty_N2));
-  out += fmt::format(
-      "[simulation]\ngroup_substeps = {}\nfull_model_step_s = {}\ninitial_equilibrium = {}\n\n",
-      s.sim.group_substeps, Num(s.sim.full_model_step_s), B(s.sim.initial_equilibrium));
-  out += Sections("grade", s.track.grade_permille, "grade_permille", 1.0);
-  out += Sections("speed_limit", s.track.speed_limit_mps, "speed_limit_kmh", kKmhPerMps);
-  out += Sections("curve", s.track.curve_radius_m, "radius_m", 1.0);
-  return out;
+  return FieldsToToml(s);
 }
 
 std::string ScenarioHash(const Scenario& scenario) {
@@ -398,6 +211,7 @@ std::string ScenarioHash(const Scenario& scenario) {
   Scenario copy = scenario;
   copy.trip.seed = 0;
   copy.name.clear();
+  copy.description.clear();
   const std::string text = ScenarioToToml(copy);
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int len = 0;

@@ -6,7 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "common/name_value.h"
 #include "common/track.h"
+#include "common/units.h"
 
 namespace hhadp {
 
@@ -33,6 +35,23 @@ struct TrainParams {
   double total_mass_kg() const { return locomotives * group_mass_kg(); }
   double group_length_m() const;  // vehicles of one group plus the gaps inside it
   double train_length_m() const;  // all vehicles and all coupler gaps
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(locomotives));
+    a->Visit(HHADP_NVP(wagons_per_group));
+    a->Visit(HHADP_NVP(locomotive_mass_kg));
+    a->Visit(HHADP_NVP(wagon_mass_kg));
+    a->Visit(HHADP_NVP(locomotive_length_m));
+    a->Visit(HHADP_NVP(wagon_length_m));
+    a->Visit(HHADP_NVP(coupler_gap_m));
+    a->Visit(HHADP_NVP(coupler_stiffness_N_per_m));
+    a->Visit(HHADP_NVP(coupler_damping_Ns_per_m));
+    a->Visit(HHADP_NVP(davis_c0_N_per_kg));
+    a->Visit(HHADP_NVP(davis_c1_Ns_per_m_kg));
+    a->Visit(HHADP_NVP(davis_c2_Ns2_per_m2_kg));
+    a->Visit(HHADP_NVP(rheostatic_brake_max_N));
+  }
 };
 
 // MODEL.md §3, air brake B = φ_h(v)·ϑ_h·β_c(Δp)·m·g and its timing.
@@ -61,6 +80,25 @@ struct BrakeParams {
   // φ_h(v) of MODEL.md §3.
   double friction_coefficient(double speed_mps) const;
   int release_notch() const { return 0; }  // notches_kPa[0] is release (validated)
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(notches_kPa));
+    a->Visit(HHADP_NVP(service_reductions_kPa));
+    a->Visit(HHADP_NVP(service_coefficients));
+    a->Visit(HHADP_NVP(braking_ratio));
+    a->Visit(HHADP_NVP(friction_a));
+    a->Visit(HHADP_NVP(friction_b_kmh));
+    a->Visit(HHADP_NVP(friction_c));
+    a->Visit(HHADP_NVP(friction_d_kmh));
+    a->Visit(HHADP_NVP(pipe_pressure_kPa));
+    a->Visit(HHADP_NVP(pipe_propagation_speed_mps));
+    a->Visit(HHADP_NVP(radio_delay_s));
+    a->Visit(HHADP_NVP(apply_time_constant_s));
+    a->Visit(HHADP_NVP(release_time_constant_s));
+    a->Visit(HHADP_NVP(ecp));
+    a->Visit(HHADP_NVP(locomotive_air_brake));
+  }
 };
 
 // Air-brake rules of MODEL.md §6 (paper Eq 12–15).
@@ -70,6 +108,15 @@ struct RuleParams {
   bool graduated_release = false;    // Eq (15) forbids it when false
   double min_release_speed_kmh = 35.0;
   bool same_notch_all_groups = false;  // Case 1 may tie all groups to one notch
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(air_filled_time_s));
+    a->Visit(HHADP_NVP(min_hold_s));
+    a->Visit(HHADP_NVP(graduated_release));
+    a->Visit(HHADP_NVP(min_release_speed_kmh));
+    a->Visit(HHADP_NVP(same_notch_all_groups));
+  }
 };
 
 struct CaseParams {
@@ -82,16 +129,35 @@ struct CaseParams {
   // Penalty cost (N²) per epoch for a forced rule break (speed limit, lateness):
   // only used when no feasible action avoids it (MODEL.md §6).
   double violation_penalty_N2 = 1e12;
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MakeNameValue("route_length_m", &route_length_m, true));
+    a->Visit(MakeNameValue("initial_speed_kmh", &initial_speed_kmh, true));
+    a->Visit(MakeNameValue("trip_time_s", &trip_time_s, true));
+    a->Visit(HHADP_NVP(decision_step_s));
+    a->Visit(HHADP_NVP(disturbance_max_mps2));
+    a->Visit(HHADP_NVP(seed));
+    a->Visit(HHADP_NVP(violation_penalty_N2));
+  }
 };
 
 struct SimulationParams {
   int group_substeps = 4;            // sub-steps of the group model per decision step
   double full_model_step_s = 0.05;   // implicit step of the 220-vehicle model
   bool initial_equilibrium = false;  // false: couplers unstressed at t = 0, as the paper
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(group_substeps));
+    a->Visit(HHADP_NVP(full_model_step_s));
+    a->Visit(HHADP_NVP(initial_equilibrium));
+  }
 };
 
 struct Scenario {
   std::string name;
+  std::string description;
   std::string source_path;  // empty when built in code
   std::string hash;         // SHA-256-like digest of the resolved scenario (hex)
   TrainParams train;
@@ -104,6 +170,29 @@ struct Scenario {
   int epochs() const;  // N = T / Δt
   // Throws InputError "<where>: <key> = <value>: <why>" on the first bad field.
   void Validate(const std::string& where) const;
+
+  // The file's tables and keys (common/name_value.h); source_path and hash are not keys.
+  template <class A>
+  void Serialize(A* a) {
+    a->Section("scenario", [this](auto* s) {
+      s->Visit(HHADP_NVP(name));
+      s->Visit(HHADP_NVP(description));
+    });
+    a->Visit(MakeNameValue("train", &train));
+    a->Visit(MakeNameValue("brake", &brake));
+    a->Visit(MakeNameValue("rules", &rules));
+    a->Visit(MakeNameValue("case", &trip, true));
+    a->Visit(MakeNameValue("simulation", &sim));
+    a->Section(
+        "track",
+        [this](auto* t) {
+          t->VisitSections("grade", &track.grade_permille, "grade_permille", 1.0, true);
+          t->VisitSections("speed_limit", &track.speed_limit_mps, "speed_limit_kmh", kKmhPerMps,
+                           true);
+          t->VisitSections("curve", &track.curve_radius_m, "radius_m", 1.0, false);
+        },
+        true);
+  }
 };
 
 // Reads and validates a TOML scenario. Throws InputError with file, key and value.

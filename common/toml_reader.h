@@ -31,6 +31,7 @@ class StrictTomlTable {
     return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
   }
   const std::string& where() const { return where_; }
+  bool contains(std::string_view key) const { return table_ && table_->contains(key); }
 
   // Marks the key as known and returns its node (null if absent).
   const toml::node* node(std::string_view key) {

@@ -16,4 +16,4 @@ add_library(hhadp_trainer STATIC
 )
 add_library(hhadp::trainer ALIAS hhadp_trainer)
 target_link_libraries(hhadp_trainer PUBLIC hhadp::common hhadp::transport nlohmann_json::nlohmann_json
-                      PRIVATE hhadp_flags tomlplusplus::tomlplusplus hdf5::hdf5 hhadp::report)
+                      PRIVATE hhadp_flags hhadp_toml hdf5::hdf5 hhadp::report)

@@ -13,28 +13,6 @@
 
 namespace hhadp {
 
-const char* FeatureName(Feature f) {
-  switch (f) {
-    case Feature::kEpoch:
-      return "epoch";
-    case Feature::kDistance:
-      return "distance";
-    case Feature::kGroupSpeed:
-      return "speed";
-    case Feature::kSpeedSpread:
-      return "speed_spread";
-    case Feature::kCouplerForce:
-      return "coupler";
-    case Feature::kNotch:
-      return "notch";
-    case Feature::kRuleTimer:
-      return "timer";
-    case Feature::kTimeSlack:
-      return "slack";
-  }
-  return "?";
-}
-
 void AggregationConfig::Validate(const std::string& where) const {
   auto nonneg = [&](const char* key, double v) {
     if (!(v >= 0.0) || !std::isfinite(v))
@@ -72,11 +50,11 @@ std::string Axis::name() const {
     case Feature::kDistance:
     case Feature::kSpeedSpread:
     case Feature::kTimeSlack:
-      return FeatureName(feature);
+      return std::string(ToString(feature));
     case Feature::kCouplerForce:
       return fmt::format("coupler_c{}", index + 1);
     default:
-      return fmt::format("{}_g{}", FeatureName(feature), index + 1);
+      return fmt::format("{}_g{}", std::string(ToString(feature)), index + 1);
   }
 }
 
@@ -148,13 +126,13 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m;
   d_Ns_per_m_ = scenario.train.coupler_damping_Ns_per_m;
   switch (config_.per_group_rules) {
-    case AggregationConfig::PerGroup::kAuto:
+    case PerGroupRules::kAuto:
       per_group_rules_ = !rp.same_notch_all_groups;
       break;
-    case AggregationConfig::PerGroup::kYes:
+    case PerGroupRules::kYes:
       per_group_rules_ = true;
       break;
-    case AggregationConfig::PerGroup::kNo:
+    case PerGroupRules::kNo:
       if (!rp.same_notch_all_groups && n > 1)
         throw InputError(
             "aggregation.per_group_rules = false needs rules.same_notch_all_groups = true "
@@ -308,7 +286,7 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
   for (const auto& a : axes_) {
     nlohmann::json j;
     j["name"] = a.name();
-    j["feature"] = FeatureName(a.feature);
+    j["feature"] = ToString(a.feature);
     j["index"] = a.index;
     j["unit"] = a.unit();
     j["bins"] = a.bins;

@@ -16,7 +16,9 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "common/brake_rules.h"
+#include "common/enum_names.h"
 #include "common/group_model.h"
+#include "common/name_value.h"
 #include "common/scenario.h"
 
 namespace hhadp {
@@ -33,7 +35,25 @@ enum class Feature : std::uint8_t {
   kTimeSlack,     // remaining trip time minus the time the rest of the route takes at
                   // the speed limit over the train: (T − t) − Σ ds / v_lim, s
 };
-const char* FeatureName(Feature f);
+inline constexpr EnumNameTable<Feature, 8> kFeatureNames{{{Feature::kEpoch, "epoch"},
+                                                          {Feature::kDistance, "distance"},
+                                                          {Feature::kGroupSpeed, "speed"},
+                                                          {Feature::kSpeedSpread, "speed_spread"},
+                                                          {Feature::kCouplerForce, "coupler"},
+                                                          {Feature::kNotch, "notch"},
+                                                          {Feature::kRuleTimer, "timer"},
+                                                          {Feature::kTimeSlack, "slack"}}};
+constexpr const auto& EnumNames(Feature) {
+  return kFeatureNames;
+}
+
+// Per-group notch/timer axes of AggregationConfig::per_group_rules.
+enum class PerGroupRules { kAuto, kYes, kNo };
+inline constexpr EnumNameTable<PerGroupRules, 3> kPerGroupRulesNames{
+    {{PerGroupRules::kAuto, "auto"}, {PerGroupRules::kYes, "yes"}, {PerGroupRules::kNo, "no"}}};
+constexpr const auto& EnumNames(PerGroupRules) {
+  return kPerGroupRulesNames;
+}
 
 // The [aggregation] settings of a training file. A width of 0 switches a feature off.
 struct AggregationConfig {
@@ -56,7 +76,7 @@ struct AggregationConfig {
   double slack_max_s = 120.0;
   // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
   // all groups to one notch, which makes their rule states identical). Default: auto.
-  enum class PerGroup { kAuto, kYes, kNo } per_group_rules = PerGroup::kAuto;
+  PerGroupRules per_group_rules = PerGroupRules::kAuto;
   // The learner gives every group the same notch (a restriction of the policy class,
   // not of the scenario): LearningProblem sees the scenario with
   // rules.same_notch_all_groups = true, so the groups' rule states stay identical and
@@ -64,6 +84,27 @@ struct AggregationConfig {
   bool tie_groups = false;
 
   void Validate(const std::string& where) const;  // throws InputError naming the key
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(epoch_width));
+    a->Visit(HHADP_NVP(distance_width_m));
+    a->Visit(HHADP_NVP(speed_width_kmh));
+    a->Visit(HHADP_NVP(speed_min_kmh));
+    a->Visit(HHADP_NVP(speed_max_kmh));
+    a->Visit(HHADP_NVP(speed_all_groups));
+    a->Visit(HHADP_NVP(spread_width_kmh));
+    a->Visit(HHADP_NVP(spread_max_kmh));
+    a->Visit(HHADP_NVP(coupler_width_kN));
+    a->Visit(HHADP_NVP(coupler_max_kN));
+    a->Visit(HHADP_NVP(notch));
+    a->Visit(HHADP_NVP(timer_width_s));
+    a->Visit(HHADP_NVP(slack_width_s));
+    a->Visit(HHADP_NVP(slack_min_s));
+    a->Visit(HHADP_NVP(slack_max_s));
+    a->Visit(HHADP_NVP(per_group_rules));
+    a->Visit(HHADP_NVP(tie_groups));
+  }
 };
 
 struct Axis {

@@ -113,7 +113,7 @@ Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTabl
   problem_.set_disturbance_levels(config_.disturbance_levels);
   scenario_toml_ = ScenarioToToml(scenario_);
   config_toml_ = TrainConfigToToml(config_);
-  config_json_ = ToJson(config_).dump();
+  config_json_ = FieldsToJson(config_).dump();
   incarnation_ = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch() /
                                             std::chrono::microseconds(1));
   next_path_ = config_.learner.first_path_id;

@@ -15,44 +15,11 @@
 
 namespace hhadp {
 
-const char* AlgorithmName(Algorithm a) {
-  return a == Algorithm::kAdp ? "adp" : "qlearning";
-}
-const char* GuideName(GuideRule g) {
-  return g == GuideRule::kNone ? "none" : "lcs";
-}
-const char* InitialValueName(InitialValueRule r) {
-  return r == InitialValueRule::kZero ? "zero" : "heuristic";
-}
-const char* StepsizeName(StepsizeRule s) {
-  switch (s) {
-    case StepsizeRule::kHarmonic:
-      return "harmonic";
-    case StepsizeRule::kOneOverN:
-      return "one_over_n";
-    case StepsizeRule::kConstant:
-      return "constant";
-    case StepsizeRule::kBakf:
-      return "bakf";
-  }
-  return "?";
-}
-const char* ExplorationName(ExplorationRule e) {
-  switch (e) {
-    case ExplorationRule::kVisitDecay:
-      return "visit_decay";
-    case ExplorationRule::kEpsilonGreedy:
-      return "epsilon_greedy";
-    case ExplorationRule::kNone:
-      return "none";
-  }
-  return "?";
-}
-
 void LearnerOptions::Validate() const {
   auto fail = [](const std::string& key, double v, const char* why) {
     throw InputError(fmt::format("learner.{} = {}: {}", key, v, why));
   };
+  if (iterations < 1) fail("iterations", static_cast<double>(iterations), "must be >= 1");
   if (resample_every < 1)
     fail("resample_every", static_cast<double>(resample_every), "must be >= 1");
   if (!(harmonic_a > 0)) fail("harmonic_a", harmonic_a, "must be > 0");

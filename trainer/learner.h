@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "common/enum_names.h"
+#include "common/name_value.h"
 #include "trainer/learning_problem.h"
 #include "trainer/value_table.h"
 
@@ -42,11 +44,36 @@ enum class GuideRule {
   kNone,
   kLcs,  // trainer/rule_policies.h, tuned defaults
 };
-const char* AlgorithmName(Algorithm a);
-const char* GuideName(GuideRule g);
-const char* InitialValueName(InitialValueRule r);
-const char* StepsizeName(StepsizeRule s);
-const char* ExplorationName(ExplorationRule e);
+inline constexpr EnumNameTable<Algorithm, 2> kAlgorithmNames{
+    {{Algorithm::kAdp, "adp"}, {Algorithm::kQLearning, "qlearning"}}};
+constexpr const auto& EnumNames(Algorithm) {
+  return kAlgorithmNames;
+}
+inline constexpr EnumNameTable<StepsizeRule, 4> kStepsizeNames{
+    {{StepsizeRule::kHarmonic, "harmonic"},
+     {StepsizeRule::kOneOverN, "one_over_n"},
+     {StepsizeRule::kConstant, "constant"},
+     {StepsizeRule::kBakf, "bakf"}}};
+constexpr const auto& EnumNames(StepsizeRule) {
+  return kStepsizeNames;
+}
+inline constexpr EnumNameTable<ExplorationRule, 3> kExplorationNames{
+    {{ExplorationRule::kVisitDecay, "visit_decay"},
+     {ExplorationRule::kEpsilonGreedy, "epsilon_greedy"},
+     {ExplorationRule::kNone, "none"}}};
+constexpr const auto& EnumNames(ExplorationRule) {
+  return kExplorationNames;
+}
+inline constexpr EnumNameTable<InitialValueRule, 2> kInitialValueNames{
+    {{InitialValueRule::kZero, "zero"}, {InitialValueRule::kHeuristic, "heuristic"}}};
+constexpr const auto& EnumNames(InitialValueRule) {
+  return kInitialValueNames;
+}
+inline constexpr EnumNameTable<GuideRule, 2> kGuideNames{
+    {{GuideRule::kNone, "none"}, {GuideRule::kLcs, "lcs"}}};
+constexpr const auto& EnumNames(GuideRule) {
+  return kGuideNames;
+}
 
 struct LearnerOptions {
   Algorithm algorithm = Algorithm::kAdp;
@@ -75,6 +102,27 @@ struct LearnerOptions {
   bool visited_first = false;
   int moving_average_window = 1000;  // of the convergence curve
   void Validate() const;             // throws InputError naming the field
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(algorithm));
+    a->Visit(HHADP_NVP(iterations));
+    a->Visit(HHADP_NVP(seed));
+    a->Visit(HHADP_NVP(first_path_id));
+    a->Visit(HHADP_NVP(resample_every));
+    a->Visit(HHADP_NVP(stepsize));
+    a->Visit(HHADP_NVP(harmonic_a));
+    a->Visit(HHADP_NVP(constant_alpha));
+    a->Visit(HHADP_NVP(bakf_nu_target));
+    a->Visit(HHADP_NVP(exploration));
+    a->Visit(HHADP_NVP(kappa));
+    a->Visit(HHADP_NVP(epsilon));
+    a->Visit(HHADP_NVP(initial_value));
+    a->Visit(HHADP_NVP(guide));
+    a->Visit(HHADP_NVP(guided_paths));
+    a->Visit(HHADP_NVP(visited_first));
+    a->Visit(HHADP_NVP(moving_average_window));
+  }
 };
 
 // v̂ observed for a cell: ADP: (cell of S^x_{t−1}, v̂_t = min_x C_t + V̄(S^x_t));

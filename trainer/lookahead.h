@@ -28,6 +28,7 @@
 // when others pass it, and a candidate it removes is never penalised.
 #include "common/brake_rules.h"
 #include "common/group_model.h"
+#include "common/name_value.h"
 
 namespace hhadp {
 
@@ -38,6 +39,16 @@ struct LookaheadOptions {
   double speed_margin_kmh = 1.0;
   double release_margin_kmh = 3.0;
   void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
+
+  // Keys of the training file's [problem] table.
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(MakeNameValue("lookahead", &enabled));
+    a->Visit(MakeNameValue("lookahead_step_s", &step_s));
+    a->Visit(MakeNameValue("lookahead_disturbance_fraction", &disturbance_fraction));
+    a->Visit(MakeNameValue("lookahead_speed_margin_kmh", &speed_margin_kmh));
+    a->Visit(MakeNameValue("lookahead_release_margin_kmh", &release_margin_kmh));
+  }
 };
 
 class Lookahead {

@@ -273,9 +273,9 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   j["hhadp_version"] = kVersion;
   j["scenario"] = {{"name", sc.name}, {"hash", sc.hash}, {"path", opt.scenario_path}};
   j["aggregation"] = problem.aggregation().Describe(sc);
-  j["config"] = ToJson(cfg);
-  j["options"] = ToJson(cfg.learner);
-  j["algorithm"] = AlgorithmName(alg);
+  j["config"] = FieldsToJson(cfg);
+  j["options"] = FieldsToJson(cfg.learner);
+  j["algorithm"] = ToString(alg);
   j["iterations"] = iterations;
   nlohmann::json training = {
       {"cells_touched", table.touched()},

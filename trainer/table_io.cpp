@@ -416,7 +416,7 @@ TableFile MakeTableFile(const LearningProblem& problem, Algorithm algorithm,
   m.hhadp_version = kVersion;
   m.scenario_name = problem.scenario().name;
   m.scenario_hash = problem.scenario().hash;
-  m.algorithm = AlgorithmName(algorithm);
+  m.algorithm = ToString(algorithm);
   m.aggregation_json = problem.aggregation().Signature(problem.scenario());
   m.cells = table.cells();
   m.action_count =
@@ -449,9 +449,9 @@ void CheckTableMatches(const TableFile& f, const LearningProblem& problem, Algor
         "{}: the table was learned for scenario '{}' (hash {}), not for '{}' (hash {}); retrain "
         "or pass the matching scenario",
         where, m.scenario_name, m.scenario_hash.substr(0, 12), sc.name, sc.hash.substr(0, 12)));
-  if (m.algorithm != AlgorithmName(algorithm))
+  if (m.algorithm != ToString(algorithm))
     throw InputError(fmt::format("{}: the table holds '{}' values, expected '{}'", where,
-                                 m.algorithm, AlgorithmName(algorithm)));
+                                 m.algorithm, ToString(algorithm)));
   const std::string sig = problem.aggregation().Signature(sc);
   if (m.aggregation_json != sig)
     throw InputError(fmt::format(

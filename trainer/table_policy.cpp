@@ -19,7 +19,7 @@ TablePolicy::TablePolicy(const LearningProblem& problem, const TableReader& tabl
       table_(table),
       algorithm_(algorithm),
       fallback_(std::move(fallback)),
-      label_(label.empty() ? std::string(AlgorithmName(algorithm)) : std::move(label)) {
+      label_(label.empty() ? std::string(ToString(algorithm)) : std::move(label)) {
   HHADP_CHECK(fallback_ != nullptr, "a fallback policy");
   HHADP_CHECK(table.cells() == TableCells(problem, algorithm), "table sized for the problem");
 }
@@ -84,8 +84,8 @@ LoadedTablePolicy::LoadedTablePolicy(const std::string& dir, const Scenario& sce
                     scenario.hash.substr(0, 12)));
   algorithm_ = file.meta.algorithm == "qlearning" ? Algorithm::kQLearning : Algorithm::kAdp;
   if (expect && *expect != algorithm_)
-    throw InputError(fmt::format("policy {}: holds a {} table, not {}", dir,
-                                 AlgorithmName(algorithm_), AlgorithmName(*expect)));
+    throw InputError(fmt::format("policy {}: holds a {} table, not {}", dir, ToString(algorithm_),
+                                 ToString(*expect)));
   config_.learner.algorithm = algorithm_;
   problem_ = std::make_unique<LearningProblem>(scenario, config_.aggregation, config_.lookahead);
   problem_->set_disturbance_levels(config_.disturbance_levels);

@@ -5,8 +5,7 @@
 // values are InputErrors naming the file, key and value. Keys: docs/LEARNING.md.
 #include <string>
 
-#include <nlohmann/json_fwd.hpp>
-
+#include "common/json_archive.h"
 #include "common/scenario.h"
 #include "trainer/aggregation.h"
 #include "trainer/learner.h"
@@ -21,6 +20,21 @@ struct TrainConfig {
   TableOptions table;
   int disturbance_levels = 0;  // 0: continuous U[0, w_max] (MODEL.md §3)
   LookaheadOptions lookahead;  // rule look-ahead guard (trainer/lookahead.h)
+
+  // Throws InputError "<where>: <key> = <value>: <why>" on the first bad field.
+  void Validate(const std::string& where) const;
+
+  // The training file's tables and keys (common/name_value.h).
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(aggregation));
+    a->Visit(HHADP_NVP(learner));
+    a->Visit(HHADP_NVP(table));
+    a->Section("problem", [this](auto* p) {
+      p->Visit(HHADP_NVP(disturbance_levels));
+      lookahead.Serialize(p);
+    });
+  }
 };
 
 // Defaults per scenario: groups tied to one notch (Case 1) aggregate
@@ -30,10 +44,8 @@ TrainConfig DefaultTrainConfig(const Scenario& scenario);
 TrainConfig ParseTrainConfig(const std::string& toml_text, const std::string& where,
                              const Scenario& scenario);
 TrainConfig LoadTrainConfig(const std::string& path, const Scenario& scenario);
-nlohmann::json ToJson(const TrainConfig& config);
 // The configuration as a training TOML file that ParseTrainConfig reads back exactly
 // (what a coordinator sends its workers in the run announcement).
 std::string TrainConfigToToml(const TrainConfig& config);
-nlohmann::json ToJson(const LearnerOptions& options);
 
 }  // namespace hhadp

@@ -8,18 +8,6 @@
 
 namespace hhadp {
 
-const char* StorageName(TableStorage s) {
-  switch (s) {
-    case TableStorage::kAuto:
-      return "auto";
-    case TableStorage::kDense:
-      return "dense";
-    case TableStorage::kHash:
-      return "hash";
-  }
-  return "?";
-}
-
 namespace {
 constexpr double kMiB = 1024.0 * 1024.0;
 }

@@ -10,6 +10,9 @@
 #include <unordered_map>
 #include <vector>
 
+#include "common/enum_names.h"
+#include "common/name_value.h"
+
 namespace hhadp {
 
 // Read-only view: what SimulatePath needs. A worker's replica implements it too.
@@ -33,7 +36,12 @@ struct BakfState {
 };
 
 enum class TableStorage { kAuto, kDense, kHash };
-const char* StorageName(TableStorage s);
+inline constexpr EnumNameTable<TableStorage, 3> kTableStorageNames{{{TableStorage::kAuto, "auto"},
+                                                                    {TableStorage::kDense, "dense"},
+                                                                    {TableStorage::kHash, "hash"}}};
+constexpr const auto& EnumNames(TableStorage) {
+  return kTableStorageNames;
+}
 
 struct TableOptions {
   TableStorage storage = TableStorage::kAuto;
@@ -42,7 +50,14 @@ struct TableOptions {
   // Hard limit on the table's memory: a dense table above it is an InputError
   // before training; a hash table growing past it is an InputError when it happens.
   double memory_limit_mb = 4096.0;
-  bool bakf = false;  // keep BakfState per cell (adaptive stepsize)
+  bool bakf = false;  // keep BakfState per cell (adaptive stepsize); set from learner.stepsize
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(storage));
+    a->Visit(HHADP_NVP(dense_max_mb));
+    a->Visit(HHADP_NVP(memory_limit_mb));
+  }
 };
 
 struct CellEntry {

@@ -99,7 +99,7 @@ TEST(TrainConfigToml, RoundTripsThroughParse) {
     c.learner.stepsize = StepsizeRule::kBakf;
     c.table.bakf = true;
     const TrainConfig back = ParseTrainConfig(TrainConfigToToml(c), "wire", s);
-    EXPECT_EQ(ToJson(back).dump(), ToJson(c).dump()) << name;
+    EXPECT_EQ(FieldsToJson(back).dump(), FieldsToJson(c).dump()) << name;
     EXPECT_EQ(back.learner.kappa, c.learner.kappa);
     EXPECT_TRUE(back.table.bakf);
   }

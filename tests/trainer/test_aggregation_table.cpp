@@ -85,7 +85,7 @@ TEST(Aggregation, TiedGroupsShareRuleAxes) {
   EXPECT_TRUE(b.per_group_rules());
   EXPECT_GT(b.size(), a.size());
   AggregationConfig no = testing::SmallAggregation();
-  no.per_group_rules = AggregationConfig::PerGroup::kNo;
+  no.per_group_rules = PerGroupRules::kNo;
   EXPECT_THROW(Aggregation(no, free), InputError);
 }
 
