@@ -20,6 +20,7 @@ inline constexpr int kExitInput = 2;
 struct GlobalOptions {
   bool quiet = false;
   std::string log_level = "info";
+  std::string log_format = "text";
   bool dry_run = false;
 };
 

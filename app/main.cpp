@@ -56,7 +56,8 @@ int Main(int argc, char** argv) {
       "Every subcommand has --help with an example, and --dry-run: print the resolved\n"
       "configuration and exit, no work done.\n"
       "Settings: defaults < files (--scenario, --config) < flags.\n"
-      "Progress goes to stderr: a live line on a terminal, plain lines otherwise.\n"
+      "Progress goes to stderr: a live line on a terminal, plain lines otherwise\n"
+      "(--log-format json: one JSON object per line).\n"
       "Exit codes: 0 done, 1 runtime failure, 2 bad input or usage.\n"
       "Example: hhadp simulate --scenario scenarios/case1.toml --rule lcs --out traj.csv");
   GlobalOptions global;
@@ -64,6 +65,10 @@ int Main(int argc, char** argv) {
                "Print only warnings, errors and the results (no progress)");
   app.add_option("--log-level", global.log_level, "Log level on stderr (default info)")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  app.add_option("--log-format", global.log_format,
+                 "text: messages and a live progress line on a terminal (plain lines "
+                 "otherwise); json: every log and progress line is one JSON object on stderr")
+      ->check(CLI::IsMember(hhadp::EnumNameList<hhadp::LogFormat>()));
   std::map<CLI::App*, RunFn> runs;
   for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTrain,
                      SetupDrive, SetupExport, SetupDp, SetupCoordinator, SetupWorker}) {
@@ -82,7 +87,8 @@ int Main(int argc, char** argv) {
     std::cerr << UsageError(app, e) << "\n";
     return kExitInput;
   }
-  hhadp::logging::Configure(global.log_level, global.quiet);
+  hhadp::logging::Configure(global.log_level, global.quiet,
+                            *hhadp::FromString<hhadp::LogFormat>(global.log_format));
   if (hhadp::logging::DebugEnabled()) {
     std::vector<std::string> args(argv + 1, argv + argc);
     hhadp::logging::Debug(fmt::format("hhadp {}: {}", hhadp::kVersion, fmt::join(args, " ")));

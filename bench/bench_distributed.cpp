@@ -349,7 +349,7 @@ int Ingest(const Args& a, const std::string& self) {
       MakeTransport(Loopback(vendor, run, domain, TransportRole::kCoordinator, "coord"));
   CoordinatorOptions co;
   co.run_id = run;
-  co.mode = "async";
+  co.mode = CoordinatorMode::kAsync;
   co.max_staleness = 1ull << 62;  // synthetic results are all "fresh": measure ingest only
   co.max_lease_paths = 64;
   co.lease_timeout_ms = 60000;

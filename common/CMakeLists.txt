@@ -1,6 +1,7 @@
 add_library(hhadp_common STATIC
   track.cpp
   archive.cpp
+  child_process.cpp
   scenario.cpp
   toml_reader.cpp
   group_model.cpp

@@ -50,14 +50,13 @@ class JsonWriteArchive {
   static nlohmann::ordered_json Value(const T& v) {
     if constexpr (NamedEnum<T>) {
       return std::string(ToString(v));
-    } else if constexpr (std::is_arithmetic_v<T> || std::is_same_v<T, std::string> ||
-                         std::is_same_v<T, std::vector<double>>) {
-      return v;
-    } else {
+    } else if constexpr (requires(T & t, JsonWriteArchive * a) { t.Serialize(a); }) {
       nlohmann::ordered_json sub = nlohmann::ordered_json::object();
       JsonWriteArchive a(&sub);
       Mutable(v).Serialize(&a);
       return sub;
+    } else {
+      return nlohmann::ordered_json(v);  // numbers, strings, vectors, maps
     }
   }
 

@@ -20,6 +20,7 @@ struct NameValue {
   const char* name;
   T* value;
   bool required = false;  // readers: a missing key is an error
+  const char* doc = "";   // one line for --help, where the field is also a flag
 };
 
 template <class T>
@@ -28,6 +29,13 @@ constexpr NameValue<T> MakeNameValue(const char* name, T* value, bool required =
 }
 
 #define HHADP_NVP(member) ::hhadp::MakeNameValue(#member, &(member))
+
+// The field with its --help line: a->Visit(Doc(HHADP_NVP(round_paths), "Sync: ..."));
+template <class T>
+constexpr NameValue<T> Doc(NameValue<T> nv, const char* doc) {
+  nv.doc = doc;
+  return nv;
+}
 
 // For writers, which walk a const object through the same (non-const) Serialize.
 template <class T>

@@ -3,8 +3,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <ctime>
 #include <iterator>
+#include <optional>
 
 #include <fmt/format.h>
 #include <spdlog/logger.h>
@@ -21,40 +24,19 @@ bool LevelHidesInfo(const std::string& level) {
   return level == "warn" || level == "error" || level == "critical" || level == "off";
 }
 
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20)
-          out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
-        else
-          out += c;
-    }
-  }
-  return out;
+nlohmann::ordered_json Number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
 }
 
-std::string JsonNumber(double v) {
-  return std::isfinite(v) ? fmt::format("{:.9g}", v) : "null";
+std::string Dump(const nlohmann::ordered_json& j) {
+  return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 ProgressMode ResolveMode(const ProgressOptions& o) {
   const bool silent = o.quiet || LevelHidesInfo(o.log_level);
-  if (o.mode == ProgressMode::kJson)
-    return (silent && o.json_path.empty()) ? ProgressMode::kOff : ProgressMode::kJson;
+  const bool json = o.mode == ProgressMode::kJson ||
+                    (o.mode == ProgressMode::kAuto && logging::Format() == LogFormat::kJson);
+  if (json) return (silent && o.json_path.empty()) ? ProgressMode::kOff : ProgressMode::kJson;
   if (silent || o.mode == ProgressMode::kOff || o.stream == nullptr) return ProgressMode::kOff;
   if (o.mode != ProgressMode::kAuto) return o.mode;
   return isatty(fileno(o.stream)) ? ProgressMode::kLive : ProgressMode::kPlain;
@@ -100,7 +82,8 @@ std::string FormatDuration(double seconds) {
   return fmt::format("{} s", s);
 }
 
-std::string FormatProgressLine(const ProgressOptions& o, const ProgressSnapshot& s) {
+std::string FormatProgressLine(const ProgressOptions& o, const ProgressSnapshot& s,
+                               const std::string& detail) {
   std::string line = o.label + "  ";
   if (s.total > 0)
     line += fmt::format("{}/{} ({:.1f}%)", s.done, s.total,
@@ -111,6 +94,7 @@ std::string FormatProgressLine(const ProgressOptions& o, const ProgressSnapshot&
   if (std::isfinite(s.objective_moving_average))
     line += fmt::format("  {} avg {:.4g} {}", o.objective_name, s.objective_moving_average,
                         o.objective_unit);
+  if (!detail.empty()) line += "  " + detail;
   if (s.finished)
     line += fmt::format("  done in {}", FormatDuration(s.elapsed_s));
   else if (std::isfinite(s.eta_s))
@@ -118,15 +102,19 @@ std::string FormatProgressLine(const ProgressOptions& o, const ProgressSnapshot&
   return line;
 }
 
-std::string FormatProgressJson(const ProgressOptions& o, const ProgressSnapshot& s) {
-  return fmt::format(
-      "{{\"event\":\"{}\",\"label\":\"{}\",\"done\":{},\"total\":{},\"elapsed_s\":{},"
-      "\"rate_per_s\":{},\"eta_s\":{},\"objective\":{},\"objective_moving_average\":{},"
-      "\"objective_unit\":\"{}\"}}",
-      s.finished ? "finished" : "progress", JsonEscape(o.label), s.done, s.total,
-      JsonNumber(s.elapsed_s), JsonNumber(s.rate_per_s), JsonNumber(s.eta_s),
-      JsonNumber(s.objective), JsonNumber(s.objective_moving_average),
-      JsonEscape(o.objective_unit));
+std::string FormatProgressJson(const ProgressOptions& o, const ProgressSnapshot& s,
+                               const nlohmann::ordered_json& detail) {
+  nlohmann::ordered_json f = {{"done", s.done},
+                              {"total", s.total},
+                              {"elapsed_s", Number(s.elapsed_s)},
+                              {"rate_per_s", Number(s.rate_per_s)},
+                              {"eta_s", Number(s.eta_s)},
+                              {"objective", Number(s.objective)},
+                              {"objective_moving_average", Number(s.objective_moving_average)},
+                              {"objective_unit", o.objective_unit}};
+  if (detail.is_object())
+    for (const auto& [k, v] : detail.items()) f[k] = v;
+  return Dump(logging::EventJson("info", o.label, s.finished ? "finished" : "progress", "", f));
 }
 
 Progress::Progress(ProgressOptions options) : opt_(std::move(options)) {
@@ -173,7 +161,7 @@ void Progress::Update(long done, double objective) {
   if (json_file_ && now - last_json_s_ >= opt_.plain_interval_s) {
     last_json_s_ = now;
     static_cast<spdlog::logger*>(json_file_.get())
-        ->info(FormatProgressJson(opt_, SnapshotLocked()));
+        ->info(FormatProgressJson(opt_, SnapshotLocked(), detail_fields_));
   }
   const double interval =
       mode_ == ProgressMode::kLive ? opt_.live_interval_s : opt_.plain_interval_s;
@@ -189,13 +177,19 @@ void Progress::ResetMovingAverage() {
   window_sum_ = 0.0;
 }
 
+void Progress::SetDetail(std::string text, nlohmann::ordered_json fields) {
+  std::lock_guard lock(mutex_);
+  detail_text_ = std::move(text);
+  detail_fields_ = std::move(fields);
+}
+
 void Progress::Finish() {
   std::lock_guard lock(mutex_);
   if (finished_) return;
   finished_ = true;
   if (json_file_)
     static_cast<spdlog::logger*>(json_file_.get())
-        ->info(FormatProgressJson(opt_, SnapshotLocked()));
+        ->info(FormatProgressJson(opt_, SnapshotLocked(), detail_fields_));
   if (mode_ != ProgressMode::kOff) Emit(SnapshotLocked(), true);
 }
 
@@ -221,10 +215,11 @@ ProgressSnapshot Progress::SnapshotLocked() const {
 
 void Progress::Emit(const ProgressSnapshot& s, bool final_line) {
   if (mode_ == ProgressMode::kJson) {
-    static_cast<spdlog::logger*>(json_logger_.get())->info(FormatProgressJson(opt_, s));
+    static_cast<spdlog::logger*>(json_logger_.get())
+        ->info(FormatProgressJson(opt_, s, detail_fields_));
     return;
   }
-  const std::string line = FormatProgressLine(opt_, s);
+  const std::string line = FormatProgressLine(opt_, s, detail_text_);
   if (mode_ == ProgressMode::kLive) {
     const size_t pad = live_width_ > line.size() ? live_width_ - line.size() : 0;
     std::fprintf(opt_.stream, "\r%s%*s", line.c_str(), static_cast<int>(pad), "");
@@ -239,11 +234,22 @@ void Progress::Emit(const ProgressSnapshot& s, bool final_line) {
 namespace logging {
 namespace {
 
+struct LogState {
+  std::mutex mutex;
+  LogFormat format = LogFormat::kText;
+};
+
+LogState& State() {
+  static LogState state;
+  return state;
+}
+
+// Every line as given ("%v"): the text and JSON shapes are made here, not by spdlog.
 std::shared_ptr<spdlog::logger> Logger() {
   static const std::shared_ptr<spdlog::logger> logger = [] {
     auto l = std::make_shared<spdlog::logger>("hhadp",
                                               std::make_shared<spdlog::sinks::stderr_sink_mt>());
-    l->set_pattern("hhadp: %l: %v");
+    l->set_pattern("%v");
     l->set_level(spdlog::level::info);
     l->flush_on(spdlog::level::trace);
     spdlog::set_default_logger(l);
@@ -252,39 +258,102 @@ std::shared_ptr<spdlog::logger> Logger() {
   return logger;
 }
 
+constexpr std::array<std::pair<std::string_view, spdlog::level::level_enum>, 7> kLevels{
+    {{"trace", spdlog::level::trace},
+     {"debug", spdlog::level::debug},
+     {"info", spdlog::level::info},
+     {"warn", spdlog::level::warn},
+     {"warning", spdlog::level::warn},
+     {"error", spdlog::level::err},
+     {"off", spdlog::level::off}}};
+
+std::optional<spdlog::level::level_enum> LevelNamed(std::string_view name) {
+  for (const auto& [n, l] : kLevels)
+    if (n == name) return l;
+  return std::nullopt;
+}
+
+std::string UtcNowIso() {
+  using namespace std::chrono;
+  const auto now = system_clock::now();
+  const std::time_t t = system_clock::to_time_t(now);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  const long ms =
+      static_cast<long>(duration_cast<milliseconds>(now.time_since_epoch()).count() % 1000);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  return fmt::format("{}.{:03d}Z", buf, ms);
+}
+
 }  // namespace
 
-void Configure(const std::string& level, bool quiet) {
-  static const char* const kNames[] = {"trace", "debug", "info", "warn", "error", "off"};
-  static const spdlog::level::level_enum kLevels[] = {spdlog::level::trace, spdlog::level::debug,
-                                                      spdlog::level::info,  spdlog::level::warn,
-                                                      spdlog::level::err,   spdlog::level::off};
-  for (size_t i = 0; i < std::size(kNames); ++i) {
-    if (level != kNames[i]) continue;
-    spdlog::level::level_enum l = kLevels[i];
-    if (quiet && l < spdlog::level::warn) l = spdlog::level::warn;
-    Logger()->set_level(l);
-    spdlog::set_level(l);
-    return;
-  }
-  throw InputError(
-      fmt::format("--log-level {}: must be trace, debug, info, warn, error or off", level));
+void Configure(const std::string& level, bool quiet, LogFormat format) {
+  const auto l = LevelNamed(level);
+  if (!l || level == "warning")
+    throw InputError(
+        fmt::format("--log-level {}: must be trace, debug, info, warn, error or off", level));
+  const spdlog::level::level_enum effective =
+      quiet && *l < spdlog::level::warn ? spdlog::level::warn : *l;
+  Logger()->set_level(effective);
+  spdlog::set_level(effective);
+  std::lock_guard lock(State().mutex);
+  State().format = format;
+}
+
+LogFormat Format() {
+  std::lock_guard lock(State().mutex);
+  return State().format;
+}
+
+bool Enabled(std::string_view level) {
+  const auto l = LevelNamed(level);
+  return l && Logger()->should_log(*l);
 }
 
 bool DebugEnabled() {
   return Logger()->should_log(spdlog::level::debug);
 }
+
+nlohmann::ordered_json EventJson(std::string_view level, std::string_view source,
+                                 std::string_view event, std::string_view message,
+                                 const nlohmann::ordered_json& fields) {
+  nlohmann::ordered_json j = {{"time", UtcNowIso()},
+                              {"level", level},
+                              {"source", source.empty() ? std::string_view("hhadp") : source},
+                              {"event", event.empty() ? std::string_view("log") : event}};
+  if (!message.empty()) j["msg"] = message;
+  if (fields.is_object())
+    for (const auto& [k, v] : fields.items()) j[k] = v;
+  return j;
+}
+
+void Event(std::string_view level, std::string_view source, std::string_view event,
+           std::string_view message, const nlohmann::ordered_json& fields) {
+  const auto l = LevelNamed(level);
+  if (!l || !Logger()->should_log(*l)) return;
+  std::string line;
+  if (Format() == LogFormat::kJson) {
+    line = Dump(EventJson(level, source, event, message, fields));
+  } else if (source.empty()) {
+    line = fmt::format("hhadp: {}: {}", level == "warn" ? "warning" : level, message);
+  } else {
+    line = fmt::format("[{}] {}", source, message);
+  }
+  Logger()->log(*l, "{}", line);
+}
+
 void Debug(std::string_view message) {
-  Logger()->debug("{}", message);
+  Event("debug", "", "", message);
 }
 void Info(std::string_view message) {
-  Logger()->info("{}", message);
+  Event("info", "", "", message);
 }
 void Warn(std::string_view message) {
-  Logger()->warn("{}", message);
+  Event("warn", "", "", message);
 }
 void Error(std::string_view message) {
-  Logger()->error("{}", message);
+  Event("error", "", "", message);
 }
 
 }  // namespace logging

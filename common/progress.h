@@ -2,7 +2,9 @@
 // Progress of long work (training, evaluation, the DP, the coordinator): a live
 // single line on a terminal, plain periodic lines in logs, or JSON lines for
 // machines. One producer calls Update(); Snapshot() may be read from any thread.
-// Also the process-wide log level (`--log-level`, `--quiet`): hhadp::logging below.
+// Also the process-wide log (`--log-level`, `--log-format`, `--quiet`): hhadp::logging
+// below. A progress line and a log event share one JSON shape:
+//   {"time", "level", "source", "event", "msg"?, ...fields}
 //
 //   Progress p(ProgressOptions{.total = 1000, .label = "evaluate"});
 //   for (long i = 1; i <= 1000; ++i) p.Update(i, objective_kN2);
@@ -17,19 +19,33 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "common/enum_names.h"
+
 namespace hhadp {
 
+// How log lines and progress are written: text for people, one JSON object per line
+// for machines (`--log-format`).
+enum class LogFormat { kText, kJson };
+inline constexpr EnumNameTable<LogFormat, 2> kLogFormatNames{
+    {{LogFormat::kText, "text"}, {LogFormat::kJson, "json"}}};
+constexpr const auto& EnumNames(LogFormat) {
+  return kLogFormatNames;
+}
+
 enum class ProgressMode {
-  kAuto,   // live line if the stream is a terminal, plain lines otherwise
+  kAuto,   // JSON lines with --log-format json; else a live line if the stream is a
+           // terminal, plain lines otherwise
   kLive,   // "\r"-rewritten single line
   kPlain,  // one line every plain_interval_s
-  kJson,   // one JSON object per line (spdlog), every plain_interval_s
+  kJson,   // one JSON object per line, every plain_interval_s
   kOff,
 };
 
 struct ProgressOptions {
-  long total = 0;  // 0: unknown (no percentage, no ETA)
-  std::string label = "progress";
+  long total = 0;                  // 0: unknown (no percentage, no ETA)
+  std::string label = "progress";  // the line's first word; "source" in JSON
   std::string objective_name = "objective";
   std::string objective_unit = "kN^2";
   ProgressMode mode = ProgressMode::kAuto;
@@ -60,10 +76,14 @@ struct ProgressSnapshot {
   bool finished = false;
 };
 
-// "evaluate  120/300 (40.0%)  85.3 it/s  objective avg 4.73e+04 kN^2  ETA 2 s"
-std::string FormatProgressLine(const ProgressOptions& options, const ProgressSnapshot& s);
-// {"event":"progress","label":...,"done":..,"total":..,...} (no trailing newline)
-std::string FormatProgressJson(const ProgressOptions& options, const ProgressSnapshot& s);
+// "evaluate  120/300 (40.0%)  85.3 it/s  objective avg 4.73e+04 kN^2  ETA 2 s", then
+// the detail text, if any.
+std::string FormatProgressLine(const ProgressOptions& options, const ProgressSnapshot& s,
+                               const std::string& detail = "");
+// {"time":..,"level":"info","source":label,"event":"progress"|"finished","done":..,
+//  "total":..,...} with the detail fields merged in (no trailing newline).
+std::string FormatProgressJson(const ProgressOptions& options, const ProgressSnapshot& s,
+                               const nlohmann::ordered_json& detail = {});
 // "1 h 02 min", "3 min 05 s", "12 s"
 std::string FormatDuration(double seconds);
 
@@ -79,6 +99,9 @@ class Progress {
   // Starts the objective's moving average afresh (e.g. at the next method of an
   // evaluation, whose trips cost differently); the counts and the rate go on.
   void ResetMovingAverage();
+  // What the producer adds to each line from now on: text after the standard fields,
+  // and the same figures as JSON fields (e.g. the coordinator's workers and staleness).
+  void SetDetail(std::string text, nlohmann::ordered_json fields);
   // Prints the final line (always, unless quiet/off) and stops. Idempotent.
   void Finish();
   ProgressSnapshot Snapshot() const;
@@ -96,6 +119,8 @@ class Progress {
   double last_emit_s_ = -1e300;
   long done_ = 0;
   double objective_ = std::numeric_limits<double>::quiet_NaN();
+  std::string detail_text_;
+  nlohmann::ordered_json detail_fields_;
   std::vector<double> window_;  // ring buffer of recent objectives
   size_t window_next_ = 0;
   double window_sum_ = 0.0;
@@ -107,13 +132,24 @@ class Progress {
   mutable std::mutex mutex_;
 };
 
-// The process-wide log: spdlog's default logger on stderr, one line per message
-// ("hhadp: warning: ..."). `hhadp --log-level L` and `--quiet` set it once in main.
+// The process-wide log on stderr. Text: "hhadp: warning: ..." for the process's own
+// messages, "[source] ..." for a named source (a coordinator, a worker); JSON: one
+// object per line as above. `hhadp --log-level L --log-format F` and `--quiet` set it
+// once in main.
 namespace logging {
 
 // level: trace|debug|info|warn|error|off (InputError otherwise). quiet: at least warn.
-void Configure(const std::string& level, bool quiet = false);
-bool DebugEnabled();  // to skip building expensive debug text
+void Configure(const std::string& level, bool quiet = false, LogFormat format = LogFormat::kText);
+LogFormat Format();
+bool Enabled(std::string_view level);  // would a line at `level` be written?
+bool DebugEnabled();                   // to skip building expensive debug text
+// One event from `source` (empty: the process itself).
+void Event(std::string_view level, std::string_view source, std::string_view event,
+           std::string_view message, const nlohmann::ordered_json& fields = {});
+// The JSON object of an event (what Event writes in JSON format).
+nlohmann::ordered_json EventJson(std::string_view level, std::string_view source,
+                                 std::string_view event, std::string_view message,
+                                 const nlohmann::ordered_json& fields = {});
 void Debug(std::string_view message);
 void Info(std::string_view message);
 void Warn(std::string_view message);

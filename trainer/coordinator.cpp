@@ -1,20 +1,11 @@
 #include "trainer/coordinator.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <ctime>
-#include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <thread>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "common/error.h"
 
@@ -25,55 +16,7 @@ constexpr std::size_t kMaxObservationsPerPath = 100000;
 // A worker batches the paths of one lease (WorkerOptions::credit <= 1024 paths).
 constexpr std::size_t kMaxPathsPerBatch = 1024;
 
-int LevelRank(const std::string& level) {
-  if (level == "trace") return 0;
-  if (level == "debug") return 1;
-  if (level == "info") return 2;
-  if (level == "warn" || level == "warning") return 3;
-  if (level == "error") return 4;
-  return 5;  // "off", "critical" and anything unknown: only errors get through as errors
-}
-
-std::string UtcNowIso() {
-  using namespace std::chrono;
-  const auto now = system_clock::now();
-  const std::time_t t = system_clock::to_time_t(now);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  const long ms =
-      static_cast<long>(duration_cast<milliseconds>(now.time_since_epoch()).count() % 1000);
-  char buf[40];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  return fmt::format("{}.{:03d}Z", buf, ms);
-}
-
 }  // namespace
-
-bool LogLevelEnabled(const std::string& min_level, const std::string& level) {
-  return LevelRank(level) >= std::min(LevelRank(min_level), 4);
-}
-
-void DistributedLog(const std::string& format, const std::string& min_level,
-                    const std::string& level, const std::string& source, const std::string& event,
-                    const std::string& message, const nlohmann::json* fields) {
-  if (!LogLevelEnabled(min_level, level)) return;
-  std::string line;
-  if (format == "json") {
-    nlohmann::json j = {{"time", UtcNowIso()},
-                        {"level", level},
-                        {"source", source},
-                        {"event", event.empty() ? std::string("log") : event}};
-    if (!message.empty()) j["msg"] = message;
-    if (fields)
-      for (auto it = fields->begin(); it != fields->end(); ++it) j[it.key()] = it.value();
-    line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  } else {
-    line = fmt::format("[{}] {}", source, message);
-  }
-  line += '\n';
-  std::fputs(line.c_str(), stderr);
-  std::fflush(stderr);
-}
 
 std::uint64_t RefusalCounts::total() const {
   return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version;
@@ -83,47 +26,52 @@ void CoordinatorOptions::Validate() const {
   auto bad = [](const char* key, const std::string& v, const char* why) {
     throw InputError(fmt::format("coordinator.{} = {}: {}", key, v, why));
   };
-  if (mode != "sync" && mode != "async") bad("mode", mode, "must be sync or async");
+  auto num = [](double v) { return fmt::format("{}", v); };
   if (run_id.empty()) bad("run_id", "\"\"", "must not be empty");
   if (round_paths < 1) bad("round_paths", std::to_string(round_paths), "must be >= 1");
-  if (max_lease_paths < 1) bad("max_lease_paths", std::to_string(max_lease_paths), "must be >= 1");
+  if (max_lease_paths < 1 || max_lease_paths > 1024)
+    bad("max_lease_paths", std::to_string(max_lease_paths), "must be between 1 and 1024");
   if (lease_timeout_ms < 100)
     bad("lease_timeout_ms", std::to_string(lease_timeout_ms), "must be >= 100");
-  if (!(worker_timeout_s > 0))
-    bad("worker_timeout_s", fmt::format("{}", worker_timeout_s), "must be > 0");
-  if (!(checkpoint_every_s > 0))
-    bad("checkpoint_every_s", fmt::format("{}", checkpoint_every_s), "must be > 0");
-  if (log_format != "text" && log_format != "json")
-    bad("log_format", log_format, "must be text or json");
-  if (!(progress_every_s > 0))
-    bad("progress_every_s", fmt::format("{}", progress_every_s), "must be > 0");
+  if (!(worker_timeout_s > 0)) bad("worker_timeout_s", num(worker_timeout_s), "must be > 0");
+  if (!(delta_interval_s >= 0)) bad("delta_interval_s", num(delta_interval_s), "must be >= 0");
+  if (!(announce_interval_s > 0))
+    bad("announce_interval_s", num(announce_interval_s), "must be > 0");
+  if (!(checkpoint_every_s > 0)) bad("checkpoint_every_s", num(checkpoint_every_s), "must be > 0");
+  if (!(progress_every_s > 0)) bad("progress_every_s", num(progress_every_s), "must be > 0");
+  if (!(stop_linger_s >= 0 && stop_linger_s <= 60))
+    bad("stop_linger_s", num(stop_linger_s), "must be between 0 and 60");
+  if (!(no_worker_timeout_s >= 0))
+    bad("no_worker_timeout_s", num(no_worker_timeout_s), "must be >= 0");
   if (!(loop_period_s >= 0 && loop_period_s <= 0.1))
-    bad("loop_period_s", fmt::format("{}", loop_period_s), "must be between 0 and 0.1");
+    bad("loop_period_s", num(loop_period_s), "must be between 0 and 0.1");
 }
 
 Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTable& table,
                          Transport& transport, CoordinatorOptions options)
     : scenario_(scenario),
       config_(std::move(config)),
-      problem_(scenario_, config_.aggregation, config_.lookahead),
+      problem_(scenario_, config_),
       table_(table),
       transport_(transport),
-      opt_(std::move(options)) {
+      opt_(std::move(options)),
+      dirty_(table.cells()) {
   opt_.Validate();
-  problem_.set_disturbance_levels(config_.disturbance_levels);
   scenario_toml_ = ScenarioToToml(scenario_);
   config_toml_ = TrainConfigToToml(config_);
   config_json_ = FieldsToJson(config_).dump();
   incarnation_ = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch() /
                                             std::chrono::microseconds(1));
-  next_path_ = config_.learner.first_path_id;
-  sync_applied_through_ = next_path_;
-  end_path_ = config_.learner.first_path_id + config_.learner.iterations;
+  PathScheduleOptions so;
+  so.first_path = config_.learner.first_path_id;
+  so.end_path = config_.learner.first_path_id + config_.learner.iterations;
+  so.round_paths = opt_.round_paths;
+  so.max_staleness = opt_.max_staleness;
+  so.max_lease_paths = opt_.max_lease_paths;
+  auto apply = [this](const std::string& w, const wire::PathObservations& b) { ApplyResult(w, b); };
+  schedule_ = opt_.mode == CoordinatorMode::kSync ? MakeSyncSchedule(so, table_, apply)
+                                                  : MakeAsyncSchedule(so, table_, apply);
   broadcast_version_ = table_.version();
-  // The dirty-cell bitmap: 1 bit per cell, up to 2^26 cells (8 MB); larger tables
-  // sort the (repeating) list instead.
-  if (table_.cells() <= (std::uint64_t{1} << 26))
-    dirty_mark_.assign(static_cast<std::size_t>((table_.cells() + 63) / 64), 0);
 }
 
 Coordinator::~Coordinator() = default;
@@ -138,6 +86,10 @@ std::int64_t Coordinator::NowUnix_ms() const {
       .count();
 }
 
+bool Coordinator::CrashHookFired() const {
+  return opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths;
+}
+
 void Coordinator::Announce() {
   wire::RunAnnouncement a;
   a.run_id = opt_.run_id;
@@ -147,16 +99,18 @@ void Coordinator::Announce() {
   a.training_toml = config_toml_;
   a.table_cells = table_.cells();
   a.coordinator_incarnation = incarnation_;
-  a.mode = opt_.mode;
+  a.mode = std::string(ToString(opt_.mode));
   transport_.publish(a);
 }
 
-void Coordinator::StartRound() {
-  round_first_ = next_path_;
-  round_end_ = std::min(end_path_, next_path_ + opt_.round_paths);
-  round_version_ = table_.version();
-  book_.Enqueue(round_first_, round_end_ - round_first_);
-  next_path_ = round_end_;
+Coordinator::WorkerInfo& Coordinator::Seen(const std::string& worker_id,
+                                           std::uint64_t table_version) {
+  auto& w = workers_[worker_id];
+  if (w.last_seen_s == 0.0) ++sum_.workers_seen;
+  w.last_seen_s = Now_s();
+  w.lost = false;
+  w.table_version = table_version;
+  return w;
 }
 
 void Coordinator::HandleRequests() {
@@ -165,27 +119,18 @@ void Coordinator::HandleRequests() {
   std::vector<wire::WorkRequest>& reqs = request_buf_;
   transport_.take(reqs);
   for (const auto& r : reqs) {
-    auto& w = workers_[r.worker_id];
-    if (w.last_seen_s == 0.0) ++sum_.workers_seen;
-    w.last_seen_s = Now_s();
-    w.lost = false;
-    w.table_version = r.table_version;
+    WorkerInfo& w = Seen(r.worker_id, r.table_version);
     if (r.needs_snapshot) {
       snapshot_requested_ = true;
-      // A worker (re)joining this incarnation starts with an empty replica and
-      // asks for a snapshot first. Until then, requests come from a worker still
-      // serving a previous incarnation of this coordinator: a lease granted to it
-      // would be thrown away when it notices the new announcement and would hold
-      // its paths (in sync mode the whole round) until the lease deadline.
+      // A worker (re)joining this incarnation starts with an empty replica and asks
+      // for a snapshot first. Until then, requests come from a worker still serving a
+      // previous incarnation of this coordinator: a lease granted to it would be thrown
+      // away when it notices the new announcement and would hold its paths (in sync
+      // mode the whole round) until the lease deadline.
       w.joined = true;
     }
     if (!w.joined) continue;
-    if (opt_.mode == "async") {
-      // Keep a window of waiting paths a little larger than what workers can take.
-      const std::uint64_t want =
-          4ull * opt_.max_lease_paths * std::max<std::size_t>(1, workers_.size());
-      while (next_path_ < end_path_ && book_.waiting() < want) book_.EnqueueOne(next_path_++);
-    }
+    schedule_->Refill(book_, workers_.size());
     const std::uint32_t n = std::min(r.credit, opt_.max_lease_paths);
     LeaseGrant g = book_.Grant(r.worker_id, n, NowUnix_ms(), opt_.lease_timeout_ms);
     if (g.path_ids.empty()) continue;
@@ -194,7 +139,7 @@ void Coordinator::HandleRequests() {
     lease.worker_id = r.worker_id;
     lease.lease_id = g.lease_id;
     lease.path_ids = g.path_ids;
-    lease.table_version = opt_.mode == "sync" ? round_version_ : table_.version();
+    lease.table_version = schedule_->lease_version();
     lease.deadline_unix_ms = g.deadline_ms;
     transport_.publish(lease);
     ++sum_.leases_granted;
@@ -205,14 +150,8 @@ void Coordinator::HandleRequests() {
 void Coordinator::HandleHeartbeats() {
   std::vector<wire::Heartbeat> beats;
   transport_.take(beats);
-  for (const auto& b : beats) {
-    if (b.role != "worker") continue;
-    auto& w = workers_[b.sender_id];
-    if (w.last_seen_s == 0.0) ++sum_.workers_seen;
-    w.last_seen_s = Now_s();
-    w.lost = false;
-    w.table_version = b.table_version;
-  }
+  for (const auto& b : beats)
+    if (b.role == "worker") Seen(b.sender_id, b.table_version);
 }
 
 void Coordinator::HandleControl() {
@@ -262,28 +201,14 @@ void Coordinator::ApplyResult(const std::string& worker_id, const wire::PathObse
   staleness_sum_ += static_cast<double>(staleness);
   sum_.max_staleness_seen = std::max(sum_.max_staleness_seen, staleness);
   // One reused PathResult: the ingest path allocates nothing per batch once the
-  // buffer has grown to the longest path (see docs/PERFORMANCE.md, ingest).
+  // buffer has grown to the longest path.
   apply_buf_.path_id = b.path_id;
   apply_buf_.objective_N2 = b.path_objective_N2;
   apply_buf_.observations.resize(b.cells.size());
   for (std::size_t i = 0; i < b.cells.size(); ++i)
     apply_buf_.observations[i] = {b.cells[i], b.values[i]};
   ApplyObservations(table_, apply_buf_, config_.learner);
-  if (!dirty_mark_.empty()) {
-    // Dense tables: one bit per cell keeps dirty_ free of repeats, so a delta sorts
-    // only distinct cells (sorting every observation of a 20 ms period, repeats
-    // included, was 15 % of the coordinator's instructions under callgrind).
-    for (std::uint64_t c : b.cells) {
-      std::uint64_t& word = dirty_mark_[c >> 6];
-      const std::uint64_t bit = std::uint64_t{1} << (c & 63);
-      if (!(word & bit)) {
-        word |= bit;
-        dirty_.push_back(c);
-      }
-    }
-  } else {
-    dirty_.insert(dirty_.end(), b.cells.begin(), b.cells.end());
-  }
+  for (std::uint64_t c : b.cells) dirty_.Mark(c);
   ++sum_.paths_applied;
   ++sum_.paths_by_worker[worker_id];
   sum_.observations_applied += b.cells.size();
@@ -294,6 +219,8 @@ void Coordinator::ApplyResult(const std::string& worker_id, const wire::PathObse
     obs_at_first_apply_ = sum_.observations_applied;
   }
   sum_.objective_N2.push_back(b.path_objective_N2);
+  if (progress_)
+    progress_->Update(static_cast<long>(sum_.paths_applied), b.path_objective_N2 * 1e-6);
 }
 
 void Coordinator::HandleObservations() {
@@ -315,12 +242,7 @@ void Coordinator::HandleObservations() {
     // the others with it.
     for (auto& b : batch.paths) {
       if (!Validate(b)) continue;
-      const bool stale = opt_.mode == "sync"
-                             // Sync: only the current round's table counts, whatever the worker.
-                             ? b.table_version != round_version_ || b.path_id < round_first_ ||
-                                   b.path_id >= round_end_
-                             : table_.version() - b.table_version > opt_.max_staleness;
-      if (stale) {
+      if (schedule_->Stale(b.path_id, b.table_version)) {
         // If the sample's lease still holds the path, hand it out again now rather
         // than at the deadline; otherwise it already went back (or is done).
         book_.Release(batch.worker_id, batch.lease_id, b.path_id);
@@ -331,103 +253,10 @@ void Coordinator::HandleObservations() {
         ++sum_.refused.unknown_lease;
         continue;
       }
-      if (opt_.mode == "sync") {
-        const std::uint64_t id = b.path_id;
-        round_results_.emplace(id, RoundResult{batch.worker_id, std::move(b)});
-        continue;
-      }
-      ApplyResult(batch.worker_id, b);
-      if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) return;
+      schedule_->Accept(batch.worker_id, std::move(b));
+      if (CrashHookFired()) return;
     }
   }
-}
-
-void Coordinator::FinishRoundIfComplete() {
-  if (round_results_.size() < round_end_ - round_first_) return;
-  // Apply in path-id order (std::map is ordered): deterministic whatever the arrival.
-  for (auto& [path, r] : round_results_) ApplyResult(r.worker_id, r.path);
-  round_results_.clear();
-  sync_applied_through_ = round_end_;
-  BroadcastDelta(true);
-  if (next_path_ < end_path_) StartRound();
-  MaybeCheckpoint(false);
-}
-
-namespace {
-
-std::uint32_t ChunkCount(std::size_t entries) {
-  return static_cast<std::uint32_t>(
-      std::max<std::size_t>(1, (entries + kTableChunkEntries - 1) / kTableChunkEntries));
-}
-
-// Publishes chunks [first, end) of `entries`; `ch` carries run id, kind and versions.
-void PublishChunkRange(Transport& transport, const std::vector<CellEntry>& entries,
-                       wire::TableChunk& ch, std::uint32_t first, std::uint32_t end) {
-  for (std::uint32_t c = first; c < end; ++c) {
-    ch.chunk_index = c;
-    const std::size_t lo = c * kTableChunkEntries;
-    const std::size_t hi = std::min(entries.size(), lo + kTableChunkEntries);
-    ch.first_cell = ch.snapshot && lo < hi ? entries[lo].cell : 0;
-    ch.cells.clear();
-    ch.values.clear();
-    ch.visits.clear();
-    for (std::size_t i = lo; i < hi; ++i) {
-      ch.cells.push_back(entries[i].cell);
-      ch.values.push_back(entries[i].value);
-      ch.visits.push_back(entries[i].visits);
-    }
-    transport.publish(ch);
-  }
-}
-
-}  // namespace
-
-void PublishTableChunks(Transport& transport, const std::string& run_id,
-                        const std::vector<CellEntry>& entries, bool snapshot,
-                        std::uint64_t from_version, std::uint64_t to_version) {
-  wire::TableChunk ch;  // reused: its vectors keep their capacity from chunk to chunk
-  ch.run_id = run_id;
-  ch.snapshot = snapshot;
-  ch.from_version = from_version;
-  ch.to_version = to_version;
-  ch.chunk_count = ChunkCount(entries.size());
-  PublishChunkRange(transport, entries, ch, 0, ch.chunk_count);
-}
-
-PacedSnapshot::PacedSnapshot(std::vector<CellEntry> entries, std::uint64_t version,
-                             std::uint32_t window_chunks, double window_timeout_s)
-    : entries_(std::move(entries)),
-      version_(version),
-      window_(std::max<std::uint32_t>(1, window_chunks)),
-      timeout_s_(window_timeout_s),
-      chunk_count_(ChunkCount(entries_.size())) {}
-
-bool PacedSnapshot::Poll(Transport& transport, const std::string& run_id, double now_s) {
-  if (done()) return true;
-  if (next_chunk_ > 0 && !transport.table_chunks_acknowledged()) {
-    if (now_s - window_sent_s_ < timeout_s_) return false;
-    ++windows_timed_out_;
-  }
-  chunk_.run_id = run_id;
-  chunk_.snapshot = true;
-  chunk_.from_version = 0;
-  chunk_.to_version = version_;
-  chunk_.chunk_count = chunk_count_;
-  const std::uint32_t end = std::min(chunk_count_, next_chunk_ + window_);
-  PublishChunkRange(transport, entries_, chunk_, next_chunk_, end);
-  next_chunk_ = end;
-  window_sent_s_ = now_s;
-  ++windows_;
-  if (done()) {
-    entries_.clear();
-    entries_.shrink_to_fit();
-  }
-  return done();
-}
-
-void Coordinator::PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
-                                std::uint64_t from_version) {
-  PublishTableChunks(transport_, opt_.run_id, entries, snapshot, from_version, table_.version());
 }
 
 void Coordinator::BroadcastDelta(bool force) {
@@ -435,23 +264,14 @@ void Coordinator::BroadcastDelta(bool force) {
   if (!force && now - last_delta_s_ < opt_.delta_interval_s) return;
   last_delta_s_ = now;
   if (table_.version() == broadcast_version_) return;
-  // The cells applied since the last delta, collected in ApplyResult: the cost is
-  // that of the change, not of the table (ValueTable::ChangedSince scans all of a
-  // dense table, 2 million cells on Case 1, which every 20 ms would take a core).
-  if (dirty_mark_.empty()) {
-    std::sort(dirty_.begin(), dirty_.end());
-    dirty_.erase(std::unique(dirty_.begin(), dirty_.end()), dirty_.end());
-  } else {
-    for (std::uint64_t c : dirty_) dirty_mark_[c >> 6] &= ~(std::uint64_t{1} << (c & 63));
-    // Still sorted (now without repeats, so far fewer elements): workers apply a delta
-    // in cell order, which walks a dense replica forwards instead of at random.
-    std::sort(dirty_.begin(), dirty_.end());
-  }
+  // The cells applied since the last delta: the cost is that of the change, not of the
+  // table (a scan of a dense table, 2 million cells on Case 1, would take a core).
+  dirty_.Take(dirty_buf_);
   delta_buf_.clear();
-  delta_buf_.reserve(dirty_.size());
-  for (std::uint64_t c : dirty_) delta_buf_.push_back({c, table_.value(c), table_.visits(c)});
-  dirty_.clear();
-  PublishChunks(delta_buf_, false, broadcast_version_);
+  delta_buf_.reserve(dirty_buf_.size());
+  for (std::uint64_t c : dirty_buf_) delta_buf_.push_back({c, table_.value(c), table_.visits(c)});
+  PublishTableChunks(transport_, opt_.run_id, delta_buf_, false, broadcast_version_,
+                     table_.version());
   ++sum_.deltas_sent;
   broadcast_version_ = table_.version();
 }
@@ -478,6 +298,12 @@ void Coordinator::SendSnapshot() {
   if (snapshot_->Poll(transport_, opt_.run_id, now)) snapshot_.reset();  // small: one window
 }
 
+int Coordinator::LiveWorkers() const {
+  int alive = 0;
+  for (const auto& [id, w] : workers_) alive += w.lost ? 0 : 1;
+  return alive;
+}
+
 void Coordinator::CheckLiveness() {
   const double now = Now_s();
   for (auto& [id, w] : workers_) {
@@ -488,86 +314,51 @@ void Coordinator::CheckLiveness() {
     }
   }
   book_.ExpireLeases(NowUnix_ms());
+  if (LiveWorkers() > 0) last_worker_s_ = now;
 }
 
-void Coordinator::Progress(bool final) {
+void Coordinator::UpdateProgress(bool final) {
+  if (!progress_) return;
   const double now = Now_s();
-  if (live_ < 0) live_ = (opt_.log_format == "text" && isatty(fileno(stderr))) ? 1 : 0;
-  const double period = live_ ? std::min(0.25, opt_.progress_every_s) : opt_.progress_every_s;
-  if (!final && now - last_progress_s_ < period) return;
-  const double dt = now - std::max(last_progress_s_, start_s_);
-  if (dt > 0 && !final) {
-    // Rates over the last interval (what ETA needs; the summary has the whole-run rates).
-    rate_paths_ = static_cast<double>(sum_.paths_applied - paths_at_progress_) / dt;
-    rate_obs_ = static_cast<double>(sum_.observations_applied - obs_at_progress_) / dt;
-  }
-  last_progress_s_ = now;
-  paths_at_progress_ = sum_.paths_applied;
-  obs_at_progress_ = sum_.observations_applied;
-  if (opt_.quiet && !final) return;
-  if (!LogLevelEnabled(opt_.log_level, "info")) return;
-  const double elapsed = now - start_s_;
-  if (final) {
-    rate_paths_ = elapsed > 0 ? static_cast<double>(sum_.paths_applied) / elapsed : 0.0;
-    rate_obs_ = elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
-  }
-  const std::size_t window = std::min<std::size_t>(sum_.objective_N2.size(), 200);
-  double avg = 0.0;
-  for (std::size_t i = sum_.objective_N2.size() - window; i < sum_.objective_N2.size(); ++i)
-    avg += sum_.objective_N2[i];
-  avg = window ? avg / static_cast<double>(window) : std::nan("");
-  int alive = 0;
-  for (const auto& [id, w] : workers_) alive += w.lost ? 0 : 1;
-  const double remaining = static_cast<double>(
-      config_.learner.iterations - std::min(config_.learner.iterations, sum_.paths_applied));
-  const double eta = final ? 0.0 : (rate_paths_ > 0 ? remaining / rate_paths_ : std::nan(""));
+  if (!final && now - last_detail_s_ < 0.2) return;  // lines come at most 5 times a second
+  last_detail_s_ = now;
   const double stale =
       sum_.paths_applied ? staleness_sum_ / static_cast<double>(sum_.paths_applied) : 0.0;
-  if (opt_.log_format == "json") {
-    auto num = [](double v) -> nlohmann::json {
-      return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-    };
-    const nlohmann::json f = {{"paths_applied", sum_.paths_applied},
-                              {"paths_total", config_.learner.iterations},
-                              {"paths_per_s", num(rate_paths_)},
-                              {"observations_per_s", num(rate_obs_)},
-                              {"objective_moving_average_kN2", num(avg * 1e-6)},
-                              {"objective_window", window},
-                              {"workers_alive", alive},
-                              {"staleness_mean", stale},
-                              {"staleness_max", sum_.max_staleness_seen},
-                              {"table_version", table_.version()},
-                              {"refused", sum_.refused.total()},
-                              {"elapsed_s", elapsed},
-                              {"eta_s", num(eta)},
-                              {"final", final}};
-    DistributedLog("json", opt_.log_level, "info", "coordinator", final ? "finished" : "progress",
-                   "", &f);
-    return;
-  }
-  const std::string eta_text =
-      final ? fmt::format("done in {:.1f} s", elapsed)
-            : (std::isfinite(eta) ? fmt::format("ETA {:.0f} s", eta) : std::string("ETA ?"));
-  const std::string line = fmt::format(
-      "[coordinator] {}/{} paths  {:.0f} paths/s  {:.0f} obs/s  objective(ma) {} kN^2  "
-      "workers {}  staleness {:.1f}  v{}  {}",
-      sum_.paths_applied, config_.learner.iterations, rate_paths_, rate_obs_,
-      window ? fmt::format("{:.4g}", avg * 1e-6) : std::string("-"), alive, stale, table_.version(),
-      eta_text);
-  if (live_) {
-    const std::size_t pad = live_width_ > line.size() ? live_width_ - line.size() : 0;
-    std::fprintf(stderr, "\r%s%*s%s", line.c_str(), static_cast<int>(pad), "", final ? "\n" : "");
-    live_width_ = line.size();
-  } else {
-    std::fprintf(stderr, "%s\n", line.c_str());
-  }
-  std::fflush(stderr);
+  const double elapsed = now - start_s_;
+  const double obs_rate =
+      elapsed > 0 ? static_cast<double>(sum_.observations_applied) / elapsed : 0.0;
+  const int alive = LiveWorkers();
+  const std::string workers =
+      alive > 0 ? fmt::format("workers {}", alive) : std::string("waiting for workers");
+  progress_->SetDetail(fmt::format("{}  {:.0f} obs/s  staleness {:.1f}  v{}  refused {}", workers,
+                                   obs_rate, stale, table_.version(), sum_.refused.total()),
+                       {{"observations_per_s", obs_rate},
+                        {"workers_alive", alive},
+                        {"staleness_mean", stale},
+                        {"staleness_max", sum_.max_staleness_seen},
+                        {"table_version", table_.version()},
+                        {"refused", sum_.refused.total()}});
+  if (final)
+    progress_->Finish();
+  else
+    progress_->Update(static_cast<long>(sum_.paths_applied));
 }
 
 CoordinatorSummary Coordinator::Run() {
   start_s_ = Now_s();
   last_checkpoint_s_ = start_s_;
-  if (opt_.mode == "sync" && round_end_ <= round_first_ && next_path_ < end_path_) StartRound();
+  last_worker_s_ = start_s_;
+  ProgressOptions po;
+  po.label = "coordinator";
+  po.total = static_cast<long>(config_.learner.iterations);
+  po.quiet = opt_.quiet;
+  po.plain_interval_s = opt_.progress_every_s;
+  po.live_interval_s = std::min(0.25, opt_.progress_every_s);
+  po.moving_average_window = 200;
+  progress_.emplace(po);
+  // Paths applied before a resume count in the progress line from the start.
+  for (double o : sum_.objective_N2) progress_->Update(0, o * 1e-6);
+  const bool sync = opt_.mode == CoordinatorMode::kSync;
   while (!stop_.load()) {
     const double now = Now_s();
     if (now - last_announce_s_ >= opt_.announce_interval_s) {
@@ -586,11 +377,13 @@ CoordinatorSummary Coordinator::Run() {
     HandleHeartbeats();
     HandleControl();
     HandleObservations();
-    if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) break;
-    if (opt_.mode == "sync") {
-      FinishRoundIfComplete();
-      if (opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths) break;
-    } else {
+    if (CrashHookFired()) break;
+    if (schedule_->Advance(book_)) {  // a sync round is complete
+      BroadcastDelta(true);
+      MaybeCheckpoint(false);
+    }
+    if (CrashHookFired()) break;
+    if (!sync) {
       BroadcastDelta(false);
       MaybeCheckpoint(false);
     }
@@ -601,14 +394,17 @@ CoordinatorSummary Coordinator::Run() {
     SendSnapshot();
     HandleRequests();
     CheckLiveness();
-    Progress(false);
-    if (sum_.paths_applied >= config_.learner.iterations ||
-        (next_path_ >= end_path_ && book_.waiting() == 0 && book_.outstanding() == 0 &&
-         round_results_.empty())) {
+    UpdateProgress(false);
+    if (sum_.paths_applied >= config_.learner.iterations || schedule_->Finished(book_)) {
       sum_.completed = true;
       break;
     }
-    if (opt_.mode == "async" && opt_.loop_period_s > 0) {
+    if (opt_.no_worker_timeout_s > 0 && now - last_worker_s_ > opt_.no_worker_timeout_s) {
+      sum_.stop_reason = fmt::format("no live worker for {:.0f} s (--no-worker-timeout-s)",
+                                     opt_.no_worker_timeout_s);
+      break;
+    }
+    if (!sync && opt_.loop_period_s > 0) {
       // Let samples gather: one pass for all of them instead of a wake-up each (the
       // doorbell stays rung, so the wait below returns at once if any came).
       const double rest = opt_.loop_period_s - (Now_s() - now);
@@ -616,7 +412,9 @@ CoordinatorSummary Coordinator::Run() {
     }
     transport_.wait(std::chrono::milliseconds(5));
   }
-  if (!(opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths)) {
+  if (stop_.load() && sum_.stop_reason.empty()) sum_.stop_reason = "stopped";
+  if (CrashHookFired() && !sum_.completed) sum_.stop_reason = "crash hook";
+  if (!CrashHookFired()) {
     BroadcastDelta(true);
     MaybeCheckpoint(true);
     if (sum_.completed) {
@@ -651,11 +449,18 @@ CoordinatorSummary Coordinator::Run() {
   sum_.final_version = table_.version();
   sum_.paths_reissued = book_.stats().reissued_paths;
   sum_.transport = transport_.stats();
-  Progress(true);
+  UpdateProgress(true);
   return sum_;
 }
 
-// ---- checkpoints: <dir>/checkpoint.bin, written to a temp file, fsync'ed, renamed ----
+CheckpointState Coordinator::CheckpointHeader() const {
+  CheckpointState s;
+  s.run_id = opt_.run_id;
+  s.scenario_hash = scenario_.hash;
+  s.config_json = config_json_;
+  s.mode = std::string(ToString(opt_.mode));
+  return s;
+}
 
 void Coordinator::MaybeCheckpoint(bool force) {
   if (opt_.checkpoint_dir.empty()) return;
@@ -663,108 +468,36 @@ void Coordinator::MaybeCheckpoint(bool force) {
   const bool by_paths = opt_.checkpoint_every_paths &&
                         sum_.paths_applied - paths_at_checkpoint_ >= opt_.checkpoint_every_paths;
   if (!force && !by_paths && now - last_checkpoint_s_ < opt_.checkpoint_every_s) return;
-  WriteCheckpoint();
   last_checkpoint_s_ = now;
+  CheckpointState s = CheckpointHeader();
+  s.table_version = table_.version();
+  s.next_path = schedule_->resume_next_path();
+  s.pending = schedule_->ResumePending(book_);
+  s.paths_applied = sum_.paths_applied;
+  s.objective_N2 = sum_.objective_N2;
+  try {
+    WriteCheckpoint(opt_.checkpoint_dir, s, table_);
+  } catch (const CheckpointWriteError& e) {
+    // The previous checkpoint is intact; the next period tries again.
+    ++sum_.checkpoint_failures;
+    logging::Event("warn", "coordinator", "checkpoint_failed",
+                   fmt::format("checkpoint not written, the run goes on: {}", e.what()));
+    return;
+  }
   paths_at_checkpoint_ = sum_.paths_applied;
   ++sum_.checkpoints_written;
 }
 
-void Coordinator::WriteCheckpoint() {
-  namespace fs = std::filesystem;
-  fs::create_directories(opt_.checkpoint_dir);
-  std::vector<CellEntry> cells;
-  table_.Visited(cells);
-  std::vector<std::uint64_t> pending = book_.Pending();
-  // Sync: the current round is re-run whole after a resume (its results are not applied).
-  std::uint64_t next = next_path_;
-  if (opt_.mode == "sync") {
-    // Only whole rounds are in the table; a partial round is recomputed after resume.
-    next = sync_applied_through_;
-    pending.clear();
-  }
-  nlohmann::json meta = {{"format", "hhadp-checkpoint-1"},
-                         {"run_id", opt_.run_id},
-                         {"scenario_hash", scenario_.hash},
-                         {"config", nlohmann::json::parse(config_json_)},
-                         {"mode", opt_.mode},
-                         {"version", table_.version()},
-                         {"next_path", next},
-                         {"pending", pending},
-                         {"paths_applied", sum_.paths_applied},
-                         {"cells", cells.size()},
-                         {"objective_N2", sum_.objective_N2}};
-  const std::string header = meta.dump();
-  const std::string final_path = opt_.checkpoint_dir + "/checkpoint.bin";
-  const std::string tmp = final_path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write checkpoint " + tmp);
-    const std::uint64_t len = header.size();
-    out.write("HHADPCK1", 8);
-    out.write(reinterpret_cast<const char*>(&len), sizeof len);
-    out.write(header.data(), static_cast<std::streamsize>(header.size()));
-    for (const auto& c : cells) {
-      out.write(reinterpret_cast<const char*>(&c.cell), sizeof c.cell);
-      out.write(reinterpret_cast<const char*>(&c.value), sizeof c.value);
-      out.write(reinterpret_cast<const char*>(&c.visits), sizeof c.visits);
-    }
-    if (!out) throw std::runtime_error("short write on checkpoint " + tmp);
-  }
-  const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-  std::filesystem::rename(tmp, final_path);
-  const int dfd = ::open(opt_.checkpoint_dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
-
 bool Coordinator::Resume() {
   if (opt_.checkpoint_dir.empty()) return false;
-  const std::string path = opt_.checkpoint_dir + "/checkpoint.bin";
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  char magic[8];
-  std::uint64_t len = 0;
-  in.read(magic, 8);
-  in.read(reinterpret_cast<char*>(&len), sizeof len);
-  if (!in || std::string(magic, 8) != "HHADPCK1" || len > (1ull << 30))
-    throw InputError(path + ": not an hhadp checkpoint (bad header)");
-  std::string header(len, '\0');
-  in.read(header.data(), static_cast<std::streamsize>(len));
-  nlohmann::json meta;
-  try {
-    meta = nlohmann::json::parse(header);
-  } catch (const std::exception&) {
-    throw InputError(path + ": corrupted checkpoint header");
-  }
-  if (meta.value("scenario_hash", "") != scenario_.hash)
-    throw InputError(path + ": checkpoint is for another scenario (hash differs)");
-  if (meta.value("mode", "") != opt_.mode)
-    throw InputError(path + ": checkpoint was written in " + meta.value("mode", "?") + " mode");
-  if (meta["config"].dump() != nlohmann::json::parse(config_json_).dump())
-    throw InputError(path + ": checkpoint has other learner options or aggregation");
-  const auto n = meta.at("cells").get<std::uint64_t>();
-  for (std::uint64_t i = 0; i < n; ++i) {
-    CellEntry c;
-    in.read(reinterpret_cast<char*>(&c.cell), sizeof c.cell);
-    in.read(reinterpret_cast<char*>(&c.value), sizeof c.value);
-    in.read(reinterpret_cast<char*>(&c.visits), sizeof c.visits);
-    if (!in || c.cell >= table_.cells())
-      throw InputError(path + ": truncated or corrupted checkpoint");
-    table_.Set(c.cell, c.value, c.visits);
-  }
+  const std::optional<CheckpointState> s =
+      ReadCheckpoint(opt_.checkpoint_dir, CheckpointHeader(), table_);
+  if (!s) return false;
   // Restore the version count so staleness and replicas continue consistently.
-  while (table_.version() < meta.at("version").get<std::uint64_t>()) table_.BumpVersion();
-  next_path_ = meta.at("next_path").get<std::uint64_t>();
-  sync_applied_through_ = next_path_;
-  for (std::uint64_t p : meta.at("pending").get<std::vector<std::uint64_t>>()) book_.EnqueueOne(p);
-  sum_.paths_applied = meta.at("paths_applied").get<std::uint64_t>();
-  sum_.objective_N2 = meta.at("objective_N2").get<std::vector<double>>();
+  while (table_.version() < s->table_version) table_.BumpVersion();
+  schedule_->Restore(s->next_path, s->pending, book_);
+  sum_.paths_applied = s->paths_applied;
+  sum_.objective_N2 = s->objective_N2;
   paths_at_checkpoint_ = sum_.paths_applied;
   // Replicas start over from a snapshot of this incarnation (workers rejoin on the new
   // incarnation); deltas continue from the restored version.
@@ -774,62 +507,20 @@ bool Coordinator::Resume() {
   return true;
 }
 
-nlohmann::json CoordinatorSummary::ToJson() const {
-  return {{"paths_applied", paths_applied},
-          {"observations_applied", observations_applied},
-          {"leases_granted", leases_granted},
-          {"paths_reissued", paths_reissued},
-          {"refused",
-           {{"total", refused.total()},
-            {"unknown_lease", refused.unknown_lease},
-            {"duplicate", refused.duplicate},
-            {"stale", refused.stale},
-            {"bad_cell", refused.bad_cell},
-            {"bad_value", refused.bad_value},
-            {"bad_length", refused.bad_length},
-            {"future_version", refused.future_version}}},
-          {"transport",
-           {{"received", transport.received},
-            {"published", transport.published},
-            {"rejected_foreign_run", transport.rejected_foreign_run},
-            {"rejected_schema", transport.rejected_schema},
-            {"publish_failures", transport.publish_failures}}},
-          {"workers_seen", workers_seen},
-          {"workers_lost", workers_lost},
-          {"snapshots_sent", snapshots_sent},
-          {"snapshot_windows_timed_out", snapshot_windows_timed_out},
-          {"deltas_sent", deltas_sent},
-          {"checkpoints_written", checkpoints_written},
-          {"table_version", final_version},
-          {"wall_time_s", wall_time_s},
-          {"paths_per_s", paths_per_s},
-          {"observations_per_s", observations_per_s},
-          {"active_paths_per_s", active_paths_per_s},
-          {"active_observations_per_s", active_observations_per_s},
-          {"mean_staleness", mean_staleness},
-          {"max_staleness_seen", max_staleness_seen},
-          {"paths_by_worker", paths_by_worker},
-          {"completed", completed},
-          {"resumed", resumed}};
+nlohmann::ordered_json CoordinatorSummary::ToJson() const {
+  return FieldsToJson(*this);
 }
 
 std::string CoordinatorSummary::Format() const {
-  return fmt::format(
-      "paths applied          {}\nobservations applied   {}\nwall time              {:.2f} s\n"
-      "throughput             {:.1f} paths/s, {:.0f} observations/s\nleases granted         {}\n"
-      "paths re-issued        {}\nrefused                {} (unknown lease {}, duplicate {}, stale "
-      "{}, "
-      "bad cell {}, bad value {}, bad length {}, future version {})\nworkers seen / lost    {} / "
-      "{}\n"
-      "staleness mean / max   {:.2f} / {}\ndeltas / snapshots     {} / {}\ncheckpoints            "
-      "{}\n"
-      "table version          {}\ncompleted              {}{}\n",
-      paths_applied, observations_applied, wall_time_s, paths_per_s, observations_per_s,
-      leases_granted, paths_reissued, refused.total(), refused.unknown_lease, refused.duplicate,
-      refused.stale, refused.bad_cell, refused.bad_value, refused.bad_length,
-      refused.future_version, workers_seen, workers_lost, mean_staleness, max_staleness_seen,
-      deltas_sent, snapshots_sent, checkpoints_written, final_version, completed ? "yes" : "no",
-      resumed ? " (resumed)" : "");
+  std::string out;
+  const nlohmann::ordered_json j = ToJson();  // items() must not outlive it
+  for (const auto& [key, value] : j.items()) {
+    const std::string text = value.is_string()         ? value.get<std::string>()
+                             : value.is_number_float() ? fmt::format("{:.6g}", value.get<double>())
+                                                       : value.dump();
+    if (!text.empty()) out += fmt::format("{:<27} {}\n", key, text);
+  }
+  return out;
 }
 
 }  // namespace hhadp

@@ -1,60 +1,95 @@
 #pragma once
-// The distributed trainer's coordinator (issue: distributed trainer). It owns the
-// value table and the visit counts, hands out Monte Carlo sample paths to workers
-// as leases, applies their post-decision observations with the learner's stepsize
-// rule, and keeps the workers' replicas in sync with versioned deltas.
-//
-// sync mode: rounds of `round_paths` paths; every path of round r is simulated on
-// the table as it was after round r−1 and the results are applied in path-id order,
-// so the final table is bit-identical whatever the number of workers.
-// async mode: results are applied as they arrive if computed on a table at most
-// `max_staleness` versions old; older results are refused and their paths re-queued.
+// The distributed trainer's coordinator: it owns the value table and the visit
+// counts, hands out Monte Carlo sample paths to workers as leases, applies their
+// post-decision observations with the learner's stepsize rule, and keeps the workers'
+// replicas in sync with versioned deltas (docs/DISTRIBUTED.md). How paths are
+// scheduled and applied is the mode's (trainer/path_schedule.h); table sync, the
+// checkpoint format and the progress line are their own units.
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
-
+#include "common/enum_names.h"
+#include "common/name_value.h"
+#include "common/progress.h"
+#include "trainer/checkpoint.h"
 #include "trainer/learner.h"
 #include "trainer/lease_book.h"
+#include "trainer/path_schedule.h"
+#include "trainer/table_sync.h"
 #include "trainer/train_config.h"
 #include "transport/transport.h"
 
 namespace hhadp {
 
+// sync: bit-reproducible rounds; async: apply results as they come (path_schedule.h).
+enum class CoordinatorMode { kSync, kAsync };
+inline constexpr EnumNameTable<CoordinatorMode, 2> kCoordinatorModeNames{
+    {{CoordinatorMode::kSync, "sync"}, {CoordinatorMode::kAsync, "async"}}};
+constexpr const auto& EnumNames(CoordinatorMode) {
+  return kCoordinatorModeNames;
+}
+
 struct CoordinatorOptions {
-  std::string run_id = "hhadp";
-  std::string mode = "sync";         // "sync" or "async"
+  CoordinatorMode mode = CoordinatorMode::kSync;
   std::uint32_t round_paths = 32;    // sync: paths per round
   std::uint64_t max_staleness = 64;  // async: versions (= applied paths) behind
   std::int64_t lease_timeout_ms = 15000;
   std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
   double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
   double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
-  // async: least time between two passes of the main loop. 0: a pass per arriving sample
-  // (every sample wakes the loop). > 0: the loop sleeps the rest of the period, so the
-  // samples that arrived meanwhile are handled in one pass and the transport's receive
-  // threads do not wake it one by one (docs/PERFORMANCE.md, "Coordinator wake-ups").
+  // async: least time between two passes of the main loop. 0: a pass per arriving sample.
+  // > 0: the loop sleeps the rest of the period, so the samples that arrived meanwhile
+  // are handled in one pass (docs/PERFORMANCE.md, "Coordinator wake-ups").
   double loop_period_s = 0.0;
   double announce_interval_s = 1.0;
-  std::string checkpoint_dir;  // empty: no checkpoints
   double checkpoint_every_s = 30.0;
   std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
-  double progress_every_s = 2.0;    // plain and JSON progress lines (a live line: 4 per second)
-  std::string log_format = "text";  // "text" (live line on a terminal, else plain) or "json"
-  std::string log_level = "info";   // trace|debug|info|warn|error; progress is info
-  double stop_linger_s = 1.0;       // after completion: keep re-sending "stop" this long
-  bool quiet = false;
-  // Called in the main loop with the table whenever paths were applied since the last
-  // call (async: after each pass; sync: after each round), e.g. LegalTableKeeper::Offer.
-  std::function<void(const ValueTable&, std::uint64_t paths_applied)> on_applied;
+  double progress_every_s = 2.0;  // plain and JSON progress lines (a live line: 4 per second)
+  double stop_linger_s = 1.0;     // after completion: keep re-sending "stop" this long
+  // > 0: give up (Run() returns, not completed) after this long without a live worker,
+  // counted from the start or from the last worker lost. 0: wait for workers forever.
+  double no_worker_timeout_s = 0.0;
   // Test hook: stop (as if killed) after this many applied paths; 0 = never.
   std::uint64_t crash_after_paths = 0;
+
+  // Wiring, not options (set by the command that runs the coordinator).
+  std::string run_id = "hhadp";
+  std::string checkpoint_dir;  // empty: no checkpoints
+  bool quiet = false;          // no progress line
+  // Called in the main loop with the table whenever paths were applied since the last
+  // call (async: after each pass; sync: after each round).
+  std::function<void(const ValueTable&, std::uint64_t paths_applied)> on_applied;
+
   void Validate() const;  // throws InputError naming the field
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(Doc(HHADP_NVP(mode), "sync (bit-reproducible) or async"));
+    a->Visit(Doc(HHADP_NVP(round_paths), "Sync: paths per round"));
+    a->Visit(Doc(HHADP_NVP(max_staleness), "Async: table versions a result may lag"));
+    a->Visit(Doc(HHADP_NVP(lease_timeout_ms), "Lease deadline, after which paths are re-issued"));
+    a->Visit(Doc(HHADP_NVP(max_lease_paths), "Paths per lease at most, whatever credit is asked"));
+    a->Visit(Doc(HHADP_NVP(worker_timeout_s),
+                 "A worker unheard for this long is lost; its paths are re-issued"));
+    a->Visit(Doc(HHADP_NVP(delta_interval_s), "Async: period of table deltas to the workers"));
+    a->Visit(Doc(HHADP_NVP(loop_period_s),
+                 "Async: least time between passes of the main loop (0: one per sample)"));
+    a->Visit(Doc(HHADP_NVP(announce_interval_s), "Period of the run announcement"));
+    a->Visit(Doc(HHADP_NVP(checkpoint_every_s), "Checkpoint period"));
+    a->Visit(Doc(HHADP_NVP(checkpoint_every_paths), "Checkpoint period in paths (0: by time)"));
+    a->Visit(Doc(HHADP_NVP(progress_every_s), "Period of the progress line"));
+    a->Visit(Doc(HHADP_NVP(stop_linger_s), "After the last path: re-send stop this long"));
+    a->Visit(Doc(HHADP_NVP(no_worker_timeout_s),
+                 "Give up after this long without a live worker (0: wait forever)"));
+    a->Visit(Doc(HHADP_NVP(crash_after_paths),
+                 "Test hook: stop as if killed (no final checkpoint) after N applied paths"));
+  }
 };
 
 // Counters of what was refused, per reason (never applied, never fatal).
@@ -67,6 +102,19 @@ struct RefusalCounts {
   std::uint64_t bad_length = 0;      // cells/values lengths differ or absurd size
   std::uint64_t future_version = 0;  // claims a table version the coordinator never had
   std::uint64_t total() const;
+
+  template <class A>
+  void Serialize(A* a) {
+    std::uint64_t sum = total();
+    a->Visit(MakeNameValue("total", &sum));
+    a->Visit(HHADP_NVP(unknown_lease));
+    a->Visit(HHADP_NVP(duplicate));
+    a->Visit(HHADP_NVP(stale));
+    a->Visit(HHADP_NVP(bad_cell));
+    a->Visit(HHADP_NVP(bad_value));
+    a->Visit(HHADP_NVP(bad_length));
+    a->Visit(HHADP_NVP(future_version));
+  }
 };
 
 struct CoordinatorSummary {
@@ -75,12 +123,14 @@ struct CoordinatorSummary {
   std::uint64_t leases_granted = 0;
   std::uint64_t paths_reissued = 0;
   RefusalCounts refused;
+  TransportStats transport;  // what the transport itself dropped (foreign run, schema)
   std::uint64_t workers_seen = 0;
   std::uint64_t workers_lost = 0;
   std::uint64_t snapshots_sent = 0;
   std::uint64_t snapshot_windows_timed_out = 0;  // windows sent without a full acknowledgement
   std::uint64_t deltas_sent = 0;
   std::uint64_t checkpoints_written = 0;
+  std::uint64_t checkpoint_failures = 0;  // writes that failed (the run went on)
   std::uint64_t final_version = 0;
   double wall_time_s = 0.0;
   double paths_per_s = 0.0;
@@ -91,63 +141,45 @@ struct CoordinatorSummary {
   double active_observations_per_s = 0.0;
   double mean_staleness = 0.0;
   std::uint64_t max_staleness_seen = 0;
-  bool completed = false;  // all iterations applied
-  bool resumed = false;
-  std::vector<double> objective_N2;  // per applied path, in apply order (Σ C_t + penalties)
-  TransportStats transport;          // what the transport itself dropped (foreign run, schema)
   std::map<std::string, std::uint64_t> paths_by_worker;  // applied paths per worker id
+  bool completed = false;                                // all iterations applied
+  bool resumed = false;
+  std::string stop_reason;           // why Run() returned before completion (empty: completed)
+  std::vector<double> objective_N2;  // per applied path, in apply order (Σ C_t + penalties)
+
+  // Text lines "name  value" of every field but the objective curve.
   std::string Format() const;
-  // The machine-readable form written to OUT/coordinator_summary.json (tests read it).
-  nlohmann::json ToJson() const;
-};
+  // The fields but the objective curve (coordinator_summary.json; tests read it).
+  nlohmann::ordered_json ToJson() const;
 
-// Entries per TableChunk sample: 2000 × (8 + 8 + 4) B ≈ 40 KB, well under 64 KB.
-inline constexpr std::size_t kTableChunkEntries = 2000;
-
-// Publishes `entries` as the TableChunk samples of one delta (from_version → to_version)
-// or one snapshot (snapshot = true, from_version = 0). The coordinator's only chunk
-// publisher; the table-sync benchmark uses it too.
-void PublishTableChunks(Transport& transport, const std::string& run_id,
-                        const std::vector<CellEntry>& entries, bool snapshot,
-                        std::uint64_t from_version, std::uint64_t to_version);
-
-// One log line on stderr from the distributed trainer. format "text": "[source] message";
-// "json": one object {"time","level","source","event","msg", ...fields}. Lines below
-// `min_level` (trace < debug < info < warn < error) are dropped.
-void DistributedLog(const std::string& format, const std::string& min_level,
-                    const std::string& level, const std::string& source, const std::string& event,
-                    const std::string& message, const nlohmann::json* fields = nullptr);
-bool LogLevelEnabled(const std::string& min_level, const std::string& level);
-
-// One snapshot published in windows of `window_chunks` TableChunk samples. The next
-// window goes out when the transport reports every chunk published so far acknowledged
-// (Transport::table_chunks_acknowledged), or after `window_timeout_s` without that (a
-// stopped or vanished reader must not hold the snapshot forever). The chunk topic is
-// KEEP_LAST 512, so a window of at most half of it never overwrites a chunk a reader
-// still lacks, whatever the table size. Poll() never blocks: the coordinator keeps
-// applying results and publishing deltas between windows.
-class PacedSnapshot {
- public:
-  static constexpr std::uint32_t kDefaultWindowChunks = 256;
-  PacedSnapshot(std::vector<CellEntry> entries, std::uint64_t version,
-                std::uint32_t window_chunks = kDefaultWindowChunks, double window_timeout_s = 0.5);
-  // Publishes the next window if the previous one is acknowledged (or timed out).
-  // Returns true once every chunk is published.
-  bool Poll(Transport& transport, const std::string& run_id, double now_s);
-  bool done() const { return next_chunk_ >= chunk_count_; }
-  std::uint32_t chunk_count() const { return chunk_count_; }
-  std::uint64_t windows() const { return windows_; }
-  std::uint64_t windows_timed_out() const { return windows_timed_out_; }
-
- private:
-  std::vector<CellEntry> entries_;
-  std::uint64_t version_ = 0;
-  std::uint32_t window_ = kDefaultWindowChunks;
-  double timeout_s_ = 0.5;
-  std::uint32_t chunk_count_ = 0, next_chunk_ = 0;
-  double window_sent_s_ = 0.0;
-  std::uint64_t windows_ = 0, windows_timed_out_ = 0;
-  wire::TableChunk chunk_;  // reused
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(paths_applied));
+    a->Visit(HHADP_NVP(observations_applied));
+    a->Visit(HHADP_NVP(leases_granted));
+    a->Visit(HHADP_NVP(paths_reissued));
+    a->Visit(HHADP_NVP(refused));
+    a->Visit(HHADP_NVP(transport));
+    a->Visit(HHADP_NVP(workers_seen));
+    a->Visit(HHADP_NVP(workers_lost));
+    a->Visit(HHADP_NVP(snapshots_sent));
+    a->Visit(HHADP_NVP(snapshot_windows_timed_out));
+    a->Visit(HHADP_NVP(deltas_sent));
+    a->Visit(HHADP_NVP(checkpoints_written));
+    a->Visit(HHADP_NVP(checkpoint_failures));
+    a->Visit(MakeNameValue("table_version", &final_version));
+    a->Visit(HHADP_NVP(wall_time_s));
+    a->Visit(HHADP_NVP(paths_per_s));
+    a->Visit(HHADP_NVP(observations_per_s));
+    a->Visit(HHADP_NVP(active_paths_per_s));
+    a->Visit(HHADP_NVP(active_observations_per_s));
+    a->Visit(HHADP_NVP(mean_staleness));
+    a->Visit(HHADP_NVP(max_staleness_seen));
+    a->Visit(HHADP_NVP(paths_by_worker));
+    a->Visit(HHADP_NVP(completed));
+    a->Visit(HHADP_NVP(resumed));
+    a->Visit(HHADP_NVP(stop_reason));
+  }
 };
 
 class Coordinator {
@@ -157,10 +189,12 @@ class Coordinator {
               CoordinatorOptions options);
   ~Coordinator();
 
-  // Loads a checkpoint from options.checkpoint_dir (table, next path, pending paths).
-  // Returns false if there is none. Throws InputError if it belongs to another run.
+  // Loads the checkpoint of options.checkpoint_dir (table, next path, pending paths, the
+  // objective so far). Returns false if there is none. Throws InputError for a torn,
+  // corrupt or foreign checkpoint (trainer/checkpoint.h).
   bool Resume();
-  // Runs until every iteration is applied, Stop() is called, or the crash hook fires.
+  // Runs until every iteration is applied, Stop() is called, no worker is left for
+  // no_worker_timeout_s, or the crash hook fires.
   CoordinatorSummary Run();
   void Stop() { stop_.store(true); }  // async-signal-safe
 
@@ -175,24 +209,22 @@ class Coordinator {
   };
   double Now_s() const;
   std::int64_t NowUnix_ms() const;
+  bool CrashHookFired() const;
   void Announce();
+  WorkerInfo& Seen(const std::string& worker_id, std::uint64_t table_version);
   void HandleRequests();
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();
   bool Validate(const wire::PathObservations& b);
   void ApplyResult(const std::string& worker_id, const wire::PathObservations& b);
-  void FinishRoundIfComplete();
-  void StartRound();
-  // Splits entries into TableChunk samples (delta from from_version, or snapshot).
-  void PublishChunks(const std::vector<CellEntry>& entries, bool snapshot,
-                     std::uint64_t from_version);
   void BroadcastDelta(bool force);
   void SendSnapshot();
   void CheckLiveness();
   void MaybeCheckpoint(bool force);
-  void WriteCheckpoint();
-  void Progress(bool final);
+  CheckpointState CheckpointHeader() const;
+  void UpdateProgress(bool final);
+  int LiveWorkers() const;
 
   Scenario scenario_;
   TrainConfig config_;
@@ -207,20 +239,10 @@ class Coordinator {
   std::atomic<bool> stop_{false};
 
   LeaseBook book_;
-  std::uint64_t end_path_ = 0;   // first_path_id + iterations
-  std::uint64_t next_path_ = 0;  // next path id not yet enqueued
-  // sync: the round being computed and its buffered results.
-  std::uint64_t round_first_ = 0, round_end_ = 0;
-  std::uint64_t round_version_ = 0;
-  std::uint64_t sync_applied_through_ = 0;  // sync: first path id not in the table
-  struct RoundResult {
-    std::string worker_id;
-    wire::PathObservations path;
-  };
-  std::map<std::uint64_t, RoundResult> round_results_;
+  std::unique_ptr<PathSchedule> schedule_;
   std::uint64_t broadcast_version_ = 0;  // replicas can be at this version by deltas
   double last_delta_s_ = 0.0, last_announce_s_ = -1e9, last_checkpoint_s_ = 0.0,
-         last_progress_s_ = 0.0, last_snapshot_s_ = -1e9;
+         last_snapshot_s_ = -1e9, last_worker_s_ = 0.0, last_detail_s_ = -1e9;
   std::uint64_t paths_at_checkpoint_ = 0;
   bool snapshot_requested_ = false;
   std::unique_ptr<PacedSnapshot> snapshot_;  // the snapshot being published, window by window
@@ -230,18 +252,13 @@ class Coordinator {
   double start_s_ = 0.0;
   double first_apply_s_ = -1.0, last_apply_s_ = 0.0;
   std::uint64_t paths_at_first_apply_ = 0, obs_at_first_apply_ = 0;
-  double moving_sum_ = 0.0;
-  std::uint64_t paths_at_progress_ = 0, obs_at_progress_ = 0;
-  double rate_paths_ = 0.0, rate_obs_ = 0.0;  // over the last progress interval
-  std::size_t live_width_ = 0;                // characters of the last live line
-  int live_ = -1;                             // -1: not decided, 0: plain lines, 1: live line
+  std::optional<Progress> progress_;
   std::vector<wire::ObservationBatch> obs_buf_;
-  std::vector<wire::WorkRequest> request_buf_;
-  std::uint64_t paths_offered_ =
-      0;  // paths_applied at the last on_applied call  // from batches, then from the topic
+  std::vector<wire::WorkRequest> request_buf_;  // from batches, then from the topic
+  std::uint64_t paths_offered_ = 0;             // paths_applied at the last on_applied call
   PathResult apply_buf_;
-  std::vector<std::uint64_t> dirty_;       // cells applied since the last delta
-  std::vector<std::uint64_t> dirty_mark_;  // bit per cell in dirty_ (empty: dirty_ repeats)
+  DirtyCells dirty_;
+  std::vector<std::uint64_t> dirty_buf_;
   std::vector<CellEntry> delta_buf_;
 };
 

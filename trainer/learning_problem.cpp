@@ -9,6 +9,7 @@
 #include "common/random.h"
 #include "common/simulator.h"
 #include "trainer/rule_policies.h"
+#include "trainer/train_config.h"
 
 namespace hhadp {
 
@@ -47,6 +48,11 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
     for (int j = 0; j < n; ++j) gain += map(n - 1 + g, j) * w_max_;
     worst_gain_mps_[static_cast<size_t>(g)] = std::max(0.0, gain);
   }
+}
+
+LearningProblem::LearningProblem(const Scenario& scenario, const TrainConfig& config)
+    : LearningProblem(scenario, config.aggregation, config.lookahead) {
+  set_disturbance_levels(config.disturbance_levels);
 }
 
 void LearningProblem::set_disturbance_levels(int levels) {

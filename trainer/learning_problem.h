@@ -31,6 +31,7 @@
 namespace hhadp {
 
 class AggregatedMdp;
+struct TrainConfig;
 
 // One legal action at a decision epoch, evaluated with the w = 0 prediction.
 struct Candidate {
@@ -47,6 +48,11 @@ struct Candidate {
 
 class LearningProblem {
  public:
+  // The problem a training configuration describes (aggregation, look-ahead and
+  // disturbance model): what the trainer, its workers, the products and a loaded
+  // policy all build.
+  LearningProblem(const Scenario& scenario, const TrainConfig& config);
+  // Parts of a configuration, for tests and the exact-DP oracle.
   LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation,
                   const LookaheadOptions& lookahead = {});
 

@@ -90,6 +90,13 @@ ValueTable::Slot ValueTable::Touch(std::uint64_t cell) {
   return {&it->second.value, &it->second.visits, options_.bakf ? &it->second.bakf : nullptr};
 }
 
+const BakfState* ValueTable::bakf(std::uint64_t cell) const {
+  if (!options_.bakf) return nullptr;
+  if (dense_) return &bakf_[cell];
+  const auto it = hash_.find(cell);
+  return it == hash_.end() ? nullptr : &it->second.bakf;
+}
+
 void ValueTable::Set(std::uint64_t cell, double value, std::uint32_t visits) {
   Slot s = Touch(cell);
   *s.value = value;

@@ -93,6 +93,8 @@ class ValueTable : public TableReader {
   void ChangedSince(std::uint64_t since, std::vector<CellEntry>& out) const;
   // Writes a cell as is (loading a file, applying a delta); bumps nothing.
   void Set(std::uint64_t cell, double value, std::uint32_t visits);
+  // The cell's BAKF state: nullptr without options.bakf or for a cell never touched.
+  const BakfState* bakf(std::uint64_t cell) const;
 
   bool dense() const { return dense_; }
   std::uint64_t touched() const;   // cells with at least one visit

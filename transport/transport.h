@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/name_value.h"
 #include "transport/messages.h"
 
 namespace hhadp {
@@ -47,6 +48,15 @@ struct TransportStats {
   std::uint64_t rejected_foreign_run = 0;  // run_id does not match
   std::uint64_t rejected_schema = 0;       // schema_version does not match
   std::uint64_t publish_failures = 0;
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(received));
+    a->Visit(HHADP_NVP(published));
+    a->Visit(HHADP_NVP(rejected_foreign_run));
+    a->Visit(HHADP_NVP(rejected_schema));
+    a->Visit(HHADP_NVP(publish_failures));
+  }
 };
 
 class Transport {

@@ -12,9 +12,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "common/progress.h"
 #include "common/scenario.h"
-#include "trainer/coordinator.h"
 #include "trainer/learning_problem.h"
+#include "trainer/table_sync.h"
 
 namespace hhadp {
 
@@ -22,15 +23,21 @@ void WorkerOptions::Validate() const {
   if (worker_id.empty()) throw InputError("worker.worker_id: must not be empty");
   if (credit < 1 || credit > 1024)
     throw InputError(fmt::format("worker.credit = {}: must be between 1 and 1024", credit));
-  if (max_batch_paths < 1 || max_batch_paths > 1024)
+  if (batch_paths < 1 || batch_paths > 1024)
     throw InputError(
-        fmt::format("worker.max_batch_paths = {}: must be between 1 and 1024", max_batch_paths));
+        fmt::format("worker.batch_paths = {}: must be between 1 and 1024", batch_paths));
+  if (!(request_interval_s > 0))
+    throw InputError(
+        fmt::format("worker.request_interval_s = {}: must be > 0", request_interval_s));
+  if (!(coordinator_timeout_s >= 0))
+    throw InputError(
+        fmt::format("worker.coordinator_timeout_s = {}: must be >= 0", coordinator_timeout_s));
   if (!(heartbeat_s > 0))
     throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
 }
 
 // Everything that belongs to one coordinator incarnation.
-struct Worker::Run_ {
+struct Worker::JoinedRun {
   std::string run_id;
   std::uint64_t incarnation = 0;
   std::string mode;
@@ -41,9 +48,8 @@ struct Worker::Run_ {
   // Coordinator table version the replica was last synced to (delta or snapshot). Local
   // applications (WorkerOptions::local_apply) do not change it.
   std::uint64_t version = 0;
-  bool have_table = false;  // holds a snapshot or started at version 0
-  // Chunks of a delta or snapshot being assembled, keyed by (snapshot, from, to).
-  std::map<std::tuple<bool, std::uint64_t, std::uint64_t>, std::vector<wire::TableChunk>> partial;
+  bool have_table = false;   // holds a snapshot or started at version 0
+  ChunkAssembler assembler;  // chunks of the deltas and snapshots being put together
   // Whole deltas that start past the replica, kept (by from version) while a snapshot is
   // awaited: a large snapshot goes out in windows with deltas between them, and those
   // deltas continue from the snapshot's version.
@@ -73,8 +79,7 @@ double Worker::Now_s() const {
 }
 
 void Worker::Join(const wire::RunAnnouncement& a) {
-  if (run_) ++sum_.reconnects;
-  auto r = std::make_unique<Run_>();
+  auto r = std::make_unique<JoinedRun>();
   r->run_id = a.run_id;
   r->incarnation = a.coordinator_incarnation;
   r->mode = a.mode;
@@ -82,21 +87,27 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   if (r->scenario.hash != a.scenario_hash)
     throw InputError("run announcement: scenario hash does not match its scenario text");
   r->config = ParseTrainConfig(a.training_toml, "run announcement", r->scenario);
-  r->problem =
-      std::make_unique<LearningProblem>(r->scenario, r->config.aggregation, r->config.lookahead);
-  r->problem->set_disturbance_levels(r->config.disturbance_levels);
-  r->replica = std::make_unique<ValueTable>(a.table_cells, r->config.table);
+  r->problem = std::make_unique<LearningProblem>(r->scenario, r->config);
+  // The table the coordinator owns must be the one this worker's problem addresses.
+  const std::uint64_t cells = TableCells(*r->problem, r->config.learner.algorithm);
+  if (a.table_cells != cells)
+    throw InputError(fmt::format(
+        "run announcement: table of {} cells, this worker's problem has {}", a.table_cells, cells));
+  if (a.aggregation_json != r->problem->aggregation().Describe(r->scenario).dump())
+    throw InputError("run announcement: aggregation differs from this worker's for the scenario");
+  if (a.mode != "sync" && a.mode != "async")
+    throw InputError(fmt::format("run announcement: mode '{}' is not sync or async", a.mode));
+  r->replica = std::make_unique<ValueTable>(cells, r->config.table);
+  if (run_) ++sum_.reconnects;
   run_ = std::move(r);
-  if (!opt_.quiet) {
-    const nlohmann::json f = {{"worker_id", opt_.worker_id},
-                              {"run_id", run_->run_id},
-                              {"table_cells", a.table_cells},
-                              {"mode", run_->mode}};
-    DistributedLog(
-        opt_.log_format, opt_.log_level, "info", "worker " + opt_.worker_id, "joined",
+  if (!opt_.quiet)
+    logging::Event(
+        "info", "worker " + opt_.worker_id, "joined",
         fmt::format("joined run {} ({} cells, {} mode)", run_->run_id, a.table_cells, run_->mode),
-        &f);
-  }
+        {{"worker_id", opt_.worker_id},
+         {"run_id", run_->run_id},
+         {"table_cells", a.table_cells},
+         {"mode", run_->mode}});
   RequestWork(true);
 }
 
@@ -105,8 +116,53 @@ void Worker::HandleAnnouncements() {
   transport_.take(anns);
   for (const auto& a : anns) {
     if (!opt_.run_id.empty() && a.run_id != opt_.run_id) continue;
-    last_coordinator_s_ = Now_s();
-    if (!run_ || run_->incarnation != a.coordinator_incarnation) Join(a);
+    if (run_ && run_->incarnation == a.coordinator_incarnation) {
+      last_coordinator_s_ = Now_s();
+      continue;
+    }
+    try {
+      Join(a);
+      last_coordinator_s_ = Now_s();
+    } catch (const InputError& e) {
+      // A worker told to join this run cannot work for it: that is the user's error.
+      // One waiting for any run skips it (and says so once per incarnation).
+      if (!opt_.run_id.empty()) throw;
+      if (refused_incarnation_ != a.coordinator_incarnation) {
+        refused_incarnation_ = a.coordinator_incarnation;
+        logging::Event("warn", "worker " + opt_.worker_id, "refused_run",
+                       fmt::format("not joining run {}: {}", a.run_id, e.what()));
+      }
+    }
+  }
+}
+
+void Worker::ApplyUpdate(TableUpdate& u) {
+  auto& r = *run_;
+  auto apply = [&](const std::vector<wire::TableChunk>& ps, std::uint64_t to_version) {
+    for (const auto& p : ps)
+      for (size_t i = 0; i < p.cells.size(); ++i)
+        r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
+    r.version = to_version;
+  };
+  if (u.snapshot && u.to_version >= r.version) {
+    r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
+    apply(u.chunks, u.to_version);
+    r.have_table = true;
+    ++sum_.snapshots_applied;
+    // Deltas published after this snapshot that arrived before its last chunk.
+    for (auto it = r.ahead.find(r.version); it != r.ahead.end(); it = r.ahead.find(r.version)) {
+      apply(it->second.second, it->second.first);
+      ++sum_.deltas_applied;
+      r.ahead.erase(it);
+    }
+    r.ahead.erase(r.ahead.begin(), r.ahead.lower_bound(r.version));
+  } else if (!u.snapshot && u.from_version > r.version) {
+    r.have_table = false;                    // missed a delta: ask for a snapshot
+    constexpr std::size_t kMaxAhead = 4096;  // deltas; a snapshot is due long before
+    if (r.ahead.size() < kMaxAhead) r.ahead[u.from_version] = {u.to_version, std::move(u.chunks)};
+  } else if (!u.snapshot && r.have_table && u.from_version == r.version) {
+    apply(u.chunks, u.to_version);
+    ++sum_.deltas_applied;
   }
 }
 
@@ -115,52 +171,11 @@ void Worker::HandleChunks() {
   std::vector<wire::TableChunk> chunks;
   transport_.take(chunks);
   auto& r = *run_;
-  for (auto& c : chunks) {
-    if (c.cells.size() != c.values.size() || c.visits.size() != c.values.size() ||
-        c.chunk_count == 0 || c.chunk_index >= c.chunk_count)
-      continue;  // malformed: ignore (counted by nobody; the coordinator is trusted)
-    auto key = std::make_tuple(c.snapshot, c.from_version, c.to_version);
-    auto& parts = r.partial[key];
-    parts.push_back(std::move(c));
-    if (parts.size() < parts.front().chunk_count) continue;
-    const bool snapshot = std::get<0>(key);
-    const std::uint64_t from = std::get<1>(key), to = std::get<2>(key);
-    auto apply = [&](const std::vector<wire::TableChunk>& ps, std::uint64_t to_version) {
-      for (const auto& p : ps)
-        for (size_t i = 0; i < p.cells.size(); ++i)
-          if (p.cells[i] < r.replica->cells()) r.replica->Set(p.cells[i], p.values[i], p.visits[i]);
-      r.version = to_version;
-    };
-    if (snapshot && to >= r.version) {
-      r.replica = std::make_unique<ValueTable>(r.replica->cells(), r.config.table);
-      apply(parts, to);
-      r.have_table = true;
-      ++sum_.snapshots_applied;
-      // Deltas published after this snapshot that arrived before its last chunk.
-      for (auto it = r.ahead.find(r.version); it != r.ahead.end(); it = r.ahead.find(r.version)) {
-        apply(it->second.second, it->second.first);
-        ++sum_.deltas_applied;
-        r.ahead.erase(it);
-      }
-      r.ahead.erase(r.ahead.begin(), r.ahead.lower_bound(r.version));
-    } else if (!snapshot && from > r.version) {
-      r.have_table = false;                    // missed a delta: ask for a snapshot
-      constexpr std::size_t kMaxAhead = 4096;  // deltas; a snapshot is due long before
-      if (r.ahead.size() < kMaxAhead) r.ahead[from] = {to, std::move(parts)};
-    } else if (!snapshot && r.have_table && from == r.version) {
-      apply(parts, to);
-      ++sum_.deltas_applied;
-    }
-    r.partial.erase(key);
-  }
-  // Drop assemblies that can no longer apply (a delta the replica is past, a
-  // snapshot older than the replica), so lost chunks do not pile up.
-  for (auto it = r.partial.begin(); it != r.partial.end();) {
-    const auto& [snap, from, to] = it->first;
-    const bool useless =
-        snap ? to < r.version || (r.have_table && to == r.version) : to <= r.version;
-    it = useless ? r.partial.erase(it) : std::next(it);
-  }
+  for (auto& c : chunks)
+    if (std::optional<TableUpdate> u = r.assembler.Add(std::move(c), r.replica->cells()))
+      ApplyUpdate(*u);
+  // Drop assemblies that can no longer apply, so lost chunks do not pile up.
+  r.assembler.DropUseless(r.version, r.have_table);
 }
 
 void Worker::HandleLeases() {
@@ -303,7 +318,7 @@ bool Worker::SimulateOne() {
 
 // Publishes the results gathered for the current lease when it has no more queued
 // paths (the next one belongs to another lease, or none is queued), when the batch is
-// full (max_batch_paths, or 2048 observations), or always with `force`. Waiting for a
+// full (batch_paths, or 2048 observations), or always with `force`. Waiting for a
 // later path of the same lease costs the coordinator at most one lease's worth of
 // latency.
 void Worker::FlushResults(bool force) {
@@ -315,7 +330,7 @@ void Worker::FlushResults(bool force) {
   std::size_t observations = 0;
   for (const auto& p : r.results.paths) observations += p.cells.size();
   const bool lease_done = r.work.empty() || r.work.front().first.lease_id != r.results.lease_id;
-  if (!force && !lease_done && r.results.paths.size() < opt_.max_batch_paths &&
+  if (!force && !lease_done && r.results.paths.size() < opt_.batch_paths &&
       observations < kMaxBatchObservations)
     return;
   r.results.run_id = r.run_id;

@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "common/name_value.h"
 #include "trainer/learner.h"
+#include "trainer/table_sync.h"
 #include "trainer/train_config.h"
 #include "transport/transport.h"
 
@@ -19,7 +21,6 @@ namespace hhadp {
 
 struct WorkerOptions {
   std::string worker_id;     // unique per process (default: host-pid)
-  std::string run_id;        // empty: join the first run announced
   std::uint32_t credit = 2;  // paths asked for at a time
   double heartbeat_s = 1.0;
   double request_interval_s = 0.25;  // re-ask for work this often when idle
@@ -32,11 +33,27 @@ struct WorkerOptions {
   bool local_apply = true;
   // Results of one lease go out together, at most this many paths per sample (1: each
   // path at once). Fewer samples mean fewer wake-ups of the coordinator's core.
-  std::uint32_t max_batch_paths = 64;
+  std::uint32_t batch_paths = 64;
+
+  // Wiring, not options.
+  std::string run_id;  // empty: join the first run announced
   bool quiet = false;
-  std::string log_format = "text";  // "text" or "json" (trainer/coordinator.h DistributedLog)
-  std::string log_level = "info";
+
   void Validate() const;
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(Doc(HHADP_NVP(worker_id), "Unique id (default host-pid)"));
+    a->Visit(Doc(HHADP_NVP(credit), "Paths asked for at a time"));
+    a->Visit(Doc(HHADP_NVP(heartbeat_s), "Heartbeat period"));
+    a->Visit(Doc(HHADP_NVP(request_interval_s), "Re-ask for work this often when idle"));
+    a->Visit(Doc(HHADP_NVP(coordinator_timeout_s),
+                 "Exit if no coordinator is heard for this long (0: wait forever)"));
+    a->Visit(Doc(HHADP_NVP(local_apply),
+                 "Async runs: apply each path's own observations to the replica at once"));
+    a->Visit(Doc(HHADP_NVP(batch_paths),
+                 "Send a lease's results in samples of at most N paths (1: each path at once)"));
+  }
 };
 
 struct WorkerSummary {
@@ -55,6 +72,23 @@ struct WorkerSummary {
   double local_apply_cpu_s = 0.0;
   double thread_cpu_s = 0.0;
   bool stopped_by_coordinator = false;
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(paths_done));
+    a->Visit(HHADP_NVP(observations_sent));
+    a->Visit(HHADP_NVP(batches_sent));
+    a->Visit(HHADP_NVP(leases_received));
+    a->Visit(HHADP_NVP(deltas_applied));
+    a->Visit(HHADP_NVP(paths_applied_locally));
+    a->Visit(HHADP_NVP(snapshots_applied));
+    a->Visit(HHADP_NVP(reconnects));
+    a->Visit(HHADP_NVP(wall_time_s));
+    a->Visit(HHADP_NVP(simulate_cpu_s));
+    a->Visit(HHADP_NVP(local_apply_cpu_s));
+    a->Visit(HHADP_NVP(thread_cpu_s));
+    a->Visit(HHADP_NVP(stopped_by_coordinator));
+  }
 };
 
 class Worker {
@@ -65,11 +99,12 @@ class Worker {
   void Stop() { stop_.store(true); }  // async-signal-safe
 
  private:
-  struct Run_;
+  struct JoinedRun;
   double Now_s() const;
   void Join(const wire::RunAnnouncement& a);
   void HandleAnnouncements();
   void HandleChunks();
+  void ApplyUpdate(TableUpdate& update);
   void HandleLeases();
   void HandleControl();
   void RequestWork(bool force);
@@ -80,10 +115,11 @@ class Worker {
   Transport& transport_;
   WorkerOptions opt_;
   std::atomic<bool> stop_{false};
-  std::unique_ptr<Run_> run_;  // the joined run (problem, replica)
+  std::unique_ptr<JoinedRun> run_;  // the joined run (problem, replica)
   WorkerSummary sum_;
   double last_request_s_ = -1e9, last_heartbeat_s_ = -1e9, last_coordinator_s_ = 0;
   double paths_rate_start_s_ = 0;
+  std::uint64_t refused_incarnation_ = 0;  // last announcement not joined (logged once)
 };
 
 }  // namespace hhadp

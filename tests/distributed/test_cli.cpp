@@ -58,17 +58,19 @@ TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressField
     if (ev == "start") ++start;
     if (ev == "progress" || ev == "finished") {
       (ev == "progress" ? progress : finished)++;
-      for (const char* k : {"paths_applied", "paths_total", "paths_per_s", "observations_per_s",
-                            "objective_moving_average_kN2", "workers_alive", "staleness_mean",
-                            "staleness_max", "table_version", "eta_s", "elapsed_s"})
+      for (const char* k :
+           {"done", "total", "rate_per_s", "observations_per_s", "objective_moving_average",
+            "objective_unit", "workers_alive", "staleness_mean", "staleness_max", "table_version",
+            "refused", "eta_s", "elapsed_s"})
         EXPECT_TRUE(j.contains(k)) << k << " missing: " << line;
-      EXPECT_EQ(j["paths_total"], 300);
+      EXPECT_EQ(j["total"], 300);
     }
     if (ev == "finished") {
-      EXPECT_EQ(j["paths_applied"], 300);
+      EXPECT_EQ(j["done"], 300);
       EXPECT_GE(j["workers_alive"].get<int>(), 1);
-      EXPECT_GT(j["paths_per_s"].get<double>(), 0.0);
-      EXPECT_GT(j["objective_moving_average_kN2"].get<double>(), 0.0);
+      EXPECT_GT(j["rate_per_s"].get<double>(), 0.0);
+      EXPECT_GT(j["objective_moving_average"].get<double>(), 0.0);
+      EXPECT_EQ(j["objective_unit"], "kN^2");
     }
   }
   EXPECT_EQ(start, 1);

@@ -39,7 +39,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   ValueTable table(TableCells(probe, rc.learner.algorithm), rc.table);
   CoordinatorOptions co;
   co.run_id = "test-run";
-  co.mode = mode;
+  co.mode = *FromString<CoordinatorMode>(mode);
   co.round_paths = round_paths;
   co.quiet = true;
   co.announce_interval_s = 0.05;

@@ -15,7 +15,7 @@
 #include <fmt/format.h>
 
 #include "tests/distributed/process_util.h"
-#include "trainer/products.h"
+#include "report/training_products.h"
 
 namespace hhadp::dtest {
 namespace {

@@ -131,7 +131,7 @@ TEST(Progress, JsonLinesGoToTheFileEvenWhenQuiet) {
   std::getline(in, first);
   while (std::getline(in, line)) last = line;
   EXPECT_NE(first.find("\"event\":\"progress\""), std::string::npos) << first;
-  EXPECT_NE(first.find("\"label\":\"lab\\\"el\""), std::string::npos) << first;
+  EXPECT_NE(first.find("\"source\":\"lab\\\"el\""), std::string::npos) << first;
   EXPECT_NE(first.find("\"done\":10"), std::string::npos) << first;
   EXPECT_NE(last.find("\"event\":\"finished\""), std::string::npos) << last;
   EXPECT_EQ(h.text(), "");

@@ -1,4 +1,4 @@
-#include "trainer/products.h"
+#include "report/training_products.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,35 +15,12 @@
 #include "common/simulator.h"
 #include "common/version.h"
 #include "report/plots.h"
-#include "trainer/rule_policies.h"
 #include "trainer/table_io.h"
-#include "trainer/table_policy.h"
 
 namespace hhadp {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Counts the greedy action per pre-decision cell (the policy table).
-class Recorder : public Policy {
- public:
-  Recorder(TablePolicy& inner, const LearningProblem& problem) : inner_(inner), problem_(problem) {}
-  std::string name() const override { return inner_.name(); }
-  void Reset() override { inner_.Reset(); }
-  long fallbacks() const override { return inner_.fallbacks(); }
-  NotchAction Decide(const DecisionContext& ctx) override {
-    const NotchAction a = inner_.Decide(ctx);
-    ++seen_[problem_.aggregation().Index(ctx.state, ctx.rule_state, ctx.epoch)]
-           [problem_.ActionCode(a)];
-    return a;
-  }
-  const std::map<std::uint64_t, std::map<int, long>>& seen() const { return seen_; }
-
- private:
-  TablePolicy& inner_;
-  const LearningProblem& problem_;
-  std::map<std::uint64_t, std::map<int, long>> seen_;  // cell -> action code -> decisions
-};
 
 std::ofstream OpenOut(const fs::path& path) {
   std::ofstream out(path);
@@ -51,37 +28,7 @@ std::ofstream OpenOut(const fs::path& path) {
   return out;
 }
 
-// `trips` greedy trips on disturbance paths 0.. of the scenario's seed; trip 0 with
-// records into `first` (if not null).
-GreedyCheck RunTrips(const LearningProblem& problem, int trips, Recorder& rec, TripSummary* first) {
-  const Scenario& sc = problem.scenario();
-  GreedyCheck g;
-  g.trips = trips;
-  g.objective_min_N2 = std::numeric_limits<double>::infinity();
-  g.notch_share.assign(sc.brake.notches_kPa.size(), 0.0);
-  double sum = 0.0;
-  for (int r = 0; r < trips; ++r) {
-    TripOptions topt;
-    topt.seed = sc.trip.seed;
-    topt.path_id = static_cast<std::uint64_t>(r);
-    topt.keep_records = r == 0 && first != nullptr;
-    TripSummary s = RunTrip(problem.model(), rec, topt);
-    sum += s.objective_N2;
-    g.objective_max_N2 = std::max(g.objective_max_N2, s.objective_N2);
-    g.objective_min_N2 = std::min(g.objective_min_N2, s.objective_N2);
-    g.latest_arrival_s = std::max(g.latest_arrival_s, s.arrival_time_s);
-    g.rule_violations += static_cast<long>(s.violations.size());
-    g.speed_violation_epochs += s.speed_violation_epochs;
-    g.fallbacks += s.fallbacks;
-    for (size_t k = 0; k < g.notch_share.size() && k < s.notch_share.size(); ++k)
-      g.notch_share[k] += s.notch_share[k] / trips;
-    if (r == 0 && first != nullptr) *first = std::move(s);
-  }
-  g.objective_mean_N2 = trips > 0 ? sum / trips : 0.0;
-  return g;
-}
-
-void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const Recorder& rec,
+void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const GreedyRun& run,
                     int trips) {
   const Scenario& sc = problem.scenario();
   std::ofstream pc = OpenOut(path);
@@ -94,7 +41,7 @@ void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const 
   std::vector<std::vector<double>> edges;
   for (const auto& a : axes) edges.push_back(a.edges_export(sc));
   const int notches = static_cast<int>(sc.brake.notches_kPa.size());
-  for (const auto& [cell, actions] : rec.seen()) {
+  for (const auto& [cell, actions] : run.decisions) {
     int best = 0;
     long best_n = -1, total = 0;
     for (const auto& [code, n] : actions) {
@@ -117,24 +64,6 @@ void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const 
   }
 }
 
-nlohmann::json ToJson(const GreedyCheck& g) {
-  return {{"trips", g.trips},
-          {"objective_mean_kN2", g.objective_mean_N2 * 1e-6},
-          {"objective_max_kN2", g.objective_max_N2 * 1e-6},
-          {"objective_min_kN2", g.objective_min_N2 * 1e-6},
-          {"rule_violations", g.rule_violations},
-          {"speed_violation_epochs", g.speed_violation_epochs},
-          {"latest_arrival_s", g.latest_arrival_s},
-          {"fallbacks", g.fallbacks},
-          {"notch_share", g.notch_share}};
-}
-
-std::unique_ptr<TablePolicy> MakeGreedy(const LearningProblem& problem, const ValueTable& table,
-                                        Algorithm algorithm) {
-  return std::make_unique<TablePolicy>(
-      problem, table, algorithm, std::make_unique<RulePolicy>(RuleKind::kLcs, RulePolicyOptions{}));
-}
-
 }  // namespace
 
 void WriteConvergenceCsv(const std::string& path, const std::vector<double>& objective_N2,
@@ -150,60 +79,6 @@ void WriteConvergenceCsv(const std::string& path, const std::vector<double>& obj
     cc << fmt::format("{},{:.8g},{:.8g}\n", i + 1, objective_N2[i] * 1e-6, avg * 1e-6);
   }
   if (!cc) throw InputError(fmt::format("{}: write failed", path));
-}
-
-namespace {
-// The greedy trips of one table with what the products need of them: the check, trip 0's
-// records (`first`, when asked) and the actions per cell (`rec`).
-struct GreedyRun {
-  std::unique_ptr<TablePolicy> greedy;
-  std::unique_ptr<Recorder> rec;
-  TripSummary first;
-  GreedyCheck check;
-};
-GreedyRun RunRecorded(const LearningProblem& problem, const ValueTable& table, Algorithm algorithm,
-                      int trips, bool keep_first) {
-  GreedyRun g;
-  g.greedy = MakeGreedy(problem, table, algorithm);
-  g.rec = std::make_unique<Recorder>(*g.greedy, problem);
-  g.check = RunTrips(problem, trips, *g.rec, keep_first ? &g.first : nullptr);
-  return g;
-}
-}  // namespace
-
-GreedyCheck RunGreedyTrips(const LearningProblem& problem, const ValueTable& table,
-                           Algorithm algorithm, int trips) {
-  return RunRecorded(problem, table, algorithm, trips, false).check;
-}
-
-int GreedyTrips(const Scenario& sc, int eval_trips) {
-  const bool stochastic = sc.trip.disturbance_max_mps2 > 0.0;
-  return eval_trips > 0 ? eval_trips : (stochastic ? 20 : 1);
-}
-
-bool BreaksNoRule(const GreedyCheck& c) {
-  return c.trips > 0 && c.rule_violations == 0 && c.speed_violation_epochs == 0;
-}
-
-LegalTableKeeper::LegalTableKeeper(const LearningProblem& problem, Algorithm algorithm,
-                                   std::uint64_t every_paths, int trips)
-    : problem_(problem),
-      algorithm_(algorithm),
-      every_paths_(every_paths),
-      trips_(trips),
-      next_check_(every_paths) {
-  HHADP_CHECK(every_paths > 0 && trips > 0, "keeper checks every > 0 paths, > 0 trips");
-}
-
-void LegalTableKeeper::Offer(const ValueTable& table, std::uint64_t paths_applied) {
-  if (paths_applied < next_check_) return;
-  next_check_ = paths_applied + every_paths_;
-  ++checks_;
-  const GreedyCheck c = RunGreedyTrips(problem_, table, algorithm_, trips_);
-  if (!BreaksNoRule(c)) return;
-  kept_ = table;
-  kept_paths_ = paths_applied;
-  kept_check_ = c;
 }
 
 GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc,
@@ -223,7 +98,7 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   const int trips = GreedyTrips(sc, opt.eval_trips);
 
   // Greedy trips with the learned table: the policy table and a final check.
-  GreedyRun run = RunRecorded(problem, final_table, alg, trips, true);
+  GreedyRun run = RunGreedy(problem, final_table, alg, trips, true);
 
   // Policy selection (ProductOptions::legal_fallback): the final table unless its greedy
   // trips break a rule and a checked table whose trips broke none was kept.
@@ -240,11 +115,13 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
                      MakeTableFile(problem, alg, final_table, final_iterations));
       chosen = &opt.legal_fallback->table();
       iterations = opt.legal_fallback->paths();
-      run = RunRecorded(problem, *chosen, alg, trips, true);
-      exported = {
-          {"source", "last legal check"},           {"paths", iterations},
-          {"checks", opt.legal_fallback->checks()}, {"final_paths", final_iterations},
-          {"final_greedy", ToJson(final_check)},    {"final_table_file", "value_table_final.h5"}};
+      run = RunGreedy(problem, *chosen, alg, trips, true);
+      exported = {{"source", "last legal check"},
+                  {"paths", iterations},
+                  {"checks", opt.legal_fallback->checks()},
+                  {"final_paths", final_iterations},
+                  {"final_greedy", FieldsToJson(final_check)},
+                  {"final_table_file", "value_table_final.h5"}};
       if (opt.log != nullptr)
         *opt.log << fmt::format(
             "hhadp: warning: the final table's greedy policy breaks {} rule(s) (latest "
@@ -262,19 +139,17 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   WriteTableFile((dir / "value_table.h5").string(), file);
   if (opt.csv) WriteTableFile((dir / "value_table.csv").string(), file);
   WriteConvergenceCsv((dir / "convergence.csv").string(), objective_N2, window);
-  OpenOut(dir / "train.toml") << (opt.config_text.empty() ? TrainConfigToToml(cfg)
-                                                          : opt.config_text);
+  OpenOut(dir / "train.toml") << TrainConfigToToml(cfg);
 
   const GreedyCheck& check = run.check;
   WriteTrajectoryCsv((dir / "greedy_trajectory.csv").string(), run.first, sc);
-  WritePolicyCsv(dir / "policy.csv", problem, *run.rec, trips);
+  WritePolicyCsv(dir / "policy.csv", problem, run, trips);
 
   nlohmann::json j;
   j["hhadp_version"] = kVersion;
   j["scenario"] = {{"name", sc.name}, {"hash", sc.hash}, {"path", opt.scenario_path}};
   j["aggregation"] = problem.aggregation().Describe(sc);
   j["config"] = FieldsToJson(cfg);
-  j["options"] = FieldsToJson(cfg.learner);
   j["algorithm"] = ToString(alg);
   j["iterations"] = iterations;
   nlohmann::json training = {
@@ -296,7 +171,7 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   if (summary_extra.is_object())
     for (const auto& [k, v] : summary_extra.items()) training[k] = v;
   j["training"] = training;
-  j["greedy"] = ToJson(check);
+  j["greedy"] = FieldsToJson(check);
   j["exported_table"] = exported;
   OpenOut(dir / "summary.json") << j.dump(2) << "\n";
 

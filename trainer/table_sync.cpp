@@ -1,0 +1,166 @@
+#include "trainer/table_sync.h"
+
+#include <algorithm>
+
+namespace hhadp {
+namespace {
+
+std::uint32_t ChunkCount(std::size_t entries) {
+  return static_cast<std::uint32_t>(
+      std::max<std::size_t>(1, (entries + kTableChunkEntries - 1) / kTableChunkEntries));
+}
+
+// Publishes chunks [first, end) of `entries`; `ch` carries run id, kind and versions.
+void PublishChunkRange(Transport& transport, const std::vector<CellEntry>& entries,
+                       wire::TableChunk& ch, std::uint32_t first, std::uint32_t end) {
+  for (std::uint32_t c = first; c < end; ++c) {
+    ch.chunk_index = c;
+    const std::size_t lo = c * kTableChunkEntries;
+    const std::size_t hi = std::min(entries.size(), lo + kTableChunkEntries);
+    ch.first_cell = ch.snapshot && lo < hi ? entries[lo].cell : 0;
+    ch.cells.clear();
+    ch.values.clear();
+    ch.visits.clear();
+    for (std::size_t i = lo; i < hi; ++i) {
+      ch.cells.push_back(entries[i].cell);
+      ch.values.push_back(entries[i].value);
+      ch.visits.push_back(entries[i].visits);
+    }
+    transport.publish(ch);
+  }
+}
+
+constexpr std::uint64_t kBitmapMaxCells = std::uint64_t{1} << 26;
+
+}  // namespace
+
+void PublishTableChunks(Transport& transport, const std::string& run_id,
+                        const std::vector<CellEntry>& entries, bool snapshot,
+                        std::uint64_t from_version, std::uint64_t to_version) {
+  wire::TableChunk ch;  // reused: its vectors keep their capacity from chunk to chunk
+  ch.run_id = run_id;
+  ch.snapshot = snapshot;
+  ch.from_version = from_version;
+  ch.to_version = to_version;
+  ch.chunk_count = ChunkCount(entries.size());
+  PublishChunkRange(transport, entries, ch, 0, ch.chunk_count);
+}
+
+DirtyCells::DirtyCells(std::uint64_t table_cells) {
+  if (table_cells <= kBitmapMaxCells)
+    mark_.assign(static_cast<std::size_t>((table_cells + 63) / 64), 0);
+}
+
+void DirtyCells::Mark(std::uint64_t cell) {
+  if (mark_.empty()) {
+    cells_.push_back(cell);
+    return;
+  }
+  std::uint64_t& word = mark_[cell >> 6];
+  const std::uint64_t bit = std::uint64_t{1} << (cell & 63);
+  if (!(word & bit)) {
+    word |= bit;
+    cells_.push_back(cell);
+  }
+}
+
+void DirtyCells::Take(std::vector<std::uint64_t>& out) {
+  if (mark_.empty()) {
+    std::sort(cells_.begin(), cells_.end());
+    cells_.erase(std::unique(cells_.begin(), cells_.end()), cells_.end());
+  } else {
+    for (std::uint64_t c : cells_) mark_[c >> 6] &= ~(std::uint64_t{1} << (c & 63));
+    std::sort(cells_.begin(), cells_.end());
+  }
+  out.swap(cells_);
+  cells_.clear();
+}
+
+PacedSnapshot::PacedSnapshot(std::vector<CellEntry> entries, std::uint64_t version,
+                             std::uint32_t window_chunks, double window_timeout_s)
+    : entries_(std::move(entries)),
+      version_(version),
+      window_(std::max<std::uint32_t>(1, window_chunks)),
+      timeout_s_(window_timeout_s),
+      chunk_count_(ChunkCount(entries_.size())) {}
+
+bool PacedSnapshot::Poll(Transport& transport, const std::string& run_id, double now_s) {
+  if (done()) return true;
+  if (next_chunk_ > 0 && !transport.table_chunks_acknowledged()) {
+    if (now_s - window_sent_s_ < timeout_s_) return false;
+    ++windows_timed_out_;
+  }
+  chunk_.run_id = run_id;
+  chunk_.snapshot = true;
+  chunk_.from_version = 0;
+  chunk_.to_version = version_;
+  chunk_.chunk_count = chunk_count_;
+  const std::uint32_t end = std::min(chunk_count_, next_chunk_ + window_);
+  PublishChunkRange(transport, entries_, chunk_, next_chunk_, end);
+  next_chunk_ = end;
+  window_sent_s_ = now_s;
+  ++windows_;
+  if (done()) {
+    entries_.clear();
+    entries_.shrink_to_fit();
+  }
+  return done();
+}
+
+std::optional<TableUpdate> ChunkAssembler::Add(wire::TableChunk&& c, std::uint64_t table_cells) {
+  const bool malformed =
+      c.cells.size() != c.values.size() || c.visits.size() != c.values.size() ||
+      c.chunk_count == 0 || c.chunk_count > limits_.max_chunk_count ||
+      c.chunk_index >= c.chunk_count || c.cells.size() > limits_.max_entries_per_chunk ||
+      (!c.snapshot && c.to_version <= c.from_version) ||
+      std::any_of(c.cells.begin(), c.cells.end(),
+                  [table_cells](std::uint64_t cell) { return cell >= table_cells; });
+  if (malformed) {
+    ++dropped_;
+    return std::nullopt;
+  }
+  const Key key{c.snapshot, c.from_version, c.to_version};
+  auto it = partial_.find(key);
+  if (it == partial_.end()) {
+    if (partial_.size() >= limits_.max_assemblies) {
+      // Make room by dropping the assembly furthest in the future: a newer one that is
+      // real always comes again (snapshots are re-requested, deltas follow one another).
+      auto newest = std::max_element(
+          partial_.begin(), partial_.end(),
+          [](const auto& a, const auto& b) { return std::get<2>(a.first) < std::get<2>(b.first); });
+      if (std::get<2>(newest->first) <= c.to_version) {
+        ++dropped_;
+        return std::nullopt;
+      }
+      partial_.erase(newest);
+      ++dropped_;
+    }
+    it = partial_.emplace(key, Assembly{c.chunk_count, {}}).first;
+  }
+  Assembly& a = it->second;
+  if (a.chunk_count != c.chunk_count) {  // the same update cannot change its chunk count
+    ++dropped_;
+    return std::nullopt;
+  }
+  const std::uint32_t index = c.chunk_index;
+  a.chunks.insert_or_assign(index, std::move(c));
+  if (a.chunks.size() < a.chunk_count) return std::nullopt;
+  TableUpdate u;
+  u.snapshot = std::get<0>(key);
+  u.from_version = std::get<1>(key);
+  u.to_version = std::get<2>(key);
+  u.chunks.reserve(a.chunks.size());
+  for (auto& [i, ch] : a.chunks) u.chunks.push_back(std::move(ch));
+  partial_.erase(it);
+  return u;
+}
+
+void ChunkAssembler::DropUseless(std::uint64_t version, bool have_table) {
+  for (auto it = partial_.begin(); it != partial_.end();) {
+    const auto& [snap, from, to] = it->first;
+    const bool useless = snap ? to < version || (have_table && to == version) : to <= version;
+    it = useless ? partial_.erase(it) : std::next(it);
+  }
+}
+
+}  // namespace hhadp
