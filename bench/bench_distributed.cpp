@@ -18,11 +18,7 @@
 //
 // All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id
 // and DDS domain 200 + pid % 30.
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -40,12 +36,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "common/child_process.h"
 #include "trainer/coordinator.h"
 #include "trainer/learner.h"
 #include "trainer/train_config.h"
 #include "transport/transport.h"
-
-extern char** environ;
 
 namespace hhadp::bench {
 namespace {
@@ -103,38 +98,23 @@ std::vector<std::string> DdsCli(const std::string& vendor, const std::string& ru
   return a;
 }
 
-pid_t Spawn(std::vector<std::string> argv, const std::string& log) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                   0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  std::vector<char*> args;
-  for (auto& s : argv) args.push_back(s.data());
-  args.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ) != 0)
-    throw std::runtime_error("cannot start " + argv[0]);
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
+using Children = std::vector<std::unique_ptr<ChildProcess>>;
+
+std::unique_ptr<ChildProcess> Spawn(std::vector<std::string> argv, const std::string& log) {
+  return std::make_unique<ChildProcess>(std::move(argv), log);
 }
 
-// Waits for `pid`; returns its CPU time (user + system, all threads) in seconds.
-double WaitCpu_s(pid_t pid) {
-  int status = 0;
-  rusage ru{};
-  if (::wait4(pid, &status, 0, &ru) != pid) return 0.0;
-  auto s = [](const timeval& t) {
-    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
-  };
-  return s(ru.ru_utime) + s(ru.ru_stime);
+// Waits for the child to end; its CPU time (user + system, all threads) in seconds.
+double WaitCpu_s(ChildProcess& p) {
+  p.WaitOrKill(std::chrono::hours(24));
+  return p.cpu_s();
 }
 
 // Stops the children; returns their CPU time in seconds.
-double Reap(const std::vector<pid_t>& pids) {
-  for (pid_t p : pids) ::kill(p, SIGTERM);
+double Reap(Children& children) {
+  for (auto& c : children) c->Signal(SIGTERM);
   double cpu_s = 0.0;
-  for (pid_t p : pids) cpu_s += WaitCpu_s(p);
+  for (auto& c : children) cpu_s += WaitCpu_s(*c);
   return cpu_s;
 }
 
@@ -186,7 +166,7 @@ int Scaling(const Args& a, const std::string& self_dir) {
   for (int k : counts) {
     const std::string run = RunId(fmt::format("s{}", k));
     const std::string out = (tmp / fmt::format("k{}", k)).string();
-    std::vector<pid_t> pids;
+    Children pids;
     std::vector<std::string> c = {hhadp,
                                   "--quiet",
                                   "coordinator",
@@ -207,7 +187,7 @@ int Scaling(const Args& a, const std::string& self_dir) {
                                   "--loop-period-s",
                                   loop_s};
     for (auto& s : DdsCli(vendor, run, Domain())) c.push_back(s);
-    const pid_t coord = Spawn(c, out + ".coordinator.log");
+    const auto coord = Spawn(c, out + ".coordinator.log");
     for (int i = 0; i < k; ++i) {
       std::vector<std::string> w = {hhadp,
                                     "worker",
@@ -223,7 +203,7 @@ int Scaling(const Args& a, const std::string& self_dir) {
       for (auto& s : DdsCli(vendor, run, Domain())) w.push_back(s);
       pids.push_back(Spawn(w, fmt::format("{}.w{}.log", out, i)));
     }
-    const double coord_cpu_s = WaitCpu_s(coord);
+    const double coord_cpu_s = WaitCpu_s(*coord);
     const double workers_cpu_s = Reap(pids);
     double sim_cpu_s = 0.0;
     for (int i = 0; i < k; ++i) sim_cpu_s += WorkerSimulateCpu_s(fmt::format("{}.w{}.log", out, i));
@@ -355,7 +335,7 @@ int Ingest(const Args& a, const std::string& self) {
   co.lease_timeout_ms = 60000;
   co.quiet = true;
   Coordinator coord(sc, tc, table, *transport, co);
-  std::vector<pid_t> pids;
+  Children pids;
   const std::string per_sample = a.get("--batch-paths", "");
   for (int i = 0; i < workers; ++i) {
     std::vector<std::string> argv = {self,
@@ -441,9 +421,10 @@ int Snapshot(const Args& a, const std::string& self) {
   std::vector<CellEntry> entries(cells);
   for (std::uint64_t c = 0; c < cells; ++c)
     entries[c] = {c, 1.0e6 + static_cast<double>(c), static_cast<std::uint32_t>(c % 97 + 1)};
-  const pid_t rx = Spawn({self, "snapshot-receiver", "--vendor", vendor, "--run-id", run,
-                          "--domain", std::to_string(domain)},
-                         fmt::format("/tmp/{}-rx.log", run));
+  Children rx;
+  rx.push_back(Spawn({self, "snapshot-receiver", "--vendor", vendor, "--run-id", run, "--domain",
+                      std::to_string(domain)},
+                     fmt::format("/tmp/{}-rx.log", run)));
   std::vector<wire::Heartbeat> beats;
   auto wait_state = [&](const std::string& state, std::chrono::seconds timeout,
                         wire::Heartbeat* out) {
@@ -462,7 +443,7 @@ int Snapshot(const Args& a, const std::string& self) {
   };
   if (!wait_state("", 30s, nullptr)) {
     fmt::print("snapshot {}: receiver not discovered\n", vendor);
-    Reap({rx});
+    Reap(rx);
     return 1;
   }
   std::this_thread::sleep_for(500ms);  // endpoint discovery of the chunk topic
@@ -502,7 +483,7 @@ int Snapshot(const Args& a, const std::string& self) {
         "in {:.2f} s, {} windows, {} timed out\n",
         vendor, cells, total_s, last.paths_done, chunks, publish_s, windows, timed_out);
   }
-  Reap({rx});
+  Reap(rx);
   return ok ? 0 : 1;
 }
 

@@ -12,7 +12,7 @@
 
 #include "common/full_model.h"
 #include "common/group_model.h"
-#include "common/reference.h"
+#include "tests/support/reference.h"
 
 namespace hhadp {
 namespace {

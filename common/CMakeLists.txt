@@ -12,13 +12,9 @@ add_library(hhadp_common STATIC
   steep.cpp
   progress.cpp
   full_model.cpp
-  reference.cpp
 )
 add_library(hhadp::common ALIAS hhadp_common)
 target_include_directories(hhadp_common PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(hhadp_common
   PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
   PRIVATE hhadp_flags hhadp_toml hhadp_cholmod hhadp_klu OpenSSL::Crypto spdlog::spdlog)
-# odeint (header-only) for the reference integrator (reference.cpp)
-find_package(Boost 1.74 REQUIRED)
-target_link_libraries(hhadp_common PRIVATE Boost::headers)

@@ -1,10 +1,12 @@
 #pragma once
-// Running gnuplot (and other helper programs) as child processes: posix_spawn,
-// output captured, exit code checked.
+// Running gnuplot as a child process (common/child_process.h), output captured, exit
+// code checked.
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "common/child_process.h"
 
 namespace hhadp::report {
 
@@ -15,17 +17,9 @@ class GnuplotMissing : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-struct ProcessResult {
-  int exit_code = -1;  // 128 + signal number when killed by a signal
-  std::string output;  // stdout and stderr, interleaved
-};
-
-// Runs argv[0] (looked up on PATH) in `cwd` (empty: the current directory) with
-// stdin from /dev/null and waits. Throws std::runtime_error if it cannot start.
-ProcessResult RunProcess(const std::vector<std::string>& argv, const std::string& cwd = "");
-
-// The full path of an executable found on PATH, or nullopt.
-std::optional<std::string> FindOnPath(const std::string& name);
+using hhadp::FindOnPath;
+using hhadp::ProcessResult;
+using hhadp::RunProcess;
 
 struct GnuplotInfo {
   std::string executable;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <deque>
 #include <iostream>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -187,6 +188,14 @@ void Worker::HandleLeases() {
     ++sum_.leases_received;
     for (std::uint64_t p : l.path_ids) run_->work.emplace_back(l, p);
     run_->awaiting_lease = false;
+    if (opt_.hang_after_leases && sum_.leases_received == opt_.hang_after_leases) {
+      logging::Event("info", "worker " + opt_.worker_id, "test_hang",
+                     fmt::format("test hook: hanging with lease {} ({} paths) unworked", l.lease_id,
+                                 l.path_ids.size()),
+                     {{"lease_id", l.lease_id}});
+      while (!stop_.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      return;
+    }
   }
 }
 

@@ -34,6 +34,9 @@ struct WorkerOptions {
   // Results of one lease go out together, at most this many paths per sample (1: each
   // path at once). Fewer samples mean fewer wake-ups of the coordinator's core.
   std::uint32_t batch_paths = 64;
+  // Test hook: on receiving this many leases, log "test_hang" and stop working (no
+  // results, no heartbeats) until stopped, as a worker that hangs mid-lease. 0: never.
+  std::uint64_t hang_after_leases = 0;
 
   // Wiring, not options.
   std::string run_id;  // empty: join the first run announced
@@ -53,6 +56,8 @@ struct WorkerOptions {
                  "Async runs: apply each path's own observations to the replica at once"));
     a->Visit(Doc(HHADP_NVP(batch_paths),
                  "Send a lease's results in samples of at most N paths (1: each path at once)"));
+    a->Visit(Doc(HHADP_NVP(hang_after_leases),
+                 "Test hook: hang (no results, no heartbeats) on the N-th lease received"));
   }
 };
 

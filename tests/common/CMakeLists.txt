@@ -5,5 +5,5 @@ hhadp_test(NAME common_tests LABEL unit SOURCES ${COMMON_TEST_SOURCES} LIBS hhad
 file(GLOB COMMON_SLOW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/slow_*.cpp)
 if(COMMON_SLOW_SOURCES)
   hhadp_test(NAME common_slow_tests LABEL integration SOURCES ${COMMON_SLOW_SOURCES}
-             LIBS hhadp::common TIMEOUT 900)
+             LIBS hhadp::testing hhadp::common TIMEOUT 900)
 endif()

@@ -9,7 +9,7 @@
 #include "common/brake_rules.h"
 #include "common/full_model.h"
 #include "common/group_model.h"
-#include "common/reference.h"
+#include "tests/support/reference.h"
 #include "common/units.h"
 
 namespace hhadp {

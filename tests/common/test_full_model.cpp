@@ -1,6 +1,6 @@
 // Unit tests of the 220-vehicle model (MODEL.md §2–§4): layout, exact brake timing,
 // quasi-static coupler forces, the integrators' linear part against the exact modal
-// solution, random legal schedules, GroupView, purity.
+// solution, GroupView, purity (random play: test_random_play.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -350,42 +350,6 @@ TEST(FullModel, KluStageFactorSolvesTheStageMatrix) {
   const FullModel t(Case("case1.toml"), trapezoidal);
   std::vector<C> x(t.vehicles());
   EXPECT_ANY_THROW(t.SolveStageMatrix(x));
-}
-
-TEST(FullModel, RandomLegalScheduleStaysFinite) {
-  const Scenario sc = Case("case2.toml");
-  const FullModel m(sc);
-  const BrakeRules rules(sc.rules, m.groups(), static_cast<int>(sc.brake.notches_kPa.size()),
-                         sc.trip.decision_step_s);
-  const RandomStream actions(sc.trip.seed, 7, Stream::kTest);
-  const RandomStream noise(sc.trip.seed, 7, Stream::kDisturbance);
-  RuleState rule_state;
-  FullState s = m.InitialState(), next;
-  std::vector<NotchAction> allowed;
-  for (int e = 0; e < sc.epochs(); ++e) {
-    const GroupState view = m.GroupView(s);
-    rules.Enumerate(rule_state, s.time_s, view.speed_mps, allowed);
-    ASSERT_FALSE(allowed.empty());
-    const NotchAction a =
-        allowed[static_cast<size_t>(actions.Uniform(e) * static_cast<double>(allowed.size()))];
-    ASSERT_EQ(rules.Check(rule_state, a, s.time_s, view.speed_mps), Rule::kNone);
-    VecN w(m.groups());
-    for (int g = 0; g < m.groups(); ++g)
-      w(g) = sc.trip.disturbance_max_mps2 * noise.Uniform(static_cast<std::uint64_t>(e), g);
-    const StepOutcome out = m.Step(s, a, w, next);
-    rules.Advance(rule_state, a, s.time_s);
-    ASSERT_TRUE(std::isfinite(out.cost_N2) && std::isfinite(out.min_speed_margin_mps));
-    ASSERT_GE(out.cost_N2, 0.0);
-    ASSERT_LE(out.cost_N2, out.peak_coupler_force_N * out.peak_coupler_force_N * (1 + 1e-12));
-    ASSERT_GT(next.distance_m, s.distance_m);
-    ASSERT_NEAR(next.time_s, s.time_s + 2.0, 1e-9);
-    for (double v : next.speed_mps) ASSERT_TRUE(std::isfinite(v));
-    for (double l : next.elongation_m) ASSERT_TRUE(std::isfinite(l) && std::abs(l) < 0.1);
-    for (const auto& ch : next.brake) ASSERT_TRUE(ch.level >= 0.0 && ch.level <= 0.5);
-    if (out.stalled) break;
-    s = next;
-  }
-  EXPECT_GT(s.distance_m, 1000.0);
 }
 
 TEST(FullModel, GroupViewSummarisesTheVehicles) {

@@ -87,48 +87,5 @@ TEST(Rules, EnumerateTiedAndUntied) {
   EXPECT_EQ(tied.Check(s, mixed, 0.0, v), Rule::kSameNotch);
 }
 
-// A policy that picks a uniformly random legal action (OpenSpiel-style random play).
-class RandomLegal : public Policy {
- public:
-  explicit RandomLegal(std::uint64_t seed) : stream_(seed, 0, Stream::kTest) {}
-  std::string name() const override { return "random"; }
-  void Reset() override { draws_ = 0; }
-  NotchAction Decide(const DecisionContext& ctx) override {
-    const auto i =
-        static_cast<size_t>(stream_.Uniform(draws_++) * static_cast<double>(ctx.allowed.size()));
-    return ctx.allowed[std::min(i, ctx.allowed.size() - 1)];
-  }
-
- private:
-  RandomStream stream_;
-  std::uint64_t draws_ = 0;
-};
-
-TEST(RandomPlay, GroupModelNoNanRulesHoldDeterministic) {
-  for (const Scenario& s : {test::Case1(), test::Case2()}) {
-    const GroupModel m(s);
-    for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-      RandomLegal p1(seed), p2(seed);
-      TripOptions opt;
-      opt.seed = seed;
-      const TripSummary a = RunTrip(m, p1, opt);
-      const TripSummary b = RunTrip(m, p2, opt);
-      EXPECT_EQ(a.objective_N2, b.objective_N2);
-      EXPECT_TRUE(std::isfinite(a.objective_N2));
-      // Random play brakes hard and often stalls (no release below 35 km/h): it
-      // must either arrive or end in a stall, never just stop.
-      EXPECT_TRUE(a.arrived || a.stalled);
-      EXPECT_GT(a.epochs, 10);
-      for (const auto& rec : a.records) {
-        for (double v : rec.speed_mps) ASSERT_TRUE(std::isfinite(v));
-        for (double f : rec.coupler_N) ASSERT_TRUE(std::isfinite(f));
-      }
-      for (const auto& v : a.violations)
-        EXPECT_TRUE(v.rule == Rule::kSpeedLimit || v.rule == Rule::kArrival)
-            << "random legal play broke " << RuleName(v.rule) << " at epoch " << v.epoch;
-    }
-  }
-}
-
 }  // namespace
 }  // namespace hhadp

@@ -35,8 +35,8 @@ TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressField
   for (auto& s : DdsArgs("cyclone", run, domain)) w.push_back(s);
   Proc coord(c, dir / "coordinator.log");
   Proc worker(w, dir / "worker.log");
-  ASSERT_EQ(coord.Wait(180s), 0) << coord.log();
-  ASSERT_EQ(worker.Wait(30s), 0) << worker.log();
+  ASSERT_EQ(coord.WaitOrKill(180s), 0) << coord.log();
+  ASSERT_EQ(worker.WaitOrKill(30s), 0) << worker.log();
 
   // Every line the coordinator printed (stderr logs and the stdout summary) is one
   // JSON object.
@@ -124,7 +124,7 @@ TEST(DistributedCli, SecuredLocalTrainingWithTwoWorkersCompletes) {
               "--out",
               dir / "out"},
              dir / "train.log");
-  ASSERT_EQ(train.Wait(240s), 0) << train.log();
+  ASSERT_EQ(train.WaitOrKill(240s), 0) << train.log();
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"], 64);

@@ -14,8 +14,8 @@
 
 #include <fmt/format.h>
 
-#include "tests/distributed/process_util.h"
 #include "report/training_products.h"
+#include "tests/distributed/process_util.h"
 
 namespace hhadp::dtest {
 namespace {
@@ -106,17 +106,25 @@ std::uint64_t CheckpointPaths(const std::string& dir) {
   return nlohmann::json::parse(header).value("paths_applied", std::uint64_t{0});
 }
 
+// True once the main thread of process `pid` is on a CPU (simulating a path rather
+// than waiting for messages): a signal sent now lands mid-path with high probability.
+bool MainThreadRunning(pid_t pid) {
+  const std::string stat = ReadText("/proc/" + std::to_string(pid) + "/stat");
+  const auto close = stat.rfind(')');
+  return close != std::string::npos && close + 2 < stat.size() && stat[close + 2] == 'R';
+}
+
 // Waits for the worker's main thread to be simulating (not waiting for a message).
 // 'R' also means runnable-but-waiting-for-a-CPU on a loaded machine, so ask for it on
 // two reads in a row.
 bool WaitMidPath(Proc& p) {
   return WaitFor(
       [&] {
-        if (!p.MainThreadRunning()) return false;
+        if (!MainThreadRunning(p.pid())) return false;
         std::this_thread::sleep_for(3ms);
-        return p.MainThreadRunning();
+        return MainThreadRunning(p.pid());
       },
-      20000ms);
+      60000ms);
 }
 
 void ExpectSameTable(const std::vector<CellEntry>& got, const std::vector<CellEntry>& want) {
@@ -132,19 +140,20 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
   TempDir dir("kill");
   RunSpec r;
   r.iterations = 400;
-  // Big rounds: a worker holds a lease through most of a round, so the kill below
-  // (when w1 is on a CPU) finds it mid-lease rather than waiting for the round's end.
   r.round_paths = 64;
   Proc coord(CoordinatorArgv(r, dir / "out", {"--checkpoint-every-paths", "8"}),
              dir / "coordinator.log");
-  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
+  // w1 stops working on its 5th lease (the test hook): it holds that lease's paths
+  // unworked when it is killed, whatever the timing.
+  std::vector<std::string> w1_argv = WorkerArgv(r, "w1");
+  w1_argv.insert(w1_argv.end(), {"--hang-after-leases", "5"});
+  Proc w1(w1_argv, dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  // Kill w1 once training is under way and w1 is in the middle of a leased path.
-  ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 16; }, 120000ms))
-      << coord.log();
-  ASSERT_TRUE(WaitMidPath(w1));
+  ASSERT_TRUE(
+      WaitFor([&] { return w1.log().find("hanging with lease") != std::string::npos; }, 120000ms))
+      << w1.log();
   w1.Signal(SIGKILL);
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -184,7 +193,7 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
     w1.Signal(SIGCONT);
     std::this_thread::sleep_for(300ms);
   }
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   ASSERT_LT(at_resume, r.iterations) << "the run ended while w1 was stopped; nothing to refuse";
   EXPECT_TRUE(s["completed"].get<bool>());
@@ -210,8 +219,8 @@ TEST(DistributedProcesses, LateWorkerJoinsBySnapshotAndContributes) {
       << coord.log();
   // The late worker is a Fast DDS process: joining a Cyclone run also checks interop.
   Proc late(WorkerArgv(r, "late", "fastdds"), dir / "late.log");
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
-  ASSERT_EQ(late.Wait(30000ms), 0) << late.log();
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(late.WaitOrKill(30000ms), 0) << late.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -233,21 +242,21 @@ TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
     ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 200; }, 120000ms))
         << first.log();
     first.Signal(SIGKILL);
-    EXPECT_EQ(first.Wait(10000ms), 128 + SIGKILL);
+    EXPECT_EQ(first.WaitOrKill(10000ms), 128 + SIGKILL);
   }
   const std::uint64_t checkpointed = CheckpointPaths(dir / "out/checkpoint");
   ASSERT_LT(checkpointed, r.iterations);
   std::vector<std::string> resume = every_round;
   resume.push_back("--resume");
   Proc second(CoordinatorArgv(r, dir / "out", resume), dir / "coordinator2.log");
-  ASSERT_EQ(second.Wait(kRunTimeout), 0) << second.log();
+  ASSERT_EQ(second.WaitOrKill(kRunTimeout), 0) << second.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["resumed"].get<bool>());
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
   // The workers found the resumed coordinator by themselves and did its work.
   EXPECT_GT(s["paths_by_worker"].value("w1", 0) + s["paths_by_worker"].value("w2", 0), 0);
-  ASSERT_EQ(w1.Wait(30000ms), 0);
+  ASSERT_EQ(w1.WaitOrKill(30000ms), 0);
   EXPECT_GE(ParseWorkerLine(w1.log()).reconnects, 1) << w1.log();
   // The exported table of the resumed run against the uninterrupted sync run,
   // exported and read back the same way.
@@ -273,8 +282,8 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
   std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "3"};
   for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
   Proc injector(inject, dir / "inject.log");
-  ASSERT_EQ(injector.Wait(120000ms), 0) << injector.log();
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(injector.WaitOrKill(120000ms), 0) << injector.log();
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   const auto& ref = s["refused"];
   EXPECT_TRUE(s["completed"].get<bool>());
@@ -381,7 +390,7 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   };
   Proc w1(worker("w1"), dir / "w1.log");
   Proc w2(worker("w2"), dir / "w2.log");
-  ASSERT_EQ(coord.Wait(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
   const TrainConfig tc = Config(r);

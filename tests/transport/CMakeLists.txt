@@ -9,7 +9,7 @@ hhadp_test(NAME transport_unit_tests LABEL unit TIMEOUT 60
 if(HHADP_WITH_DDS)
   hhadp_test(NAME transport_tests LABEL integration TIMEOUT 90
              SOURCES dds_test.cpp security_test.cpp
-             LIBS hhadp::transport)
+             LIBS hhadp::transport hhadp::testing)
   target_compile_definitions(
     transport_tests PRIVATE HHADP_TRANSPORT_PROBE="$<TARGET_FILE:transport_probe>"
                             HHADP_MAKE_CERTS="${PROJECT_SOURCE_DIR}/deploy/security/make-certs.sh")

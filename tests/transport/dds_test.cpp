@@ -202,13 +202,13 @@ TEST(DeployProfiles, FastDdsDiscoveryServerConnectsClients) {
         << "clients matched without a server: the profile is not in effect";
   }
   ChildProcess server(
-      {"/usr/bin/fast-discovery-server", "-i", "0", "-l", "127.0.0.1", "-p", "11811"});
-  ASSERT_TRUE(server.started());
+      {"/usr/bin/fast-discovery-server", "-i", "0", "-l", "127.0.0.1", "-p", "11811"},
+      ScratchLog("discovery-server"));
   auto a = MakeTransport(options("client-a"));
   auto b = MakeTransport(options("client-b"));
   const auto got = PublishUntilReceived(*a, *b, MakeControl(run, 2), kMatchTimeout);
   EXPECT_TRUE(got.has_value());
-  EXPECT_TRUE(server.running()) << server.output();
+  EXPECT_TRUE(server.running()) << server.log();
 }
 
 // ---- separate processes ----------------------------------------------------------------
@@ -257,8 +257,8 @@ TEST_P(CrossProcess, EchoesEveryTypeAndLargeSamplesIntact) {
   const std::string echo_run = run + ".echo";
   ChildProcess probe(
       ProbeArgs(LoopbackOptions(GetParam().probe, run, domain, TransportRole::kObserver, "probe"),
-                "echo", "50"));
-  ASSERT_TRUE(probe.started());
+                "echo", "50"),
+      ScratchLog("probe"));
   const std::string v = GetParam().local;
   auto pub = MakeTransport(LoopbackOptions(v, run, domain, TransportRole::kObserver, "pub"));
   auto echo = MakeTransport(LoopbackOptions(v, echo_run, domain, TransportRole::kObserver, "echo"));
@@ -287,7 +287,7 @@ TEST_P(CrossProcess, EchoesEveryTypeAndLargeSamplesIntact) {
   wire::Control exit_cmd = MakeControl(run, 999);
   exit_cmd.command = "exit";
   pub->publish(exit_cmd);
-  EXPECT_EQ(probe.wait_exit(15000ms), 0) << probe.output();
+  EXPECT_EQ(probe.WaitOrKill(15000ms), 0) << probe.log();
 }
 
 INSTANTIATE_TEST_SUITE_P(Vendors, CrossProcess,

@@ -76,8 +76,7 @@ class Security : public ::testing::TestWithParam<std::string> {
 
     auto secure = MakeTransport(local);
     const auto t0 = Clock::now();
-    ChildProcess probe(args);
-    EXPECT_TRUE(probe.started());
+    ChildProcess probe(args, ScratchLog("probe"));
     Result r;
     auto next = Clock::now();
     while (probe.running() && Clock::now() - t0 < 40s) {
@@ -90,9 +89,9 @@ class Security : public ::testing::TestWithParam<std::string> {
       secure->take(got);
       for (const auto& hb : got) r.local_heard += hb.sender_id == probe_name ? 1 : 0;
     }
-    EXPECT_EQ(probe.wait_exit(5000ms), 0) << probe.output();
+    EXPECT_EQ(probe.WaitOrKill(5000ms), 0) << probe.log();
     r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    const std::string out = probe.output();
+    const std::string out = probe.log();
     const auto pos = out.rfind("heard ");
     if (pos != std::string::npos) r.probe_heard = std::stol(out.substr(pos + 6));
     return r;

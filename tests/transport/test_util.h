@@ -1,11 +1,7 @@
 #pragma once
 // Helpers shared by the transport tests: one sample of every message type with
 // distinctive content, field-by-field comparison, unique run ids / domain ids,
-// polling helpers and a child-process wrapper for transport_probe.
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
+// polling helpers (child processes: tests/support/process.h).
 #include <unistd.h>
 
 #include <atomic>
@@ -22,6 +18,7 @@
 #include <tuple>
 #include <vector>
 
+#include "tests/support/process.h"
 #include "tests/support/unique_ids.h"
 #include "transport/transport.h"
 
@@ -260,87 +257,6 @@ std::optional<M> PublishUntilReceived(Transport& pub, Transport& sub, const M& m
   return std::nullopt;
 }
 
-inline bool WaitFor(const std::function<bool()>& cond, std::chrono::milliseconds timeout) {
-  const auto end = Clock::now() + timeout;
-  while (Clock::now() < end) {
-    if (cond()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return cond();
-}
-
-// ---- a child process -------------------------------------------------------------------
-
-class ChildProcess {
- public:
-  explicit ChildProcess(std::vector<std::string> argv) {
-    out_path_ =
-        std::filesystem::temp_directory_path() /
-        ("hhadp-probe-" + std::to_string(::getpid()) + "-" + std::to_string(Seq()) + ".out");
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_path_.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
-    if (posix_spawn(&pid_, args[0], &fa, nullptr, args.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  // SIGINT first (fast-discovery-server shuts down cleanly on it): a DDS process
-  // killed hard can leave /dev/shm segments behind.
-  ~ChildProcess() {
-    if (running()) {
-      ::kill(pid_, SIGINT);
-      WaitFor([&] { return !running(); }, 3000ms);
-    }
-    if (running()) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    std::error_code ec;
-    std::filesystem::remove(out_path_, ec);
-  }
-  ChildProcess(const ChildProcess&) = delete;
-  ChildProcess& operator=(const ChildProcess&) = delete;
-
-  bool started() const { return pid_ > 0; }
-  bool running() {
-    if (pid_ <= 0 || exited_) return false;
-    int status = 0;
-    if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-      exited_ = true;
-      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    }
-    return !exited_;
-  }
-  // The exit code, or -1 if it is still running at the timeout (then it is killed).
-  int wait_exit(std::chrono::milliseconds timeout) {
-    WaitFor([&] { return !running(); }, timeout);
-    if (running()) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-      exited_ = true;
-      return -1;
-    }
-    return exit_code_;
-  }
-  std::string output() const {
-    std::ifstream in(out_path_);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
-
- private:
-  static int Seq() {
-    static std::atomic<int> n{0};
-    return n++;
-  }
-  pid_t pid_ = -1;
-  bool exited_ = false;
-  int exit_code_ = -1;
-  std::filesystem::path out_path_;
-};
+using hhadp::ChildProcess;
 
 }  // namespace hhadp::test
