@@ -13,7 +13,7 @@
 //   snapshot [--vendor V] [--cells C] [--paced 1|0] [--window W]
 //       one snapshot of a table with C visited cells, published as the coordinator
 //       does (PacedSnapshot: windows of W = 256 chunks, the next after the previous is
-//       acknowledged; --paced 0: all chunks at once, the old behaviour) to a receiver
+//       acknowledged; --paced 0: all chunks at once, unpaced) to a receiver
 //       process: time and MB/s.
 //
 // All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id

@@ -1,39 +1,7 @@
 #pragma once
-// The 220-vehicle train model used for evaluation (MODEL.md §2, §4): one mass point
-// per vehicle, 219 couplers f_i = k l_i + d (v_i − v_{i+1}) (Eq 3), rheostatic brake
-// on the locomotives, one air-brake channel with its own delay per braked vehicle.
-//
-// Integration (MODEL.md §4), FullModelScheme::kGauss4 (default): the 2-stage
-// Gauss–Legendre collocation method (implicit Runge–Kutta, order 4, A-stable,
-// symmetric: no numerical damping, relative period error (ωh)⁴/720 against the
-// trapezoidal rule's (ωh)²/12). The linear coupler part is implicit: the Butcher
-// matrix's complex eigenvalue pair λ, λ̄ reduces the 2×440 stage system to ONE
-// complex symmetric tridiagonal solve with S = M + hλ D + (hλ)² K per step. S is
-// factorized once per step size by SuiteSparse's KLU (sparse LU, complex interface
-// klu_z_factor) in a given elimination order, both chain ends towards the middle
-// vehicle: no fill-in, a "twisted" factor whose solve is two independent recurrences
-// of half the length; no off-diagonal pivot (Re S is SPD; checked), and the factor is
-// checked by its residual. The external forces are explicit: resistance, grade, curve
-// and the brake force per unit level, which change slowly, at one second-order
-// predicted mid-step state; the brake levels exactly at both Gauss nodes
-// t_n + (1/2 ∓ √3/6) h (brake_channel.h, delay activations inside a step included).
-// Order 4 because the lightly damped train modes rung by the paper's unstressed start
-// are what the trapezoidal rule's phase error spoilt (docs/PERFORMANCE.md "Train
-// models").
-//
-// FullModelScheme::kTrapezoidal (kept for comparison and as a fallback): Newmark
-// average acceleration in velocity-increment form,
-//   (M + h/2 D + h²/4 K) Δv = h [F̄ − K(u_n + h/2 v_n) − D v_n],
-// with the SPD tridiagonal matrix factorized once per step size by CHOLMOD; F̄ the
-// trapezoid of the external forces at a second-order predicted end state, the air
-// brake with the exact mean level over the step (exact sub-interval averaging).
-//
-// The model is immutable; Step() is a pure function and thread-safe: factors are
-// computed once at construction (with a local klu_common / cholmod_common) and copied
-// to plain arrays: KLU's twisted L, U (row scaling folded in) and CHOLMOD's bidiagonal
-// factor. So klu_z_solve (workspace inside the shared klu_numeric) and cholmod_solve
-// (writes to its cholmod_common) are never called; the per-step solves allocate
-// nothing.
+// The 220-vehicle train model used for evaluation (MODEL.md §2, §4): one mass point per
+// vehicle, 219 spring-damper couplers, an air-brake channel per braked vehicle. Its
+// schemes and why: docs/MODEL.md "Integration". Immutable; Step() is pure and thread-safe.
 #include <array>
 #include <complex>
 #include <cstdint>

@@ -1,6 +1,6 @@
 #pragma once
-// A driving policy: maps the decision context to one notch per group (STYLE.md:
-// small interface, many implementations — ADP table, Q table, LCS, ICS, schedule).
+// A driving policy: maps the decision context to one notch per group. A small
+// interface with many implementations: ADP table, Q table, LCS, ICS, schedule.
 #include <memory>
 #include <string>
 #include <vector>

@@ -277,7 +277,7 @@ void AddPlugin(dds_qos_t* q, const std::string& kind, const char* library, const
 void AddSecurity(const SecurityOptions& s, dds_qos_t* q) {
   if (!s.enabled) return;
   // Full library paths: Debian installs the plugins outside the loader path
-  // (DDS-NOTES gotcha 8).
+  // (docs/DDS.md, vendor note 8).
   AddPlugin(q, "auth", "libdds_security_auth.so", "init_authentication", "finalize_authentication");
   AddPlugin(q, "crypto", "libdds_security_crypto.so", "init_crypto", "finalize_crypto");
   AddPlugin(q, "access", "libdds_security_ac.so", "init_access_control", "finalize_access_control");

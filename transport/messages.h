@@ -57,8 +57,8 @@ struct PathObservations {
 };
 
 // Worker -> coordinator: the results of one or more sample paths of one lease, in the
-// order they were simulated. One sample per lease rather than one per path: on this
-// 2-core box every UDP packet costs a wake-up on the other core (docs/PERFORMANCE.md).
+// order they were simulated. One sample per lease rather than one per path: every
+// datagram costs the receiver a thread wake-up (docs/PERFORMANCE.md "Packets per path").
 struct ObservationBatch {
   std::uint32_t schema_version = kSchemaVersion;
   std::string run_id;

@@ -4,7 +4,7 @@
   peers on the ports of participant indices 0..31 (the same well-known ports as
   deploy/dds/fastdds-peers.xml, so mixed-vendor deployments discover each other).
   EDIT the peers (one per host; include this host if other participants run on
-  it). The addresses below are the netns pair of DDS-NOTES.
+  it). The addresses below are the netns pair of tests/multihost.
 -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain id="any">

@@ -4,7 +4,7 @@
   hosts of one LAN segment where IP multicast works. Discovery by multicast
   (239.255.0.1, the DDS default), data by unicast UDP between hosts and shared
   memory between processes on the same host.
-  Buffers: 4 MB UDP send/receive (DDS-NOTES gotcha 4). Set
+  Buffers: 4 MB UDP send/receive (docs/DDS.md, vendor note 4). Set
   net.core.rmem_max/wmem_max >= 4194304 on every host or the kernel clamps them.
   Note: SHM leaves fastrtps_* files in /dev/shm when a process is killed; clean
   them with `fastdds shm clean`.

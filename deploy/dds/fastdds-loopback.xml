@@ -8,7 +8,7 @@
                         participant_profile = "hhadp_loopback"}.
   Discovery: unicast to 127.0.0.1 on the well-known ports of participant ids
   0..31 (maxInitialPeersRange), so up to 32 participants per domain and host.
-  Buffers: 4 MB UDP send/receive (DDS-NOTES gotcha 4: large samples from Cyclone
+  Buffers: 4 MB UDP send/receive (docs/DDS.md, vendor note 4: large samples from Cyclone
   take seconds with the 208 KB kernel default; net.core.rmem_max must allow it).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

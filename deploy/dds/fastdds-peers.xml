@@ -7,7 +7,7 @@
   so mixed Fast/Cyclone deployments discover each other this way.
   EDIT the initialPeersList: one <locator> per host (include the local host if
   other participants run on it). The two addresses below are the network
-  namespace pair used in DDS-NOTES (10.200.0.1 / 10.200.0.2).
+  namespace pair of tests/multihost (10.200.0.1 / 10.200.0.2).
   UDP only (no SHM): this is also the profile to use to simulate separate hosts
   with network namespaces on one machine, since /dev/shm is shared between them.
 -->

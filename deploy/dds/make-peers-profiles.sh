@@ -14,13 +14,13 @@
 # (Slurm nodes with Ethernet + InfiniBand, network namespaces); without it both
 # vendors use all non-loopback interfaces.
 #
-# Why these settings (see /work/shared/DDS-NOTES.md and docs/DEPLOY.md):
+# Why these settings (docs/DDS.md vendor notes, docs/DEPLOY.md):
 # * Fast DDS: UDP only, because SHM is wrong across containers / namespaces that
 #   share /dev/shm but not the network; the empty metatraffic unicast locator
 #   switches multicast discovery off; maxInitialPeersRange 32 = participant ids
 #   0..31 per host on the well-known ports 7410+2*id (+250*domain), the same ports
 #   Cyclone uses with ParticipantIndex auto, so mixed-vendor runs discover each other.
-# * 4 MB UDP socket buffers (gotcha 4): net.core.rmem_max/wmem_max must allow it.
+# * 4 MB UDP socket buffers (docs/DDS.md, vendor note 4): net.core.rmem_max/wmem_max must allow it.
 # Used by tests/multihost/netns_training.sh and deploy/slurm/hhadp.sbatch.
 set -euo pipefail
 if [ $# -lt 2 ] || [ $# -gt 3 ]; then

@@ -18,7 +18,7 @@
 # CN=NAME,O=hhadp,C=XX), must equal the permissions <subject_name> string
 # exactly, so the DN is built C, O, CN (-subj /C=XX/O=hhadp/CN=NAME). With the
 # reverse DN order Fast DDS 2.9 refuses to create the participant with no detail
-# in its log (DDS-NOTES gotcha 6).
+# in its log (docs/DDS.md, vendor note 6).
 set -euo pipefail
 if [ $# -lt 1 ]; then
   echo "usage: $0 OUTDIR [NAME...]" >&2

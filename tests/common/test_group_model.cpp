@@ -1,4 +1,4 @@
-// Analytic checks of the group model (issue: foundation; MODEL.md §3–§4).
+// Analytic checks of the group model (MODEL.md §3–§4).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -312,8 +312,7 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
 // all legal trips of a learned table within 0.1 % of each other) and a trip that breaks a
 // rule (≈ 2.04e6 kN^2, the rule penalty). Serial training itself keeps alternating
 // between stretches of legal and of penalized paths long after it first reaches legal
-// trips (per 5000-path window, seed 11: 45 %, 100 %, 59 %, 41 %, 96 %, ... legal;
-// docs/DISTRIBUTED.md), so the median of the last paths flips between the two levels
+// trips (docs/DISTRIBUTED.md), so the median of the last paths flips between the two levels
 // and is no sound "converged objective". The tail is split instead: which fraction of
 // it is legal, and the median of its legal trips (the objective of the learned policy).
 constexpr double kLegalBelow_N2 = 1e11;  // 1e5 kN^2: far above a legal trip, far below a penalty
@@ -350,21 +349,15 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
   return obj;
 }
 
-// The bound: async training's converged objective within 2 % of serial on
+// The bound: async training's converged objective within 2 % of serial on
 // Case 1 with a fixed budget (80 000 paths, the settings of `hhadp train --workers 2`).
-// History: without local apply (workers simulating on the coordinator's table only),
-// consecutive paths on a stale table repeated one another and async stayed at the
-// penalty level at 40 000 paths and at 100 000 paths in one run of two. Workers now
-// apply their own paths to their replica at once (WorkerOptions::local_apply), so
-// async escapes the penalty level as serial does, though at a budget that varies from
-// run to run as serial's does with the seed (first legal 5000-path window at 15-50k
-// paths in 10 async runs, 15-40k for serial). Measured (docs/DISTRIBUTED.md): over the
-// last 20 000 of 60 000 paths, serial 59-92 % legal, async 45-100 % legal; legal
-// medians within 0.1 %. 80 000 paths leave every measured run 25k paths past its
-// escape. The test asks that async escaped the penalty level (legal trips in the tail;
-// serial at least 50 % for the budget to be sound), that the median legal trip is
-// within 2 % of serial's, and that the exported policies (the last table checked legal,
-// --keep-legal-every) are legal and within 2 % of each other.
+// Async training with local apply (WorkerOptions::local_apply) escapes the penalty
+// level as serial training does, at a budget that varies from run to run
+// (docs/DISTRIBUTED.md "Staleness" has the measured spread). The test asks
+// that async escaped it (legal trips in the tail; serial at least 50 % for the budget
+// to be sound), that the median legal trip is within 2 % of serial's, and that the
+// exported policies (the last table checked legal, --keep-legal-every) are legal and
+// within 2 % of each other.
 TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
@@ -426,8 +419,7 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
          "comparison; "
       << both;
   // Async reaches legal trips, and they are as good as serial's. How much of the tail is
-  // legal varies from run to run in both (serial seeds: 41-100 % per 5000-path window),
-  // so the share is not compared.
+  // legal varies from run to run in both, so the share is not compared.
   ASSERT_GT(got.legal_fraction, 0.0) << "async training stayed at the penalty level; " << both;
   EXPECT_NEAR(got.legal_median_N2 / want.legal_median_N2, 1.0, 0.02) << both;
   // The exported policies: legal, and within 2 % of each other.
