@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -57,9 +58,11 @@ std::string HostName() {
   return h.empty() ? "host" : h;
 }
 
-// A run id no other launch has: host, process and start time.
+// A run id no other launch has: host, process, start time and a random tag.
 std::string UniqueRunId(const std::string& prefix) {
-  return fmt::format("{}-{}-{}-{}", prefix, HostName(), getpid(), std::time(nullptr));
+  std::random_device rd;
+  return fmt::format("{}-{}-{}-{}-{:04x}", prefix, HostName(), getpid(), std::time(nullptr),
+                     rd() & 0xffffu);
 }
 
 // The loopback settings of `train --workers N` (everything on this host): Cyclone on

@@ -129,6 +129,8 @@ TEST(DistributedCli, SecuredLocalTrainingWithTwoWorkersCompletes) {
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"], 64);
   EXPECT_GE(s["workers_seen"].get<int>(), 1);  // the second may join after a short run
+  // The products carry the configuration the run used, flags included.
+  EXPECT_EQ(LoadTrainConfig(dir / "out/train.toml", LoadScenario(kCase1)).learner.iterations, 64u);
   // Sync mode: the secured run reaches the same table as the rounds computed here.
   TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
   tc.learner.iterations = 64;
