@@ -19,7 +19,6 @@
 
 namespace hhadp {
 
-inline constexpr int kMaxGroups = 8;
 inline constexpr int kMaxDim = 2 * kMaxGroups;  // n-1 elongations, n speeds, 1 distance
 
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxGroups, 1>;

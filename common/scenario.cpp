@@ -49,6 +49,9 @@ int Scenario::epochs() const {
 namespace {
 
 // ---- validation helpers: "<where>: <key> = <value>: <why>" ----
+constexpr double kMaxRouteLength_m = 1e6;
+constexpr double kMaxEpochs = 1e6;
+
 [[noreturn]] void Bad(const std::string& where, const std::string& key, double value,
                       const std::string& why) {
   throw InputError(fmt::format("{}: {} = {}: {}", where, key, value, why));
@@ -64,8 +67,8 @@ void NonNegative(const std::string& w, const std::string& key, double v) {
 
 void Scenario::Validate(const std::string& w) const {
   const auto& t = train;
-  if (t.locomotives < 1 || t.locomotives > 16)
-    Bad(w, "train.locomotives", t.locomotives, "must be between 1 and 16");
+  if (t.locomotives < 1 || t.locomotives > kMaxGroups)
+    Bad(w, "train.locomotives", t.locomotives, fmt::format("must be between 1 and {}", kMaxGroups));
   if (t.wagons_per_group < 0 || t.wagons_per_group > 1000)
     Bad(w, "train.wagons_per_group", t.wagons_per_group, "must be between 0 and 1000");
   Positive(w, "train.locomotive_mass_kg", t.locomotive_mass_kg);
@@ -130,8 +133,15 @@ void Scenario::Validate(const std::string& w) const {
   NonNegative(w, "rules.min_release_speed_kmh", rules.min_release_speed_kmh);
 
   Positive(w, "case.route_length_m", trip.route_length_m);
+  if (trip.route_length_m > kMaxRouteLength_m)
+    Bad(w, "case.route_length_m", trip.route_length_m,
+        fmt::format("must be at most {} m (a descent, not a continent)", kMaxRouteLength_m));
   Positive(w, "case.trip_time_s", trip.trip_time_s);
   Positive(w, "case.decision_step_s", trip.decision_step_s);
+  if (trip.trip_time_s / trip.decision_step_s > kMaxEpochs)
+    Bad(w, "case.trip_time_s", trip.trip_time_s,
+        fmt::format("more than {} decision epochs of case.decision_step_s = {} s", kMaxEpochs,
+                    trip.decision_step_s));
   NonNegative(w, "case.initial_speed_kmh", trip.initial_speed_kmh);
   NonNegative(w, "case.disturbance_max_mps2", trip.disturbance_max_mps2);
   NonNegative(w, "case.violation_penalty_N2", trip.violation_penalty_N2);

@@ -12,6 +12,9 @@
 
 namespace hhadp {
 
+// Locomotives (one per group) a scenario may have: the group model's state arrays.
+inline constexpr int kMaxGroups = 8;
+
 // MODEL.md §2 and Table 1 of the paper (with the 100 t loaded wagon, §1).
 struct TrainParams {
   int locomotives = 4;  // one per group, at the front of its group

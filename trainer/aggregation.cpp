@@ -179,8 +179,13 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   if (config_.timer_width_s > 0) {
     const double cap = std::max(rp.min_hold_s, rp.air_filled_time_s);
     // floor(cap / width) + 1 bins: the last one holds "at the clamp".
-    const auto bins =
-        static_cast<std::uint32_t>(std::floor(cap / config_.timer_width_s + 1e-9)) + 1u;
+    const double b = std::floor(cap / config_.timer_width_s + 1e-9) + 1.0;
+    if (!(b >= 1.0 && b <= 1e6))
+      throw InputError(fmt::format(
+          "aggregation.timer_width_s = {}: {} timer bins (τ/σ = {} s); use a width of at least "
+          "{} s",
+          config_.timer_width_s, b, cap, cap / 1e6));
+    const auto bins = static_cast<std::uint32_t>(b);
     for (int g = 0; g < rule_groups; ++g)
       add(Feature::kRuleTimer, g, 0.0, config_.timer_width_s, bins, cap);
   }

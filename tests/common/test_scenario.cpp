@@ -135,6 +135,15 @@ TEST(Scenario, TripTimeTooShort) {
               {"case.trip_time_s = 400", "too short", "450.0"});
 }
 
+TEST(Scenario, SizesThatWouldExhaustMemoryAreRefused) {
+  ExpectError(Replace(Base(), "route_length_m = 10000.0", "route_length_m = 1e13"),
+              {"case.route_length_m = 10000000000000", "at most"});
+  ExpectError(Replace(Base(), "trip_time_s = 550.0", "trip_time_s = 1e12"),
+              {"case.trip_time_s = 1000000000000", "decision epochs"});
+  ExpectError(Base() + "[train]\nlocomotives = 12\n",
+              {"train.locomotives = 12", "between 1 and 8"});
+}
+
 TEST(Scenario, InitialSpeedOverLimit) {
   ExpectError(Replace(Base(), "initial_speed_kmh = 60.0", "initial_speed_kmh = 90.0"),
               {"case.initial_speed_kmh = 90", "speed limit"});

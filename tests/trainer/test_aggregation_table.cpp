@@ -76,6 +76,18 @@ TEST(Aggregation, ComposeDecomposeRoundTrip) {
     }
 }
 
+TEST(Aggregation, TimerWidthIsRangeChecked) {
+  const Scenario sc = testing::SmallScenario(0.0);
+  AggregationConfig a = testing::SmallAggregation();
+  a.timer_width_s = 1e-12;  // 1.3e14 bins
+  EXPECT_THROW(Aggregation(a, sc), InputError);
+  a.timer_width_s = 0.0;  // off: no timer axis
+  const Aggregation off(a, sc);
+  for (const Axis& x : off.axes()) EXPECT_NE(x.feature, Feature::kRuleTimer);
+  a.timer_width_s = -1.0;
+  EXPECT_THROW(a.Validate("f"), InputError);
+}
+
 TEST(Aggregation, TiedGroupsShareRuleAxes) {
   const Scenario tied = testing::SmallScenario(0.0, true);
   const Aggregation a(testing::SmallAggregation(), tied);
