@@ -1,5 +1,6 @@
 hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp test_paced_snapshot.cpp
-           LIBS hhadp::worker hhadp::trainer)
+           test_announcement.cpp
+           LIBS hhadp::worker hhadp::trainer hhadp_toml)
 hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_training.cpp
            LIBS hhadp::worker hhadp::trainer TIMEOUT 600)
 

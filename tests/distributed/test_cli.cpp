@@ -1,9 +1,14 @@
 // The distributed commands as a user runs them: JSON logs of `hhadp coordinator`
-// and `hhadp worker` (--log-format json), and `hhadp train --workers 2` secured with
-// DDS-Security (--security-dir from deploy/security/make-certs.sh).
+// and `hhadp worker` (--log-format json); `hhadp train --workers 2` secured with
+// DDS-Security (--security-dir from deploy/security/make-certs.sh), with a hostile
+// scenario name, and watching its workers (restart, give up); a coordinator alone.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include <fmt/format.h>
 
@@ -142,6 +147,106 @@ TEST(DistributedCli, SecuredLocalTrainingWithTwoWorkersCompletes) {
     EXPECT_EQ(got[i].cell, ref[i].cell);
     EXPECT_EQ(got[i].value, ref[i].value);
   }
+}
+
+// The worker processes of a `train` process: its children (every thread's).
+std::vector<pid_t> Children(pid_t parent) {
+  std::vector<pid_t> out;
+  for (const auto& task :
+       std::filesystem::directory_iterator("/proc/" + std::to_string(parent) + "/task")) {
+    std::istringstream in(ReadText(task.path().string() + "/children"));
+    for (pid_t p; in >> p;) out.push_back(p);
+  }
+  return out;
+}
+
+// Case 1 with another name, in `dir`.
+std::string RenamedCase1(const TempDir& dir, const std::string& toml_name_value) {
+  std::string text = ReadText(kCase1);
+  const auto at = text.find("name = \"case1\"");
+  EXPECT_NE(at, std::string::npos);
+  text.replace(at, std::string("name = \"case1\"").size(), "name = " + toml_name_value);
+  const std::string path = dir / "renamed.toml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::vector<std::string> LocalTrain(const std::string& scenario, const std::string& out,
+                                    std::vector<std::string> extra) {
+  std::vector<std::string> a = {kHhadp,       "train", "--scenario", scenario,
+                                "--workers",  "2",     "--domain",   std::to_string(UniqueDomain()),
+                                "--no-plots", "--out", out};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+// One quote in the scenario name used to reach the workers unescaped: they could not
+// parse the announcement, exited, and the coordinator waited for them forever.
+TEST(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
+  TempDir dir("quote");
+  const std::string scenario = RenamedCase1(dir, "'c \"1\"'");
+  Proc train(LocalTrain(scenario, dir / "out", {"--mode", "sync", "--iterations", "64"}),
+             dir / "train.log");
+  ASSERT_EQ(train.WaitOrKill(120s), 0) << train.log();
+  const nlohmann::json s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["scenario"], "c \"1\"");
+}
+
+// A worker killed mid-run is restarted, and the run keeps its two workers.
+TEST(DistributedCli, TrainRestartsAKilledWorker) {
+  TempDir dir("restart");
+  Proc train(LocalTrain(kCase1, dir / "out", {"--iterations", "4000", "--seed", "2"}),
+             dir / "train.log");
+  ASSERT_TRUE(WaitFor(
+      [&] { return ReadText(dir / "out/logs/worker-1.log").find("joined") != std::string::npos; },
+      60s))
+      << train.log();
+  std::vector<pid_t> workers = Children(train.pid());
+  ASSERT_EQ(workers.size(), 2u) << train.log();
+  ::kill(workers[0], SIGKILL);
+  ASSERT_EQ(train.WaitOrKill(240s), 0) << train.log();
+  const nlohmann::json s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_applied"], 4000);
+  EXPECT_EQ(s["worker_restarts"], 1);
+  EXPECT_GE(s["workers_seen"].get<int>(), 3);  // two, and the restarted one
+  EXPECT_NE(train.log().find("exited with code 137"), std::string::npos) << train.log();
+  EXPECT_NE(train.log().find("restarting it"), std::string::npos) << train.log();
+}
+
+// With no restart left and no worker alive, the run stops with exit 1 and the last error.
+TEST(DistributedCli, TrainStopsWhenNoWorkerIsLeft) {
+  TempDir dir("noworker");
+  Proc train(LocalTrain(kCase1, dir / "out", {"--iterations", "100000", "--worker-restarts", "0"}),
+             dir / "train.log");
+  ASSERT_TRUE(WaitFor([&] { return Children(train.pid()).size() == 2; }, 60s)) << train.log();
+  for (pid_t w : Children(train.pid())) ::kill(w, SIGKILL);
+  EXPECT_EQ(train.WaitOrKill(60s), 1) << train.log();
+  EXPECT_NE(train.log().find("no worker left"), std::string::npos) << train.log();
+  EXPECT_NE(train.log().find("exited with code 137"), std::string::npos) << train.log();
+}
+
+// A standalone coordinator gives up after --no-worker-timeout-s without a live worker
+// and says in its progress line that it is waiting for them.
+TEST(DistributedCli, CoordinatorWithoutWorkersGivesUpAtItsLimit) {
+  TempDir dir("alone");
+  std::vector<std::string> c = {kHhadp,
+                                "coordinator",
+                                "--scenario",
+                                kCase1,
+                                "--out",
+                                dir / "out",
+                                "--no-worker-timeout-s",
+                                "2",
+                                "--progress-every-s",
+                                "0.5",
+                                "--no-plots"};
+  for (auto& s : DdsArgs("cyclone", UniqueRun("alone"), UniqueDomain())) c.push_back(s);
+  Proc coord(c, dir / "coordinator.log");
+  EXPECT_EQ(coord.WaitOrKill(60s), 1) << coord.log();
+  EXPECT_NE(coord.log().find("waiting for workers"), std::string::npos) << coord.log();
+  EXPECT_NE(coord.log().find("no live worker for 2 s"), std::string::npos) << coord.log();
 }
 
 }  // namespace
