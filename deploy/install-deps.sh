@@ -7,7 +7,7 @@ PACKAGES=(
   libeigen3-dev libsuitesparse-dev libboost-dev libtomlplusplus-dev libcli11-dev libspdlog-dev libfmt-dev
   libhdf5-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools openssl
-  gnuplot-nox python3 python3-h5py python3-numpy chromium iproute2 procps
+  gnuplot-nox python3 python3-h5py python3-numpy chromium iproute2 procps faketime
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

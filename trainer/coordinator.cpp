@@ -80,6 +80,12 @@ double Coordinator::Now_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+std::int64_t Coordinator::NowSteady_ms() const {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 std::int64_t Coordinator::NowUnix_ms() const {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -129,22 +135,32 @@ void Coordinator::HandleRequests() {
       // mode the whole round) until the lease deadline.
       w.joined = true;
     }
-    if (!w.joined) continue;
+    w.wanted = r.credit;  // the latest request replaces what it asked before
+  }
+  reqs.clear();
+  GrantWanted();
+}
+
+void Coordinator::GrantWanted() {
+  // A request that found nothing to give waits here, so the paths of a new sync round
+  // go out as soon as the round starts rather than at the workers' next request.
+  for (auto& [id, w] : workers_) {
+    if (!w.joined || w.lost || w.wanted == 0) continue;
     schedule_->Refill(book_, workers_.size());
-    const std::uint32_t n = std::min(r.credit, opt_.max_lease_paths);
-    LeaseGrant g = book_.Grant(r.worker_id, n, NowUnix_ms(), opt_.lease_timeout_ms);
-    if (g.path_ids.empty()) continue;
+    const std::uint32_t n = std::min(w.wanted, opt_.max_lease_paths);
+    LeaseGrant g = book_.Grant(id, n, NowSteady_ms(), opt_.lease_timeout_ms);
+    if (g.path_ids.empty()) return;  // nothing waiting for anyone
+    w.wanted = 0;                    // the lease's results carry the next request
     wire::Lease lease;
     lease.run_id = opt_.run_id;
-    lease.worker_id = r.worker_id;
+    lease.worker_id = id;
     lease.lease_id = g.lease_id;
-    lease.path_ids = g.path_ids;
+    lease.path_ids = std::move(g.path_ids);
     lease.table_version = schedule_->lease_version();
-    lease.deadline_unix_ms = g.deadline_ms;
+    lease.timeout_ms = opt_.lease_timeout_ms;
     transport_.publish(lease);
     ++sum_.leases_granted;
   }
-  reqs.clear();
 }
 
 void Coordinator::HandleHeartbeats() {
@@ -309,11 +325,12 @@ void Coordinator::CheckLiveness() {
   for (auto& [id, w] : workers_) {
     if (!w.lost && now - w.last_seen_s > opt_.worker_timeout_s) {
       w.lost = true;
+      w.wanted = 0;
       ++sum_.workers_lost;
       book_.DropWorker(id);
     }
   }
-  book_.ExpireLeases(NowUnix_ms());
+  book_.ExpireLeases(NowSteady_ms());
   if (LiveWorkers() > 0) last_worker_s_ = now;
 }
 

@@ -205,14 +205,17 @@ class Coordinator {
     double last_seen_s = 0.0;
     std::uint64_t table_version = 0;
     bool lost = false;
-    bool joined = false;  // asked for a snapshot of this incarnation's table
+    bool joined = false;       // asked for a snapshot of this incarnation's table
+    std::uint32_t wanted = 0;  // paths asked for and not yet granted
   };
   double Now_s() const;
-  std::int64_t NowUnix_ms() const;
+  std::int64_t NowUnix_ms() const;    // wall clock: only for what people read
+  std::int64_t NowSteady_ms() const;  // leases and liveness: monotonic
   bool CrashHookFired() const;
   void Announce();
   WorkerInfo& Seen(const std::string& worker_id, std::uint64_t table_version);
   void HandleRequests();
+  void GrantWanted();
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();

@@ -93,7 +93,7 @@ void FromC(const hhadp_idl_WorkRequest& c, wire::WorkRequest& m) {
 
 hhadp_idl_Lease ToC(const wire::Lease& m) {
   return {m.schema_version,   Borrow(m.run_id), Borrow(m.worker_id), m.lease_id,
-          Borrow(m.path_ids), m.table_version,  m.deadline_unix_ms};
+          Borrow(m.path_ids), m.table_version,  m.timeout_ms};
 }
 void FromC(const hhadp_idl_Lease& c, wire::Lease& m) {
   m.schema_version = c.schema_version;
@@ -102,7 +102,7 @@ void FromC(const hhadp_idl_Lease& c, wire::Lease& m) {
   m.lease_id = c.lease_id;
   Copy(c.path_ids, m.path_ids);
   m.table_version = c.table_version;
-  m.deadline_unix_ms = c.deadline_unix_ms;
+  m.timeout_ms = c.timeout_ms;
 }
 
 // The batch's paths need C structs of their own: they live in `scratch` until the write.

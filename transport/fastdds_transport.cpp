@@ -104,7 +104,7 @@ void ToIdl(const wire::Lease& m, gen::Lease& d) {
   d.lease_id(m.lease_id);
   d.path_ids(m.path_ids);
   d.table_version(m.table_version);
-  d.deadline_unix_ms(m.deadline_unix_ms);
+  d.timeout_ms(m.timeout_ms);
 }
 void FromIdl(gen::Lease& d, wire::Lease& m) {
   m.schema_version = d.schema_version();
@@ -113,7 +113,7 @@ void FromIdl(gen::Lease& d, wire::Lease& m) {
   m.lease_id = d.lease_id();
   m.path_ids = std::move(d.path_ids());
   m.table_version = d.table_version();
-  m.deadline_unix_ms = d.deadline_unix_ms();
+  m.timeout_ms = d.timeout_ms();
 }
 
 void ToIdl(const wire::ObservationBatch& m, gen::ObservationBatch& d) {

@@ -9,7 +9,8 @@
 namespace hhadp::wire {
 
 // 2: ObservationBatch carries several paths (PathObservations) instead of one.
-inline constexpr std::uint32_t kSchemaVersion = 2;
+// 3: Lease carries a timeout relative to its receipt instead of a wall-clock deadline.
+inline constexpr std::uint32_t kSchemaVersion = 3;
 
 // Coordinator -> all (transient-local): what this run is.
 struct RunAnnouncement {
@@ -42,7 +43,10 @@ struct Lease {
   std::uint64_t lease_id = 0;
   std::vector<std::uint64_t> path_ids;  // Monte Carlo sample-path ids (seed streams)
   std::uint64_t table_version = 0;      // table version the paths must be simulated on
-  std::int64_t deadline_unix_ms = 0;    // coordinator re-issues the paths after this
+  // The coordinator re-issues the paths this long after granting them; the worker drops
+  // the lease this long after receiving it. A duration, not a time of day: hosts' clocks
+  // need not agree.
+  std::int64_t timeout_ms = 0;
 };
 
 // The post-decision observations of one sample path, in path order.

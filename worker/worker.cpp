@@ -37,6 +37,51 @@ void WorkerOptions::Validate() const {
     throw InputError(fmt::format("worker.heartbeat_s = {}: must be > 0", heartbeat_s));
 }
 
+namespace {
+
+// Leased paths not yet simulated, each lease held once with where it is up to. A
+// lease's deadline is counted on this host's monotonic clock from its receipt.
+class WorkQueue {
+ public:
+  struct Item {
+    std::uint64_t lease_id = 0;
+    std::uint64_t table_version = 0;
+    double deadline_s = 0.0;
+    std::uint64_t path = 0;
+  };
+  void Add(wire::Lease&& l, double now_s) {
+    if (l.path_ids.empty()) return;
+    paths_ += l.path_ids.size();
+    leases_.push_back(
+        {{l.lease_id, l.table_version, now_s + 1e-3 * static_cast<double>(l.timeout_ms), 0},
+         std::move(l.path_ids),
+         0});
+  }
+  bool empty() const { return paths_ == 0; }
+  std::size_t size() const { return paths_; }  // paths
+  Item front() const {
+    Item i = leases_.front().head;
+    i.path = leases_.front().paths[leases_.front().next];
+    return i;
+  }
+  void pop_front() {
+    --paths_;
+    if (++leases_.front().next == leases_.front().paths.size()) leases_.pop_front();
+  }
+  std::uint64_t back_lease_id() const { return leases_.back().head.lease_id; }
+
+ private:
+  struct Held {
+    Item head;
+    std::vector<std::uint64_t> paths;
+    std::size_t next = 0;
+  };
+  std::deque<Held> leases_;
+  std::size_t paths_ = 0;
+};
+
+}  // namespace
+
 // Everything that belongs to one coordinator incarnation.
 struct Worker::JoinedRun {
   std::string run_id;
@@ -55,7 +100,7 @@ struct Worker::JoinedRun {
   // awaited: a large snapshot goes out in windows with deltas between them, and those
   // deltas continue from the snapshot's version.
   std::map<std::uint64_t, std::pair<std::uint64_t, std::vector<wire::TableChunk>>> ahead;
-  std::deque<std::pair<wire::Lease, std::uint64_t>> work;  // (lease, path id)
+  WorkQueue work;
   wire::ObservationBatch results;  // simulated paths of one lease not yet published
   bool awaiting_lease = false;     // a request was sent and no lease has come since
 };
@@ -183,16 +228,18 @@ void Worker::HandleLeases() {
   std::vector<wire::Lease> leases;
   transport_.take(leases);
   if (!run_) return;
-  for (const auto& l : leases) {
+  for (auto& l : leases) {
     if (l.worker_id != opt_.worker_id || l.run_id != run_->run_id) continue;
     ++sum_.leases_received;
-    for (std::uint64_t p : l.path_ids) run_->work.emplace_back(l, p);
+    const std::uint64_t lease_id = l.lease_id;
+    const std::size_t paths = l.path_ids.size();
+    run_->work.Add(std::move(l), Now_s());
     run_->awaiting_lease = false;
     if (opt_.hang_after_leases && sum_.leases_received == opt_.hang_after_leases) {
-      logging::Event("info", "worker " + opt_.worker_id, "test_hang",
-                     fmt::format("test hook: hanging with lease {} ({} paths) unworked", l.lease_id,
-                                 l.path_ids.size()),
-                     {{"lease_id", l.lease_id}});
+      logging::Event(
+          "info", "worker " + opt_.worker_id, "test_hang",
+          fmt::format("test hook: hanging with lease {} ({} paths) unworked", lease_id, paths),
+          {{"lease_id", lease_id}});
       while (!stop_.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
       return;
     }
@@ -225,7 +272,7 @@ void Worker::RequestWork(bool force) {
     // packet fewer per lease, and no idling, since the later lease is there to work on.
     const auto& r = *run_;
     if (!r.awaiting_lease && r.have_table && !r.results.paths.empty() && !r.work.empty() &&
-        r.work.back().first.lease_id != r.results.lease_id)
+        r.work.back_lease_id() != r.results.lease_id)
       return;
   }
   last_request_s_ = now;
@@ -265,11 +312,9 @@ void Worker::Heartbeat() {
 bool Worker::SimulateOne() {
   if (!run_ || run_->work.empty()) return false;
   auto& r = *run_;
-  const auto& [lease, path] = r.work.front();
-  const std::int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                                  std::chrono::system_clock::now().time_since_epoch())
-                                  .count();
-  if (now_ms > lease.deadline_unix_ms) {  // the coordinator has given it to someone else
+  const WorkQueue::Item lease = r.work.front();
+  const std::uint64_t path = lease.path;
+  if (Now_s() > lease.deadline_s) {  // the coordinator has given it to someone else
     r.work.pop_front();
     FlushResults(false);
     return true;
@@ -338,7 +383,7 @@ void Worker::FlushResults(bool force) {
   constexpr std::size_t kMaxBatchObservations = 2048;
   std::size_t observations = 0;
   for (const auto& p : r.results.paths) observations += p.cells.size();
-  const bool lease_done = r.work.empty() || r.work.front().first.lease_id != r.results.lease_id;
+  const bool lease_done = r.work.empty() || r.work.front().lease_id != r.results.lease_id;
   if (!force && !lease_done && r.results.paths.size() < opt_.batch_paths &&
       observations < kMaxBatchObservations)
     return;

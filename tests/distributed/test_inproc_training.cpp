@@ -2,6 +2,9 @@
 // same table as serial training, whatever the number of workers.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <thread>
 
 #include <fmt/format.h>
@@ -25,10 +28,19 @@ TrainConfig Config(const Scenario& s, std::uint64_t iterations) {
   return tc;
 }
 
+// Checkpoints and crashes of a run (all off by default).
+struct Interruption {
+  std::string checkpoint_dir;
+  std::uint64_t checkpoint_every_paths = 0;
+  std::uint64_t crash_after_paths = 0;
+  bool resume = false;
+};
+
 std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, int workers,
                                       std::uint32_t round_paths, const std::string& mode,
                                       CoordinatorSummary* summary = nullptr,
-                                      std::vector<WorkerSummary>* worker_summaries = nullptr) {
+                                      std::vector<WorkerSummary>* worker_summaries = nullptr,
+                                      const Interruption& interruption = {}) {
   auto hub = MakeInProcHub();
   TransportOptions to;
   to.vendor = "inproc";
@@ -43,7 +55,13 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   co.round_paths = round_paths;
   co.quiet = true;
   co.announce_interval_s = 0.05;
+  co.checkpoint_dir = interruption.checkpoint_dir;
+  co.checkpoint_every_paths = interruption.checkpoint_every_paths;
+  co.crash_after_paths = interruption.crash_after_paths;
   Coordinator coord(s, rc, table, *ct, co);
+  if (interruption.resume) {
+    EXPECT_TRUE(coord.Resume());
+  }
   std::vector<std::unique_ptr<Transport>> wts;
   std::vector<std::unique_ptr<Worker>> ws;
   std::vector<std::thread> threads;
@@ -65,8 +83,10 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   for (auto& w : ws) w->Stop();
   for (auto& t : threads) t.join();
   if (worker_summaries) *worker_summaries = wsum;
-  EXPECT_TRUE(sum.completed);
-  EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
+  if (interruption.crash_after_paths == 0) {
+    EXPECT_TRUE(sum.completed);
+    EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
+  }
   EXPECT_EQ(sum.refused.total(), 0u);
   if (summary) *summary = sum;
   std::vector<CellEntry> cells;
@@ -128,6 +148,41 @@ TEST(InProcTraining, AsyncWorkersApplyTheirOwnPathsToTheirReplicaSyncWorkersDoNo
   EXPECT_GE(done, 40u);
   EXPECT_EQ(local, 0u);
 }
+
+// A coordinator that crashes (no final checkpoint) and resumes from its last periodic
+// checkpoint reaches the table of the uninterrupted run, bit for bit, whatever the
+// stepsize rule: the checkpoint holds every piece of learner state (BAKF's included).
+class ResumeWithEveryStepsize : public ::testing::TestWithParam<StepsizeRule> {};
+
+TEST_P(ResumeWithEveryStepsize, CrashAndResumeReachTheUninterruptedTable) {
+  const Scenario s = ShortCase1();
+  TrainConfig rc = Config(s, 96);
+  rc.learner.stepsize = GetParam();
+  rc.table.bakf = GetParam() == StepsizeRule::kBakf;
+  const auto uninterrupted = RunDistributed(s, rc, 2, 8, "sync");
+  const auto dir = std::filesystem::temp_directory_path() /
+                   fmt::format("hhadp-resume-{}-{}", ToString(GetParam()), ::getpid());
+  std::filesystem::remove_all(dir);
+  Interruption crash;
+  crash.checkpoint_dir = dir.string();
+  crash.checkpoint_every_paths = 8;
+  crash.crash_after_paths = 44;  // mid-round: the checkpoint holds 40 paths
+  CoordinatorSummary crashed;
+  RunDistributed(s, rc, 2, 8, "sync", &crashed, nullptr, crash);
+  EXPECT_FALSE(crashed.completed);
+  Interruption resume;
+  resume.checkpoint_dir = dir.string();
+  resume.resume = true;
+  CoordinatorSummary resumed;
+  EXPECT_EQ(RunDistributed(s, rc, 2, 8, "sync", &resumed, nullptr, resume), uninterrupted);
+  EXPECT_TRUE(resumed.resumed);
+  std::filesystem::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Stepsizes, ResumeWithEveryStepsize,
+                         ::testing::Values(StepsizeRule::kHarmonic, StepsizeRule::kOneOverN,
+                                           StepsizeRule::kConstant, StepsizeRule::kBakf),
+                         [](const auto& p) { return std::string(ToString(p.param)); });
 
 }  // namespace
 }  // namespace hhadp

@@ -206,6 +206,35 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
+// Workers on hosts whose clocks are ten minutes ahead and behind the coordinator's:
+// lease deadlines are durations counted from receipt on each host's monotonic clock,
+// so no lease is dropped or kept past its time and no path is re-issued.
+TEST(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
+  if (!std::filesystem::exists("/usr/bin/faketime")) GTEST_SKIP() << "faketime not installed";
+  TempDir dir("skew");
+  RunSpec r;
+  r.vendor = "cyclone";
+  r.iterations = 160;
+  Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
+  auto skewed = [&](const std::string& offset, const std::string& id) {
+    std::vector<std::string> a = {"/usr/bin/env", "FAKETIME_DONT_FAKE_MONOTONIC=1",
+                                  "/usr/bin/faketime", "-m", "-f", offset};
+    for (auto& s : WorkerArgv(r, id)) a.push_back(s);
+    return a;
+  };
+  Proc ahead(skewed("+10m", "ahead"), dir / "ahead.log");
+  Proc behind(skewed("-10m", "behind"), dir / "behind.log");
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  const auto s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_reissued"].get<std::uint64_t>(), 0u) << s.dump(2);
+  EXPECT_EQ(s["refused"]["total"].get<std::uint64_t>(), 0u) << s.dump(2);
+  EXPECT_GT(s["paths_by_worker"].value("ahead", 0), 0) << s.dump(2);
+  EXPECT_GT(s["paths_by_worker"].value("behind", 0), 0) << s.dump(2);
+  ExpectSameTable(ReadTable(dir / "out"),
+                  SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
+}
+
 TEST(DistributedProcesses, LateWorkerJoinsBySnapshotAndContributes) {
   TempDir dir("late");
   RunSpec r;

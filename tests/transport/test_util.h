@@ -92,7 +92,7 @@ inline wire::Lease MakeLease(const std::string& run, std::uint64_t tag) {
   m.lease_id = tag;
   m.path_ids = {1, 2, 3, 0xFFFFFFFFFFFFFFFFull, tag};
   m.table_version = 99;
-  m.deadline_unix_ms = -1234567890123;
+  m.timeout_ms = 1234567890123;
   return m;
 }
 
@@ -176,7 +176,7 @@ inline auto Fields(const wire::WorkRequest& m) {
 }
 inline auto Fields(const wire::Lease& m) {
   return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.path_ids, m.table_version,
-                  m.deadline_unix_ms);
+                  m.timeout_ms);
 }
 inline auto Fields(const wire::ObservationBatch& m) {
   return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.paths, m.credit,
