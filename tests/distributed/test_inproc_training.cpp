@@ -179,6 +179,29 @@ TEST_P(ResumeWithEveryStepsize, CrashAndResumeReachTheUninterruptedTable) {
   std::filesystem::remove_all(dir);
 }
 
+// A checkpoint that cannot be written (here: every write goes to /dev/full) is a
+// warning: the run goes on, tries again every period, and ends with the right table.
+TEST(InProcTraining, CheckpointsOnAFullDiskWarnAndTheRunCompletes) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 48);
+  const auto dir =
+      std::filesystem::temp_directory_path() / fmt::format("hhadp-fulldisk-{}", ::getpid());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::create_symlink("/dev/full", dir / "checkpoint.bin.tmp");
+  Interruption full;
+  full.checkpoint_dir = dir.string();
+  full.checkpoint_every_paths = 8;
+  CoordinatorSummary sum;
+  const auto cells = RunDistributed(s, rc, 2, 8, "sync", &sum, nullptr, full);
+  EXPECT_TRUE(sum.completed);
+  EXPECT_GE(sum.checkpoint_failures, 5u);
+  EXPECT_EQ(sum.checkpoints_written, 0u);
+  EXPECT_FALSE(std::filesystem::exists(dir / "checkpoint.bin"));
+  EXPECT_EQ(cells, RunDistributed(s, rc, 1, 8, "sync"));
+  std::filesystem::remove_all(dir);
+}
+
 INSTANTIATE_TEST_SUITE_P(Stepsizes, ResumeWithEveryStepsize,
                          ::testing::Values(StepsizeRule::kHarmonic, StepsizeRule::kOneOverN,
                                            StepsizeRule::kConstant, StepsizeRule::kBakf),
