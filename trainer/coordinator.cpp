@@ -12,14 +12,44 @@
 namespace hhadp {
 namespace {
 
-constexpr std::size_t kMaxObservationsPerPath = 100000;
 // A worker batches the paths of one lease (WorkerOptions::credit <= 1024 paths).
 constexpr std::size_t kMaxPathsPerBatch = 1024;
+// Bad results of one path from its lease holder before the run gives up.
+constexpr int kMaxBadResultsPerPath = 3;
+// Worker ids the coordinator keeps track of; lost ones are forgotten after a while.
+constexpr std::size_t kMaxWorkers = 4096;
+constexpr double kForgetLostWorkerAfter_s = 60.0;
+// Least time between two checkpoints an operator's Control "checkpoint" asks for.
+constexpr double kControlCheckpointEvery_s = 5.0;
 
 }  // namespace
 
 std::uint64_t RefusalCounts::total() const {
-  return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version;
+  return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version +
+         unknown_worker;
+}
+
+std::uint64_t& RefusalCounts::count(Refusal why) {
+  switch (why) {
+    case Refusal::kUnknownLease:
+      return unknown_lease;
+    case Refusal::kDuplicate:
+      return duplicate;
+    case Refusal::kStale:
+      return stale;
+    case Refusal::kBadCell:
+      return bad_cell;
+    case Refusal::kBadValue:
+      return bad_value;
+    case Refusal::kBadLength:
+      return bad_length;
+    case Refusal::kFutureVersion:
+      return future_version;
+    case Refusal::kUnknownWorker:
+    case Refusal::kNone:
+      break;
+  }
+  return unknown_worker;
 }
 
 void CoordinatorOptions::Validate() const {
@@ -57,6 +87,8 @@ Coordinator::Coordinator(const Scenario& scenario, TrainConfig config, ValueTabl
       opt_(std::move(options)),
       dirty_(table.cells()) {
   opt_.Validate();
+  // One observation per epoch, and one for the terminal state (Q-learning: two).
+  max_observations_per_path_ = static_cast<std::size_t>(problem_.horizon_epochs()) + 2;
   scenario_toml_ = ScenarioToToml(scenario_);
   config_toml_ = TrainConfigToToml(config_);
   config_json_ = FieldsToJson(config_).dump();
@@ -109,14 +141,22 @@ void Coordinator::Announce() {
   transport_.publish(a);
 }
 
-Coordinator::WorkerInfo& Coordinator::Seen(const std::string& worker_id,
+Coordinator::WorkerInfo* Coordinator::Seen(const std::string& worker_id,
                                            std::uint64_t table_version) {
-  auto& w = workers_[worker_id];
-  if (w.last_seen_s == 0.0) ++sum_.workers_seen;
+  auto it = workers_.find(worker_id);
+  if (it == workers_.end()) {
+    if (workers_.size() >= kMaxWorkers) {  // a flood of ids: known workers only
+      Refuse(Refusal::kUnknownWorker, worker_id, 0);
+      return nullptr;
+    }
+    it = workers_.emplace(worker_id, WorkerInfo{}).first;
+    ++sum_.workers_seen;
+  }
+  WorkerInfo& w = it->second;
   w.last_seen_s = Now_s();
   w.lost = false;
   w.table_version = table_version;
-  return w;
+  return &w;
 }
 
 void Coordinator::HandleRequests() {
@@ -125,7 +165,9 @@ void Coordinator::HandleRequests() {
   std::vector<wire::WorkRequest>& reqs = request_buf_;
   transport_.take(reqs);
   for (const auto& r : reqs) {
-    WorkerInfo& w = Seen(r.worker_id, r.table_version);
+    WorkerInfo* found = Seen(r.worker_id, r.table_version);
+    if (!found) continue;
+    WorkerInfo& w = *found;
     if (r.needs_snapshot) {
       snapshot_requested_ = true;
       // A worker (re)joining this incarnation starts with an empty replica and asks
@@ -146,7 +188,7 @@ void Coordinator::GrantWanted() {
   // go out as soon as the round starts rather than at the workers' next request.
   for (auto& [id, w] : workers_) {
     if (!w.joined || w.lost || w.wanted == 0) continue;
-    schedule_->Refill(book_, workers_.size());
+    schedule_->Refill(book_, static_cast<std::size_t>(std::max(1, LiveWorkers())));
     const std::uint32_t n = std::min(w.wanted, opt_.max_lease_paths);
     LeaseGrant g = book_.Grant(id, n, NowSteady_ms(), opt_.lease_timeout_ms);
     if (g.path_ids.empty()) return;  // nothing waiting for anyone
@@ -176,40 +218,42 @@ void Coordinator::HandleControl() {
   for (const auto& c : ctl) {
     // An operator tool may ask for a checkpoint now. "stop" is for workers: the
     // coordinator is stopped by a signal, so a stray sample cannot end a run.
-    if (c.command == "checkpoint") MaybeCheckpoint(true);
+    if (c.command == "checkpoint" &&
+        Now_s() - last_control_checkpoint_s_ >= kControlCheckpointEvery_s) {
+      last_control_checkpoint_s_ = Now_s();
+      MaybeCheckpoint(true);
+    }
   }
 }
 
-bool Coordinator::Validate(const wire::PathObservations& b) {
-  // Cheapest checks first; nothing here allocates. Every refusal is counted by
-  // reason and the path is dropped: a bad sample never reaches the table.
-  if (b.cells.size() != b.values.size() || b.cells.size() > kMaxObservationsPerPath) {
-    ++sum_.refused.bad_length;
-    return false;
-  }
+Refusal Coordinator::Check(const wire::PathObservations& b) const {
+  // Cheapest checks first; nothing here allocates.
+  if (b.cells.size() != b.values.size() || b.cells.size() > max_observations_per_path_)
+    return Refusal::kBadLength;
   for (std::uint64_t c : b.cells)
-    if (c >= table_.cells()) {
-      ++sum_.refused.bad_cell;
-      return false;
-    }
+    if (c >= table_.cells()) return Refusal::kBadCell;
   for (double v : b.values)
-    if (!std::isfinite(v) || v < 0.0) {
-      ++sum_.refused.bad_value;
-      return false;
-    }
-  if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) {
-    ++sum_.refused.bad_value;
-    return false;
-  }
-  if (b.table_version > table_.version()) {
-    ++sum_.refused.future_version;
-    return false;
-  }
-  if (book_.IsDone(b.path_id)) {
-    ++sum_.refused.duplicate;
-    return false;
-  }
-  return true;
+    if (!std::isfinite(v) || v < 0.0) return Refusal::kBadValue;
+  if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) return Refusal::kBadValue;
+  if (b.table_version > table_.version()) return Refusal::kFutureVersion;
+  if (book_.IsDone(b.path_id)) return Refusal::kDuplicate;
+  return Refusal::kNone;
+}
+
+void Coordinator::Refuse(Refusal why, const std::string& sender, std::uint64_t path) {
+  ++sum_.refused.count(why);
+  // One line per reason per second at most, with how many it stands for.
+  RefusalLogState& l = refusal_log_[static_cast<std::size_t>(why)];
+  ++l.unlogged;
+  const double now = Now_s();
+  if (now - l.last_s < 1.0) return;
+  logging::Event(
+      "warn", "coordinator", "refused",
+      fmt::format("refused {} result(s) as {} (latest: path {} from '{}')", l.unlogged,
+                  ToString(why), path, sender),
+      {{"reason", ToString(why)}, {"sender", sender}, {"path_id", path}, {"count", l.unlogged}});
+  l.last_s = now;
+  l.unlogged = 0;
 }
 
 void Coordinator::ApplyResult(const std::string& worker_id, const wire::PathObservations& b) {
@@ -244,7 +288,7 @@ void Coordinator::HandleObservations() {
   transport_.take(obs_buf_);
   for (auto& batch : obs_buf_) {
     if (batch.paths.empty() || batch.paths.size() > kMaxPathsPerBatch) {
-      ++sum_.refused.bad_length;  // one refusal for the whole sample
+      Refuse(Refusal::kBadLength, batch.worker_id, 0);  // one refusal for the whole sample
       continue;
     }
     if (batch.credit > 0) {  // a work request riding on the results
@@ -255,18 +299,30 @@ void Coordinator::HandleObservations() {
       r.table_version = batch.table_version;
     }
     // Each path of a batch is judged on its own: one bad or stale path does not take
-    // the others with it.
+    // the others with it. A bad result is dropped and never reaches the table.
     for (auto& b : batch.paths) {
-      if (!Validate(b)) continue;
+      if (const Refusal why = Check(b); why != Refusal::kNone) {
+        Refuse(why, batch.worker_id, b.path_id);
+        // A result the path's own lease holder sends that can never pass (e.g. more
+        // observations than any path has) would be re-issued forever: after a few
+        // such refusals of one path the run stops and says why.
+        if (why != Refusal::kDuplicate && book_.Holds(batch.worker_id, batch.lease_id, b.path_id) &&
+            ++bad_results_of_path_[b.path_id] >= kMaxBadResultsPerPath && sum_.stop_reason.empty())
+          sum_.stop_reason = fmt::format(
+              "path {}: its result was refused {} times as {} (from '{}'); the workers cannot "
+              "produce a result this coordinator accepts",
+              b.path_id, kMaxBadResultsPerPath, ToString(why), batch.worker_id);
+        continue;
+      }
       if (schedule_->Stale(b.path_id, b.table_version)) {
         // If the sample's lease still holds the path, hand it out again now rather
         // than at the deadline; otherwise it already went back (or is done).
         book_.Release(batch.worker_id, batch.lease_id, b.path_id);
-        ++sum_.refused.stale;
+        Refuse(Refusal::kStale, batch.worker_id, b.path_id);
         continue;
       }
       if (!book_.Accept(batch.worker_id, batch.lease_id, b.path_id)) {
-        ++sum_.refused.unknown_lease;
+        Refuse(Refusal::kUnknownLease, batch.worker_id, b.path_id);
         continue;
       }
       schedule_->Accept(batch.worker_id, std::move(b));
@@ -332,6 +388,10 @@ void Coordinator::CheckLiveness() {
   }
   book_.ExpireLeases(NowSteady_ms());
   if (LiveWorkers() > 0) last_worker_s_ = now;
+  // Forget workers lost long ago: what they held is back in the queue.
+  std::erase_if(workers_, [&](const auto& kv) {
+    return kv.second.lost && now - kv.second.last_seen_s > kForgetLostWorkerAfter_s;
+  });
 }
 
 void Coordinator::UpdateProgress(bool final) {
@@ -412,6 +472,7 @@ CoordinatorSummary Coordinator::Run() {
     HandleRequests();
     CheckLiveness();
     UpdateProgress(false);
+    if (!sum_.stop_reason.empty()) break;  // a path no worker can deliver
     if (sum_.paths_applied >= config_.learner.iterations || schedule_->Finished(book_)) {
       sum_.completed = true;
       break;

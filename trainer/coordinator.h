@@ -5,6 +5,7 @@
 // replicas in sync with versioned deltas (docs/DISTRIBUTED.md). How paths are
 // scheduled and applied is the mode's (trainer/path_schedule.h); table sync, the
 // checkpoint format and the progress line are their own units.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -92,7 +93,33 @@ struct CoordinatorOptions {
   }
 };
 
-// Counters of what was refused, per reason (never applied, never fatal).
+// Why a result or a sender was refused (logged by name, counted per reason).
+enum class Refusal {
+  kNone,
+  kUnknownLease,   // path not leased to that worker (late, foreign, forged)
+  kDuplicate,      // path already applied
+  kStale,          // computed on a table too old (re-queued)
+  kBadCell,        // cell index out of range
+  kBadValue,       // NaN, infinite or negative value
+  kBadLength,      // cells/values lengths differ or absurd size
+  kFutureVersion,  // claims a table version the coordinator never had
+  kUnknownWorker,  // a new worker id past the number the coordinator tracks
+};
+inline constexpr EnumNameTable<Refusal, 9> kRefusalNames{
+    {{Refusal::kNone, "none"},
+     {Refusal::kUnknownLease, "unknown_lease"},
+     {Refusal::kDuplicate, "duplicate"},
+     {Refusal::kStale, "stale"},
+     {Refusal::kBadCell, "bad_cell"},
+     {Refusal::kBadValue, "bad_value"},
+     {Refusal::kBadLength, "bad_length"},
+     {Refusal::kFutureVersion, "future_version"},
+     {Refusal::kUnknownWorker, "unknown_worker"}}};
+constexpr const auto& EnumNames(Refusal) {
+  return kRefusalNames;
+}
+
+// Counters of what was refused, per reason (never applied).
 struct RefusalCounts {
   std::uint64_t unknown_lease = 0;   // path not leased to that worker (late, foreign, forged)
   std::uint64_t duplicate = 0;       // path already applied
@@ -101,7 +128,9 @@ struct RefusalCounts {
   std::uint64_t bad_value = 0;       // NaN, infinite or negative value
   std::uint64_t bad_length = 0;      // cells/values lengths differ or absurd size
   std::uint64_t future_version = 0;  // claims a table version the coordinator never had
+  std::uint64_t unknown_worker = 0;  // ids past the tracked number of workers
   std::uint64_t total() const;
+  std::uint64_t& count(Refusal why);
 
   template <class A>
   void Serialize(A* a) {
@@ -114,6 +143,7 @@ struct RefusalCounts {
     a->Visit(HHADP_NVP(bad_value));
     a->Visit(HHADP_NVP(bad_length));
     a->Visit(HHADP_NVP(future_version));
+    a->Visit(HHADP_NVP(unknown_worker));
   }
 };
 
@@ -213,13 +243,16 @@ class Coordinator {
   std::int64_t NowSteady_ms() const;  // leases and liveness: monotonic
   bool CrashHookFired() const;
   void Announce();
-  WorkerInfo& Seen(const std::string& worker_id, std::uint64_t table_version);
+  // The worker's record, made on first sight; null past kMaxWorkers (refused).
+  WorkerInfo* Seen(const std::string& worker_id, std::uint64_t table_version);
   void HandleRequests();
   void GrantWanted();
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();
-  bool Validate(const wire::PathObservations& b);
+  Refusal Check(const wire::PathObservations& b) const;
+  // Counts a refusal and logs it, one line per reason per second at most.
+  void Refuse(Refusal why, const std::string& sender, std::uint64_t path);
   void ApplyResult(const std::string& worker_id, const wire::PathObservations& b);
   void BroadcastDelta(bool force);
   void SendSnapshot();
@@ -263,6 +296,14 @@ class Coordinator {
   DirtyCells dirty_;
   std::vector<std::uint64_t> dirty_buf_;
   std::vector<CellEntry> delta_buf_;
+  std::size_t max_observations_per_path_ = 0;         // the horizon's, with the terminal ones
+  std::map<std::uint64_t, int> bad_results_of_path_;  // from the path's own lease holder
+  struct RefusalLogState {
+    double last_s = -1e9;
+    std::uint64_t unlogged = 0;
+  };
+  std::array<RefusalLogState, kRefusalNames.size()> refusal_log_{};
+  double last_control_checkpoint_s_ = -1e9;
 };
 
 }  // namespace hhadp

@@ -52,6 +52,12 @@ bool LeaseBook::Accept(const std::string& worker_id, std::uint64_t lease_id,
   return true;
 }
 
+bool LeaseBook::Holds(const std::string& worker_id, std::uint64_t lease_id,
+                      std::uint64_t path_id) const {
+  const auto it = owner_.find(path_id);
+  return it != owner_.end() && it->second.worker_id == worker_id && it->second.lease_id == lease_id;
+}
+
 bool LeaseBook::Release(const std::string& worker_id, std::uint64_t lease_id,
                         std::uint64_t path_id) {
   const auto it = owner_.find(path_id);

@@ -57,6 +57,8 @@ class LeaseBook {
   std::vector<std::uint64_t> DropWorker(const std::string& worker_id);
 
   bool IsDone(std::uint64_t path_id) const { return done_.count(path_id) > 0; }
+  // Whether this worker holds the path under this lease now.
+  bool Holds(const std::string& worker_id, std::uint64_t lease_id, std::uint64_t path_id) const;
   std::size_t waiting() const { return queue_.size(); }
   std::size_t outstanding() const { return owner_.size(); }
   std::size_t done() const { return done_.size(); }

@@ -120,30 +120,38 @@ std::optional<TableUpdate> ChunkAssembler::Add(wire::TableChunk&& c, std::uint64
     return std::nullopt;
   }
   const Key key{c.snapshot, c.from_version, c.to_version};
-  auto it = partial_.find(key);
-  if (it == partial_.end()) {
-    if (partial_.size() >= limits_.max_assemblies) {
-      // Make room by dropping the assembly furthest in the future: a newer one that is
-      // real always comes again (snapshots are re-requested, deltas follow one another).
-      auto newest = std::max_element(
-          partial_.begin(), partial_.end(),
-          [](const auto& a, const auto& b) { return std::get<2>(a.first) < std::get<2>(b.first); });
-      if (std::get<2>(newest->first) <= c.to_version) {
-        ++dropped_;
-        return std::nullopt;
-      }
-      partial_.erase(newest);
-      ++dropped_;
+  // Room for this chunk: while the entry budget or the number of assemblies would be
+  // exceeded, drop the assembly furthest in the future. A real newer one always comes
+  // again (snapshots are re-requested, deltas follow one another).
+  const std::uint64_t budget = std::max<std::uint64_t>(table_cells, kTableChunkEntries);
+  for (;;) {
+    const bool known = partial_.count(key) > 0;
+    const bool full =
+        entries_ + c.cells.size() > budget || (!known && partial_.size() >= limits_.max_assemblies);
+    if (!full) break;
+    auto newest = std::max_element(
+        partial_.begin(), partial_.end(),
+        [](const auto& a, const auto& b) { return std::get<2>(a.first) < std::get<2>(b.first); });
+    if (newest == partial_.end() || newest->first == key ||
+        std::get<2>(newest->first) < c.to_version) {
+      ++dropped_;  // this chunk is the one furthest in the future
+      return std::nullopt;
     }
-    it = partial_.emplace(key, Assembly{c.chunk_count, {}}).first;
+    Erase(newest);
+    ++dropped_;
   }
+  auto it = partial_.try_emplace(key).first;
   Assembly& a = it->second;
+  if (a.chunks.empty()) a.chunk_count = c.chunk_count;
   if (a.chunk_count != c.chunk_count) {  // the same update cannot change its chunk count
     ++dropped_;
     return std::nullopt;
   }
   const std::uint32_t index = c.chunk_index;
-  a.chunks.insert_or_assign(index, std::move(c));
+  const std::size_t n = c.cells.size();
+  if (!a.chunks.try_emplace(index, std::move(c)).second) return std::nullopt;  // held already
+  a.entries += n;
+  entries_ += n;
   if (a.chunks.size() < a.chunk_count) return std::nullopt;
   TableUpdate u;
   u.snapshot = std::get<0>(key);
@@ -151,15 +159,23 @@ std::optional<TableUpdate> ChunkAssembler::Add(wire::TableChunk&& c, std::uint64
   u.to_version = std::get<2>(key);
   u.chunks.reserve(a.chunks.size());
   for (auto& [i, ch] : a.chunks) u.chunks.push_back(std::move(ch));
-  partial_.erase(it);
+  Erase(it);
   return u;
+}
+
+void ChunkAssembler::Erase(std::map<Key, Assembly>::iterator it) {
+  entries_ -= it->second.entries;
+  partial_.erase(it);
 }
 
 void ChunkAssembler::DropUseless(std::uint64_t version, bool have_table) {
   for (auto it = partial_.begin(); it != partial_.end();) {
     const auto& [snap, from, to] = it->first;
     const bool useless = snap ? to < version || (have_table && to == version) : to <= version;
-    it = useless ? partial_.erase(it) : std::next(it);
+    if (useless)
+      Erase(it++);
+    else
+      ++it;
   }
 }
 

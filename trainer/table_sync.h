@@ -81,8 +81,9 @@ struct TableUpdate {
 
 // The worker's side: chunks in, whole updates out. A chunk counts once per index (a
 // re-delivered chunk cannot complete an update with a hole); malformed chunks, chunks
-// past the bounds below and assemblies that can no longer apply are dropped, so a
-// flood of chunks cannot grow memory without bound.
+// past the bounds below and assemblies that can no longer apply are dropped. The
+// entries held at once are bounded by the table's size (no real update holds more
+// cells than the table has), so a flood of chunks cannot grow memory without bound.
 class ChunkAssembler {
  public:
   struct Limits {
@@ -100,16 +101,20 @@ class ChunkAssembler {
   // snapshot older than it; with `have_table`, a snapshot of its own version too).
   void DropUseless(std::uint64_t version, bool have_table);
   std::size_t assemblies() const { return partial_.size(); }
+  std::size_t entries() const { return entries_; }  // held in unfinished assemblies
   std::uint64_t dropped() const { return dropped_; }
 
  private:
   using Key = std::tuple<bool, std::uint64_t, std::uint64_t>;  // snapshot, from, to
   struct Assembly {
     std::uint32_t chunk_count = 0;
+    std::size_t entries = 0;
     std::map<std::uint32_t, wire::TableChunk> chunks;  // by index
   };
+  void Erase(std::map<Key, Assembly>::iterator it);
   Limits limits_;
   std::map<Key, Assembly> partial_;
+  std::size_t entries_ = 0;
   std::uint64_t dropped_ = 0;
 };
 

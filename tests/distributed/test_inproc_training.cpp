@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <thread>
 
@@ -200,6 +201,65 @@ TEST(InProcTraining, CheckpointsOnAFullDiskWarnAndTheRunCompletes) {
   EXPECT_FALSE(std::filesystem::exists(dir / "checkpoint.bin"));
   EXPECT_EQ(cells, RunDistributed(s, rc, 1, 8, "sync"));
   std::filesystem::remove_all(dir);
+}
+
+// A worker whose every result for a path is refused (here: a cell outside the table)
+// would have that path re-issued forever; the coordinator stops and says why.
+TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 16);
+  auto hub = MakeInProcHub();
+  TransportOptions to;
+  to.vendor = "inproc";
+  to.run_id = "bad-run";
+  to.role = TransportRole::kCoordinator;
+  auto ct = MakeInProcTransport(hub, to);
+  to.role = TransportRole::kWorker;
+  auto wt = MakeInProcTransport(hub, to);
+  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  CoordinatorOptions co;
+  co.run_id = "bad-run";
+  co.mode = CoordinatorMode::kAsync;
+  co.quiet = true;
+  co.announce_interval_s = 0.05;
+  co.lease_timeout_ms = 200;
+  Coordinator coord(s, rc, table, *ct, co);
+  std::atomic<bool> done{false};
+  std::thread broken_worker([&] {
+    wire::WorkRequest req;
+    req.run_id = "bad-run";
+    req.worker_id = "broken";
+    req.credit = 1;
+    req.needs_snapshot = true;
+    while (!done.load()) {
+      wt->publish(req);
+      std::vector<wire::Lease> leases;
+      wt->wait(std::chrono::milliseconds(20));
+      wt->take(leases);
+      for (const auto& l : leases) {
+        wire::ObservationBatch b;
+        b.run_id = "bad-run";
+        b.worker_id = "broken";
+        b.lease_id = l.lease_id;
+        for (std::uint64_t p : l.path_ids) {
+          wire::PathObservations& o = b.paths.emplace_back();
+          o.path_id = p;
+          o.table_version = l.table_version;
+          o.cells = {table.cells() + 5};  // outside the table
+          o.values = {1.0};
+        }
+        wt->publish(b);
+      }
+    }
+  });
+  const CoordinatorSummary sum = coord.Run();
+  done.store(true);
+  broken_worker.join();
+  EXPECT_FALSE(sum.completed);
+  EXPECT_EQ(sum.paths_applied, 0u);
+  EXPECT_GE(sum.refused.bad_cell, 3u);
+  EXPECT_NE(sum.stop_reason.find("refused 3 times as bad_cell"), std::string::npos)
+      << sum.stop_reason;
 }
 
 INSTANTIATE_TEST_SUITE_P(Stepsizes, ResumeWithEveryStepsize,

@@ -217,8 +217,8 @@ TEST(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
   r.iterations = 160;
   Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
   auto skewed = [&](const std::string& offset, const std::string& id) {
-    std::vector<std::string> a = {"/usr/bin/env", "FAKETIME_DONT_FAKE_MONOTONIC=1",
-                                  "/usr/bin/faketime", "-m", "-f", offset};
+    std::vector<std::string> a = {
+        "/usr/bin/env", "FAKETIME_DONT_FAKE_MONOTONIC=1", "/usr/bin/faketime", "-m", "-f", offset};
     for (auto& s : WorkerArgv(r, id)) a.push_back(s);
     return a;
   };
@@ -333,6 +333,10 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
             2);
   EXPECT_GE(s["transport"]["rejected_foreign_run"].get<int>(), 1);
   EXPECT_GE(s["transport"]["rejected_schema"].get<int>(), 1);
+  // Every refusal reason seen is logged with its sender (rate-limited).
+  for (const char* reason : {"as bad_cell", "as bad_value", "as bad_length", "as future_version"})
+    EXPECT_NE(coord.log().find(reason), std::string::npos) << reason << "\n" << coord.log();
+  EXPECT_NE(coord.log().find("from '"), std::string::npos) << coord.log();
   ExpectSameTable(ReadTable(dir / "out"),
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
