@@ -53,7 +53,7 @@ TEST(ChunkAssembler, MalformedChunksAreDropped) {
   EXPECT_FALSE(a.Add(Chunk(false, 1, 2, 5, 3), 1000));         // index past the count
   EXPECT_FALSE(a.Add(Chunk(false, 1, 2, 0, 0), 1000));         // no chunks
   EXPECT_FALSE(a.Add(Chunk(false, 3, 2, 0, 1), 1000));         // delta backwards
-  EXPECT_FALSE(a.Add(Chunk(false, 1, 2, 0, 1), 10));           // cells outside a 10-cell table
+  EXPECT_FALSE(a.Add(Chunk(false, 1, 2, 1, 2), 10));           // cells 10..12 of a 10-cell table
   EXPECT_FALSE(a.Add(Chunk(false, 1, 2, 0, 1u << 30), 1000));  // absurd count
   EXPECT_EQ(a.assemblies(), 0u);
   EXPECT_EQ(a.dropped(), 6u);
