@@ -6,9 +6,12 @@
 // > 0 granted to a real worker (so that path 0 is already applied and a real
 // worker id, lease id and path id are known), then sends every kind of bad sample
 // `--repeat` times and prints one JSON object with the number sent per kind.
+// With `--flood S` it then floods the run for S seconds: work requests and heartbeats
+// from ever new worker ids, garbage results, operator checkpoint requests, and table
+// chunks of updates that never complete (for the workers' memory).
 //
 //   hhadp_inject --dds fastdds --domain 7 --run-id r1 [--participant-profiles F
-//                --participant-profile P | --cyclone-config URI] [--repeat 3]
+//                --participant-profile P | --cyclone-config URI] [--repeat 3] [--flood S]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -37,10 +40,14 @@ int Usage(const char* why) {
 
 int main(int argc, char** argv) {
   hhadp::TransportOptions to;
-  to.role = hhadp::TransportRole::kObserver;
+  // A worker's subscriptions (announcements, leases, table chunks, heartbeats,
+  // control), drained while it floods: it reads no topic whose full history would
+  // hold back the run's writers (docs/DISTRIBUTED.md "Threat model").
+  to.role = hhadp::TransportRole::kWorker;
   to.participant_name = "injector";
   int repeat = 3;
   double timeout_s = 60;
+  double flood_s = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     if (i + 1 >= argc) return Usage(("missing value of " + k).c_str());
@@ -63,6 +70,8 @@ int main(int argc, char** argv) {
       repeat = std::stoi(v);
     else if (k == "--timeout-s")
       timeout_s = std::stod(v);
+    else if (k == "--flood")
+      flood_s = std::stod(v);
     else
       return Usage(("unknown option " + k).c_str());
   }
@@ -148,6 +157,57 @@ int main(int argc, char** argv) {
       }
       std::this_thread::sleep_for(300ms);
     }
+    std::uint64_t flooded = 0;
+    const auto flood_end =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(flood_s);
+    while (std::chrono::steady_clock::now() < flood_end) {
+      const std::string id = "flood-" + std::to_string(flooded);
+      hhadp::wire::WorkRequest req;
+      req.run_id = to.run_id;
+      req.worker_id = id;
+      req.credit = 64;
+      req.needs_snapshot = flooded % 2 == 0;
+      t->publish(req);
+      hhadp::wire::Heartbeat hb;
+      hb.run_id = to.run_id;
+      hb.sender_id = id + "-hb";
+      hb.role = "worker";
+      t->publish(hb);
+      hhadp::wire::ObservationBatch b = good;
+      b.worker_id = id;
+      b.paths[0].cells[0] = cells + flooded;
+      t->publish(b);
+      hhadp::wire::Control ctl;
+      ctl.run_id = to.run_id;
+      ctl.command = "checkpoint";
+      t->publish(ctl);
+      hhadp::wire::TableChunk ch;
+      ch.run_id = to.run_id;
+      ch.snapshot = flooded % 2 == 0;
+      ch.from_version = ch.snapshot ? 0 : 1'000'000 + flooded;
+      ch.to_version = 2'000'000 + flooded;
+      ch.chunk_count = 1000;
+      ch.chunk_index = static_cast<std::uint32_t>(flooded % 999);
+      for (std::uint64_t c = 0; c < 2000; ++c) {
+        ch.cells.push_back(c % cells);
+        ch.values.push_back(1.0);
+        ch.visits.push_back(1);
+      }
+      t->publish(ch);
+      ++flooded;
+      std::vector<hhadp::wire::RunAnnouncement> a;
+      std::vector<hhadp::wire::Lease> l;
+      std::vector<hhadp::wire::TableChunk> c;
+      std::vector<hhadp::wire::Heartbeat> h;
+      std::vector<hhadp::wire::Control> k;
+      t->take(a);
+      t->take(l);
+      t->take(c);
+      t->take(h);
+      t->take(k);
+      std::this_thread::sleep_for(1ms);
+    }
+    sent["flood_rounds"] = flooded;
     std::this_thread::sleep_for(1000ms);  // let reliable delivery finish before leaving
     nlohmann::json out = {{"sent", sent},
                           {"worker_id", lease.worker_id},

@@ -341,6 +341,56 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
+// Resident memory of a process, in MiB (0 once it has ended).
+double RssMiB(pid_t pid) {
+  std::istringstream in(ReadText("/proc/" + std::to_string(pid) + "/status"));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0.0;
+}
+
+// A hostile process floods the run (new worker ids, garbage results, checkpoint
+// requests, chunks of updates that never complete): the coordinator's and the workers'
+// memory stays within a bound, and training ends with the right table.
+TEST(DistributedProcesses, AFloodFromAHostileProcessLeavesMemoryFlatAndTheTableRight) {
+  TempDir dir("flood");
+  RunSpec r;
+  r.vendor = "cyclone";
+  r.iterations = 4000;
+  Proc coord(CoordinatorArgv(r, dir / "out", {"--checkpoint-every-paths", "8"}),
+             dir / "coordinator.log");
+  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
+  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
+  ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 16; }, 120000ms))
+      << coord.log();
+  const std::vector<Proc*> procs = {&coord, &w1, &w2};
+  std::vector<double> base, peak;
+  for (Proc* p : procs) base.push_back(RssMiB(p->pid()));
+  peak = base;
+  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "1", "--flood", "8"};
+  for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
+  Proc injector(inject, dir / "inject.log");
+  while (coord.running()) {
+    for (std::size_t i = 0; i < procs.size(); ++i)
+      peak[i] = std::max(peak[i], RssMiB(procs[i]->pid()));
+    std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(injector.WaitOrKill(60000ms), 0) << injector.log();
+  const nlohmann::json sent = nlohmann::json::parse(injector.log());
+  EXPECT_GT(sent["sent"]["flood_rounds"].get<int>(), 1000) << injector.log();
+  for (std::size_t i = 0; i < procs.size(); ++i) {
+    std::printf("flood: process %zu RSS %.1f MiB before, peak %.1f MiB\n", i, base[i], peak[i]);
+    EXPECT_LT(peak[i] - base[i], 128.0) << "process " << i;
+  }
+  const auto s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
+  EXPECT_GT(s["refused"]["total"].get<std::uint64_t>(), 100u);
+  ExpectSameTable(ReadTable(dir / "out"),
+                  SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
+}
+
 // Case 1's path objectives are of two kinds: a legal trip (≈ 3.84e4 kN^2 once learned,
 // all legal trips of a learned table within 0.1 % of each other) and a trip that breaks a
 // rule (≈ 2.04e6 kN^2, the rule penalty). Serial training itself keeps alternating
