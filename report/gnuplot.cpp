@@ -16,6 +16,11 @@
 namespace hhadp::report {
 namespace {
 
+bool IsControl(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return u < 0x20 || u == 0x7f;
+}
+
 std::string FirstLines(const std::string& text, int max_lines) {
   std::istringstream in(text);
   std::string line, out;
@@ -73,12 +78,33 @@ bool GnuplotAvailable() {
 
 void RunGnuplotScript(const std::string& script_path, const std::string& term) {
   const std::filesystem::path script = std::filesystem::absolute(script_path);
-  const ProcessResult r = RunProcess(
-      {Gnuplot().executable, "-e", fmt::format("term='{}'", term), script.filename().string()},
-      script.parent_path().string());
+  // "./name": a script whose name starts with '-' is not taken for an option.
+  const ProcessResult r = RunProcess({Gnuplot().executable, "-e", "term = " + GnuplotString(term),
+                                      "./" + script.filename().string()},
+                                     script.parent_path().string());
   if (r.exit_code != 0)
     throw std::runtime_error(fmt::format("gnuplot failed (exit {}) on {}: {}", r.exit_code,
                                          script.string(), FirstLines(r.output, 4)));
+}
+
+std::string GnuplotString(std::string_view text) {
+  std::string out = "'";
+  for (char c : text) {
+    if (c == '\n')
+      out += "'.\"\\n\".'";
+    else if (c == '\'')
+      out += "''";
+    else
+      out += IsControl(c) ? ' ' : c;
+  }
+  return out + "'";
+}
+
+std::string GnuplotComment(std::string_view text) {
+  std::string out;
+  for (char c : text) out += IsControl(c) ? ' ' : c;
+  while (!out.empty() && (out.back() == '\\' || out.back() == ' ')) out.pop_back();
+  return out;
 }
 
 }  // namespace hhadp::report

@@ -1,6 +1,7 @@
 #include "report/plots.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -31,18 +32,21 @@ std::string Faded(const std::string& rgb, const char* alpha = "80") {
   return out;
 }
 
-// A double-quoted gnuplot string: backslash, quote and newline escaped.
+// Every text of a script, fixed or not, is an inert single-quoted string (gnuplot.h).
 std::string Q(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '\\' || c == '"') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
+  return GnuplotString(s);
+}
+
+// `word` as one POSIX shell word, for the re-render hint a user may paste into a shell.
+std::string ShellWord(const std::string& word) {
+  const bool plain = std::all_of(word.begin(), word.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+  });
+  const std::string path = !word.empty() && word[0] == '-' ? "./" + word : word;
+  if (plain) return path;
+  std::string out = "'";
+  for (char c : path) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
 }
 
 // Integers exactly (colours, indices), other values to 7 significant digits.
@@ -52,30 +56,26 @@ std::string Num(double v) {
   return fmt::format("{:.7g}", v);
 }
 
-std::string OneLine(std::string s) {
-  std::replace(s.begin(), s.end(), '\n', ' ');
-  return s;
-}
-
 // Accumulates a script: preamble, datablocks, commands.
 class Script {
  public:
   Script(const std::string& kind, const std::string& stem, int width_px, int height_px,
          const std::string& title) {
+    const std::string script = ShellWord(stem + ".gp");
     text_ += fmt::format(
         "# hhadp {} plot: {}\n"
-        "# Re-render: gnuplot {}.gp (PNG)  or  gnuplot -e \"term='svg'\" {}.gp (SVG)\n"
+        "# {}\n"
         "if (!exists('term')) term = 'png'\n"
         "if (term eq 'svg') {{\n"
         "  set terminal svg size {},{} dynamic font 'DejaVu Sans,12' background rgb 'white'\n"
-        "  set output '{}.svg'\n"
+        "  set output {}\n"
         "}} else {{\n"
         "  if (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) {{\n"
         "    set terminal pngcairo size {},{} font 'DejaVu Sans,11' background rgb 'white'\n"
         "  }} else {{\n"
         "    set terminal png size {},{} background rgb 'white'\n"
         "  }}\n"
-        "  set output '{}.png'\n"
+        "  set output {}\n"
         "}}\n"
         "set encoding utf8\n"
         "set termoption noenhanced\n"
@@ -84,12 +84,15 @@ class Script {
         "set grid xtics ytics ls 100\n"
         "set border lw 0.8\n"
         "set tics out nomirror\n\n",
-        kind, OneLine(title), stem, stem, width_px, height_px, stem, width_px, height_px, width_px,
-        height_px, stem);
+        kind, GnuplotComment(title),
+        GnuplotComment(fmt::format(
+            "Re-render: gnuplot {} (PNG)  or  gnuplot -e \"term='svg'\" {} (SVG)", script, script)),
+        width_px, height_px, Q(stem + ".svg"), width_px, height_px, width_px, height_px,
+        Q(stem + ".png"));
   }
   void Block(const std::string& name, const std::string& columns,
              const std::vector<std::vector<double>>& rows) {
-    text_ += fmt::format("# {}\n${} << EOD\n", columns, name);
+    text_ += fmt::format("# {}\n${} << EOD\n", GnuplotComment(columns), name);
     for (const auto& row : rows) {
       for (size_t i = 0; i < row.size(); ++i) {
         if (i) text_ += ' ';
@@ -401,9 +404,10 @@ void PlotOptions::Validate() const {
   if (max_points_per_curve < 10)
     throw InputError(
         fmt::format("plot: max_points_per_curve = {}: must be >= 10", max_points_per_curve));
+  // Any other character is safe: scripts quote file names (gnuplot.h).
   for (char c : stem)
-    if (c == '/' || c == '\'' || c == '"')
-      throw InputError(fmt::format("plot: stem '{}': no '/', quotes", stem));
+    if (c == '/' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+      throw InputError(fmt::format("plot: stem '{}': no '/' or control characters", stem));
 }
 
 std::vector<double> MovingAverage(const std::vector<double>& values, int window) {

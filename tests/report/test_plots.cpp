@@ -119,7 +119,7 @@ TEST(Plots, DistributionOneBoxPerMethodInOrder) {
   const CsvTable runs = ParseCsv(
       "method,objective_kN2\nlcs,4.7e4\nlcs,4.9e4\nics,5.2e4\nics,5.4e4\nadp-x,4.0e4\n", "r.csv");
   const PlotScript s = DistributionScript(runs, PlotOptions{});
-  EXPECT_TRUE(Contains(s.text, "set xtics (\"lcs\" 1, \"ics\" 2, \"adp-x\" 3)")) << s.text;
+  EXPECT_TRUE(Contains(s.text, "set xtics ('lcs' 1, 'ics' 2, 'adp-x' 3)")) << s.text;
   EXPECT_TRUE(Contains(s.text, "with boxplot"));
   EXPECT_TRUE(Contains(s.text, "$means << EOD\n1 48000\n2 53000\n3 40000\n"));
   EXPECT_FALSE(Contains(s.text, "set logscale y"));
