@@ -215,7 +215,8 @@ struct TrajectoryData {
   std::vector<std::vector<double>> speed;  // per group
   std::vector<std::vector<double>> notch;  // per group, kPa, in force up to x_km[i]
   std::vector<double> margin_kmh;
-  double objective_kN2 = 0.0, peak_kN = 0.0;
+  double objective_kN2 = 0.0;
+  PeakCouplerForce peak;
 };
 
 TrajectoryData ReadTrajectory(const CsvTable& t, const Scenario* sc) {
@@ -233,7 +234,7 @@ TrajectoryData ReadTrajectory(const CsvTable& t, const Scenario* sc) {
   if (t.Has("speed_margin_kmh")) d.margin_kmh = t.Numbers("speed_margin_kmh");
   if (t.Has("cost_kN2"))
     for (double c : t.Numbers("cost_kN2")) d.objective_kN2 += c;
-  if (t.Has("peak_coupler_kN")) d.peak_kN = Max(t.Numbers("peak_coupler_kN"));
+  d.peak = TripPeakCouplerForce(t);
   for (double x : dist) d.x_km.push_back((x + offset_m) * 1e-3);
   // The start of the trip (t = 0): head at the train length, every group at v0 (or,
   // without a scenario, at the first epoch's speed).
@@ -410,6 +411,46 @@ void PlotOptions::Validate() const {
       throw InputError(fmt::format("plot: stem '{}': no '/' or control characters", stem));
 }
 
+PeakCouplerForce TripPeakCouplerForce(const CsvTable& t) {
+  if (t.Has("peak_coupler_kN")) {
+    double peak = 0.0;
+    for (double f : t.Numbers("peak_coupler_kN")) peak = std::max(peak, std::abs(f));
+    return {peak, "max over all couplers and integration sub-steps"};
+  }
+  double peak = 0.0;
+  for (const auto& column : t.Indexed("coupler_kN_c"))
+    for (double f : t.Numbers(column)) peak = std::max(peak, std::abs(f));
+  return {peak, "max over all couplers at the epoch ends"};
+}
+
+std::string PeakCouplerText(const PeakCouplerForce& peak) {
+  return fmt::format("peak |coupler force| {} kN ({})", FormatFigure(peak.kN), peak.definition);
+}
+
+std::string FormatFigure(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "NaN" : (v > 0 ? "inf" : "-inf");
+  if (v == 0.0) return "0";
+  // Rounded to 4 significant digits first, so that 99999.7 counts as 1.000×10⁵.
+  const double rounded = std::stod(fmt::format("{:.4g}", v));
+  const double a = std::abs(rounded);
+  const int magnitude = static_cast<int>(std::floor(std::log10(a)));
+  auto trim = [](std::string s) {  // no trailing zeros after the point
+    if (s.find('.') == std::string::npos) return s;
+    while (s.back() == '0') s.pop_back();
+    if (s.back() == '.') s.pop_back();
+    return s;
+  };
+  if (a >= 1e5 || a < 1e-3) {
+    static const char* const kSuperscript[] = {"⁰", "¹", "²", "³", "⁴", "⁵", "⁶", "⁷", "⁸", "⁹"};
+    std::string exponent = magnitude < 0 ? "⁻" : "";
+    for (char c : std::to_string(std::abs(magnitude))) exponent += kSuperscript[c - '0'];
+    return fmt::format("{}×10{}", trim(fmt::format("{:.3f}", rounded / std::pow(10.0, magnitude))),
+                       exponent);
+  }
+  if (std::abs(v) >= 1000.0) return fmt::format("{:.0f}", v);  // every digit of the integer
+  return trim(fmt::format("{:.{}f}", rounded, std::max(0, 3 - magnitude)));
+}
+
 std::vector<double> MovingAverage(const std::vector<double>& values, int window) {
   std::vector<double> out(values.size());
   const size_t w = static_cast<size_t>(std::max(1, window));
@@ -428,9 +469,8 @@ PlotScript TrajectoryScript(const CsvTable& t, const Scenario* sc, const PlotOpt
   const std::string stem = StemOr(o, "trajectory");
   std::string title = DefaultTitle(o, "speed, grade and air-brake notches");
   if (d.objective_kN2 > 0.0)
-    title +=
-        fmt::format("\nobjective {:.4g} kN², peak coupler force {:.0f} kN, trip ends at {:.0f} s",
-                    d.objective_kN2, d.peak_kN, t.Numbers("time_s").back());
+    title += fmt::format("\nobjective {} kN², {}, trip ends at {} s", FormatFigure(d.objective_kN2),
+                         PeakCouplerText(d.peak), FormatFigure(t.Numbers("time_s").back()));
   const int height = o.height_px ? o.height_px : (sc ? 1000 : 760);
   Script s("trajectory", stem, o.width_px, height, title);
   const double x0 = d.x_km.front(), x1 = d.x_km.back();
@@ -479,7 +519,7 @@ PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions
       throw InputError(fmt::format("{}: {} couplers do not split into {} equal groups", t.source,
                                    couplers.size(), groups));
     std::vector<std::vector<double>> rows;
-    double peak = 0.0, sum2 = 0.0;
+    double sum2 = 0.0;
     for (size_t i = 0; i < time.size(); ++i) {
       std::vector<double> row = {time[i]};
       double mn = INFINITY, mx = -INFINITY;
@@ -488,21 +528,38 @@ PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions
       row.push_back(mx);
       for (size_t c : shown) row.push_back(forces[c][i]), sum2 += forces[c][i] * forces[c][i];
       lo = std::min(lo, mn), hi = std::max(hi, mx);
-      peak = std::max({peak, std::abs(mn), std::abs(mx)});
       rows.push_back(row);
     }
     t_end = std::max(t_end, time.empty() ? 0.0 : time.back());
     const std::string name = fmt::format("c{}", p + 1);
-    s.Block(name, "time_s min_all_kN max_all_kN inter-group couplers_kN", rows);
+    s.Block(name, "time_s min_all_kN max_all_kN inter-group couplers_kN (epoch ends)", rows);
     const double rms =
         std::sqrt(sum2 / std::max<double>(1.0, static_cast<double>(rows.size() * shown.size())));
+    const std::string peak = PeakCouplerText(TripPeakCouplerForce(t));
+    // The lines are epoch-end samples; the peak of the title lies between them. The band
+    // of ± each epoch's largest |f| (all couplers, all sub-steps) shows where it is.
+    std::vector<std::vector<double>> band;
+    if (t.Has("peak_coupler_kN")) {
+      const auto epoch_peak = t.Numbers("peak_coupler_kN");
+      for (size_t i = 0; i < time.size(); ++i) {
+        const double f = std::abs(epoch_peak[i]);
+        band.push_back({time[i], -f, f});
+        lo = std::min(lo, -f), hi = std::max(hi, f);
+      }
+      s.Block(name + "peak", "time_s -peak_kN +peak_kN (largest |f| inside the epoch)", band);
+    }
     std::string plot = fmt::format(
         "set title {} font ',11'\nplot ",
-        Q(full ? fmt::format("full model ({} vehicles): peak |f| {:.0f} kN over all {} couplers, "
-                             "RMS of the inter-group couplers {:.0f} kN",
-                             couplers.size() + 1, peak, couplers.size(), rms)
-               : fmt::format("group model ({} groups): peak |f| {:.0f} kN, RMS {:.0f} kN", groups,
-                             peak, rms)));
+        Q(full ? fmt::format("full model ({} vehicles): {}, RMS of the inter-group couplers at "
+                             "the epoch ends {} kN",
+                             couplers.size() + 1, peak, FormatFigure(rms))
+               : fmt::format("group model ({} groups): {}, RMS at the epoch ends {} kN", groups,
+                             peak, FormatFigure(rms))));
+    if (!band.empty())
+      plot += fmt::format(
+          "${}peak using 1:2:3 with filledcurves fc rgb '#e3e3e3' fs solid 1.0 "
+          "title '± largest |f| inside each epoch', ",
+          name);
     if (full)
       plot += fmt::format(
           "${} using 1:2:3 with filledcurves fc rgb '#c6dbef' fs solid 0.7 "
@@ -567,7 +624,8 @@ PlotScript ConvergenceScript(const std::vector<NamedTable>& curves, const PlotOp
         "${} using 1:2 with points pt 7 ps 0.35 lc rgb '{}' title {}, "
         "${} using 1:3 with lines lw 2.5 lc rgb '{}' title {}, ",
         name, Faded(color, "A0"), Q(curves[c].label + ": objective per iteration"), name, color,
-        Q(fmt::format("{}: moving average (last {:.4g} kN²)", curves[c].label, ma.back())));
+        Q(fmt::format("{}: moving average (last {} kN²)", curves[c].label,
+                      FormatFigure(ma.back()))));
   }
   s.Line(fmt::format("set title {} font ',13'", Q(title)));
   s.Line("set xlabel 'Iteration'; set ylabel 'Trip objective Σ C_t (kN²)'");
@@ -619,7 +677,8 @@ PlotScript DistributionScript(const CsvTable& runs, const PlotOptions& o) {
         name, m + 1, color, name, Faded(color, "70"));
     xtics += fmt::format("{}{} {}", m ? ", " : "", Q(order[m]), m + 1);
     s.Line(fmt::format("set label {} {} at {}, graph 0.97 center font ',10'", m + 1,
-                       Q(fmt::format("mean {:.4g}\nmin {:.4g}  max {:.4g}", mean, Min(v), Max(v))),
+                       Q(fmt::format("mean {}\nmin {}  max {}", FormatFigure(mean),
+                                     FormatFigure(Min(v)), FormatFigure(Max(v)))),
                        m + 1));
   }
   s.Block("means", "method_index mean_objective_kN2", means);

@@ -86,6 +86,26 @@ PlotFiles MakePlot(PlotKind kind, const std::vector<std::string>& csv_paths,
                    const Scenario* scenario, const PlotOptions& options,
                    const std::vector<std::string>& labels = {});
 
+// The peak |coupler force| of a trip, one definition for the trajectory and coupler
+// plot titles and the report: the largest `peak_coupler_kN` of the trajectory CSV,
+// which is the largest |f| over every coupler of the model (the N - 1 inter-group
+// couplers of the group model, all couplers of the full model) and every integration
+// sub-step. The `coupler_kN_cK` columns are samples at the epoch ends only, so their
+// largest |f| can be well below it; a CSV without `peak_coupler_kN` falls back to them
+// and says so in `definition`.
+struct PeakCouplerForce {
+  double kN = 0.0;
+  std::string definition;  // e.g. "max over all couplers and integration sub-steps"
+};
+PeakCouplerForce TripPeakCouplerForce(const CsvTable& trajectory);
+// "peak |coupler force| 130.4 kN (max over all couplers and integration sub-steps)"
+std::string PeakCouplerText(const PeakCouplerForce& peak);
+
+// A figure for people: 4 significant digits ("130.4", "0.1235"), every digit of the
+// integer part from 1000 on ("47313"), and from 10⁵ on and below 10⁻³ a power of ten
+// ("5.871×10⁶", "2.5×10⁻⁴").
+std::string FormatFigure(double value);
+
 // Moving average over the last `window` values (shorter at the start).
 std::vector<double> MovingAverage(const std::vector<double>& values, int window);
 

@@ -1,5 +1,6 @@
 #include "report/plots.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -52,6 +53,22 @@ TEST(Plots, MovingAverage) {
   EXPECT_EQ(MovingAverage({1, 2}, 10), (std::vector<double>{1, 1.5}));
 }
 
+TEST(Plots, FiguresHaveFourSignificantDigitsAndNoLongTails) {
+  EXPECT_EQ(FormatFigure(0.0), "0");
+  EXPECT_EQ(FormatFigure(130.44), "130.4");
+  EXPECT_EQ(FormatFigure(130.0), "130");
+  EXPECT_EQ(FormatFigure(-12.5), "-12.5");
+  EXPECT_EQ(FormatFigure(0.30000000000000004), "0.3");
+  EXPECT_EQ(FormatFigure(0.123456), "0.1235");
+  EXPECT_EQ(FormatFigure(1800.0), "1800");
+  EXPECT_EQ(FormatFigure(47312.7), "47313");
+  EXPECT_EQ(FormatFigure(5871250.0), "5.871×10⁶");
+  EXPECT_EQ(FormatFigure(1e6), "1×10⁶");
+  EXPECT_EQ(FormatFigure(99999.7), "1×10⁵");
+  EXPECT_EQ(FormatFigure(0.00025), "2.5×10⁻⁴");
+  EXPECT_EQ(FormatFigure(NAN), "NaN");
+}
+
 TEST(Plots, TrajectoryScriptWithScenario) {
   const Scenario sc = Case1();
   PlotOptions o;
@@ -96,6 +113,26 @@ TEST(Plots, CouplersFullModelShowsInterGroupCouplersAndEnvelope) {
   EXPECT_TRUE(Contains(s.text, "group model (2 groups)"));
   EXPECT_TRUE(Contains(s.text, "full model (6 vehicles)"));
   EXPECT_TRUE(Contains(s.text, "Coupler force (kN)"));
+}
+
+// The epoch-end samples of kTrajectory peak at 35 kN, peak_coupler_kN (sub-steps) at
+// 45 kN: both titles give 45 kN and say how it was taken.
+TEST(Plots, PeakCouplerForceIsOneDefinitionInBothTitles) {
+  const CsvTable t = ParseCsv(kTrajectory, "traj.csv");
+  const PeakCouplerForce peak = TripPeakCouplerForce(t);
+  EXPECT_EQ(peak.kN, 45.0);
+  const std::string text =
+      "peak |coupler force| 45 kN (max over all couplers and integration sub-steps)";
+  EXPECT_EQ(PeakCouplerText(peak), text);
+  EXPECT_TRUE(Contains(TrajectoryScript(t, nullptr, PlotOptions{}).text, text));
+  const std::string couplers = CouplersScript({t}, PlotOptions{}).text;
+  EXPECT_TRUE(Contains(couplers, text)) << couplers;
+  EXPECT_TRUE(Contains(couplers, "$c1peak << EOD\n2 -40 40\n4 -45 45\n6 -41 41\n")) << couplers;
+  // Without peak_coupler_kN the epoch-end samples are all there is, and the title says so.
+  const CsvTable samples =
+      ParseCsv("time_s,speed_kmh_g1,speed_kmh_g2,coupler_kN_c1\n2,60,60,3\n4,60,60,-6\n", "g.csv");
+  EXPECT_TRUE(Contains(CouplersScript({samples}, PlotOptions{}).text,
+                       "peak |coupler force| 6 kN (max over all couplers at the epoch ends)"));
 }
 
 TEST(Plots, ConvergenceDecimatesAndLogScale) {
