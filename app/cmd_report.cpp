@@ -20,7 +20,9 @@ RunFn SetupReport(CLI::App& app, GlobalOptions& g) {
       "report", "Write DIR/report.html (self-contained) and DIR/report.md from a run's files");
   sub->footer(
       "Reads whatever DIR holds: summary.json, summary*.txt, evaluation.csv, runs.csv,\n"
-      "trajectory*.csv, convergence*.csv and *.png; draws the plots that are missing.\n"
+      "trajectory*.csv, greedy_trajectory.csv, convergence*.csv and *.png; draws the plots\n"
+      "that are missing. The page leads with the key figures and the comparison of methods,\n"
+      "then the plots, then the configuration (folded).\n"
       "Example:\n"
       "  hhadp evaluate --scenario scenarios/case2.toml --policies lcs,ics --out eval\n"
       "  hhadp report eval --scenario scenarios/case2.toml   # then open eval/report.html");

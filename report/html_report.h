@@ -1,8 +1,10 @@
 #pragma once
 // `hhadp report DIR`: one self-contained HTML page (images embedded as data URIs)
 // and a Markdown twin, from whatever a run left in DIR: summary.json, summary*.txt,
-// evaluation.csv, runs.csv, trajectory*.csv, convergence*.csv and *.png plots.
-// Plots missing for a CSV are drawn first (when gnuplot is there).
+// evaluation.csv, runs.csv, trajectory*.csv, greedy_trajectory.csv, convergence*.csv
+// and *.png plots. Plots missing for a CSV are drawn first (when gnuplot is there).
+// The page leads with the results (key figures, the comparison of methods), then the
+// plots, the details, and the configuration folded away (docs/FORMATS.md "Report").
 #include <string>
 #include <string_view>
 #include <vector>

@@ -147,7 +147,13 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
 
   nlohmann::json j;
   j["hhadp_version"] = kVersion;
-  j["scenario"] = {{"name", sc.name}, {"hash", sc.hash}, {"path", opt.scenario_path}};
+  // The trip time and the notches too: `hhadp report` states arrival and notch shares
+  // against them without the scenario file.
+  j["scenario"] = {{"name", sc.name},
+                   {"hash", sc.hash},
+                   {"path", opt.scenario_path},
+                   {"trip_time_s", sc.trip.trip_time_s},
+                   {"notches_kPa", sc.brake.notches_kPa}};
   j["aggregation"] = problem.aggregation().Describe(sc);
   j["config"] = FieldsToJson(cfg);
   j["algorithm"] = ToString(alg);

@@ -10,9 +10,10 @@
 //   convergence.csv       iteration,objective_kN2,moving_average_kN2 (one row per path)
 //   greedy_trajectory.csv greedy trip 0 on the group model (docs/FORMATS.md columns)
 //   train.toml            the resolved training configuration (flags included)
-//   summary.json          scenario (name, hash, path), aggregation, config, iterations,
-//                         hhadp version, training figures (summary_extra merged in),
-//                         greedy-trip results, which table was exported
+//   summary.json          scenario (name, hash, path, trip time, notches), aggregation,
+//                         config, iterations, hhadp version, training figures
+//                         (summary_extra merged in), greedy-trip results, which table
+//                         was exported
 //   trajectory.png/.svg, couplers.png/.svg, convergence.png/.svg  (report::MakePlot;
 //                         a missing gnuplot is a warning, never a failure)
 #include <cstdint>
