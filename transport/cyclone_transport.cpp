@@ -11,11 +11,17 @@
 // * publish(): the C sample borrows the wire struct's strings and vector buffers
 //   (no copy before serialization); dds_write() only blocks for a KEEP_ALL
 //   history that is full, bounded by max_blocking_time.
-// * take(): loaned dds_take() in batches of 64, copied into wire structs.
+// * take(): loaned dds_take() in batches of 64, copied into wire structs. `sender` is
+//   the participant_key of the matched writer (dds_get_matched_publication_data of
+//   the sample's publication_handle), cached per writer.
+// * Endpoints: topics, writers and readers of the role (Uses / Publishes /
+//   Subscribes in internal.h) at construction; any other writer on its first publish.
 #include <dds/dds.h>
+#include <dds/features.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -24,6 +30,7 @@
 #include <stdexcept>
 #include <tuple>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 #include "common/error.h"
@@ -231,6 +238,13 @@ std::string RcText(dds_return_t rc) {
   throw std::runtime_error("cyclone: " + what + ": " + RcText(rc));
 }
 
+// Whether this Cyclone library was built with DDS-Security (dds/features.h).
+#if defined(DDS_HAS_SECURITY)
+constexpr bool kLibraryHasSecurity = true;
+#else
+constexpr bool kLibraryHasSecurity = false;
+#endif
+
 // ---- QoS from the profile file ----------------------------------------------------
 
 struct QosDeleter {
@@ -346,9 +360,13 @@ class DomainRegistry {
 
 template <class W>
 struct Channel {
-  dds_entity_t topic = 0;
-  dds_entity_t writer = 0;
-  dds_entity_t reader = 0;  // 0 when the role does not read the topic
+  dds_entity_t topic = 0;                // 0 until the role uses the topic
+  std::atomic<dds_entity_t> writer = 0;  // 0 until the first publish (other roles)
+  bool writer_refused = false;           // the middleware would not create the writer
+  std::mutex writer_mutex;               // topic and writer made on a publish
+  dds_entity_t reader = 0;               // 0 when the role does not read the topic
+  std::mutex sender_mutex;
+  std::unordered_map<dds_instance_handle_t, std::string> sender_of;  // writer -> participant
 };
 
 void OnDataAvailable(dds_entity_t, void* arg) {
@@ -368,6 +386,7 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
  public:
   explicit CycloneTransport(const TransportOptions& options)
       : options_(options), qos_file_(ResolvedQosFile(options)) {
+    RequireSecuritySupport(options_, kLibraryHasSecurity);
     DomainRegistry::instance().acquire(options_.domain_id, options_.cyclone_config_uri);
     try {
       CreateParticipant();
@@ -385,6 +404,8 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
     return w <= 0 || dds_wait_for_acks(w, 0) == DDS_RETCODE_OK;
   }
   int matched_peers() const override;
+  bool secured() const override { return secured_; }
+  std::string participant_id() const override { return GuidHex(own_.data(), own_.size()); }
   TransportStats stats() const override { return stats_.snapshot(); }
   std::string vendor() const override { return "cyclone"; }
 
@@ -399,13 +420,19 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
     if (participant_ < 0) {
       const dds_return_t rc = participant_;
       participant_ = 0;
-      Fail("cannot create the participant" +
-               std::string(options_.security.enabled
-                               ? " (with security: check the files, RFC 2253 subject order and "
-                                 "that the permissions grant matches the certificate subject)"
-                               : ""),
-           rc);
+      if (options_.security.enabled) {
+        // The files were readable (TransportOptions::Validate): the plugins did not load
+        // or the files' content is wrong.
+        throw InputError(
+            "transport.security: Cyclone cannot create the secured participant (" + RcText(rc) +
+            "): the security plugins in " + HHADP_CYCLONE_SECURITY_DIR +
+            " did not load, or a certificate is not signed by the identity CA or not in RFC "
+            "2253 subject order, or the governance or permissions are not signed by the "
+            "permissions CA, or no grant matches the certificate's subject");
+      }
+      Fail("cannot create the participant", rc);
     }
+    secured_ = options_.security.enabled;
     dds_guid_t guid;
     if (dds_get_guid(participant_, &guid) == DDS_RETCODE_OK) own_ = ToArray(guid);
 
@@ -419,20 +446,100 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
 
   template <class W>
   void Open(Channel<W>& ch) {
-    const TopicInfo& info = Info(TopicOf<W>());
-    ch.topic = dds_create_topic(participant_, Gen<W>::desc(), info.topic_name, nullptr, nullptr);
-    if (ch.topic < 0) Fail(std::string("cannot create topic ") + info.topic_name, ch.topic);
-    QosPtr wq = EndpointQosFor(LoadEndpointQos(qos_file_, info.writer_profile, true));
-    ch.writer = dds_create_writer(publisher_, ch.topic, wq.get(), nullptr);
-    if (ch.writer < 0) Fail(std::string("cannot create writer ") + info.writer_profile, ch.writer);
-    if (!Subscribes(options_.role, TopicOf<W>())) return;
+    constexpr Topic topic = TopicOf<W>();
+    if (!Uses(options_.role, topic)) return;  // made on the first publish, if any
+    const TopicInfo& info = Info(topic);
+    if (const dds_return_t rc = OpenTopic(ch); rc < 0) Refused("topic", info.topic_name, rc);
+    if (Publishes(options_.role, topic)) {
+      if (const dds_return_t rc = OpenWriter(ch); rc < 0)
+        Refused("writer", info.writer_profile, rc);
+    }
+    if (!Subscribes(options_.role, topic)) return;
 
     QosPtr rq = EndpointQosFor(LoadEndpointQos(qos_file_, info.reader_profile, false));
     dds_listener_t* listener = dds_create_listener(&bell_);
     dds_lset_data_available(listener, OnDataAvailable);
     ch.reader = dds_create_reader(subscriber_, ch.topic, rq.get(), listener);
     dds_delete_listener(listener);  // the reader keeps a copy
-    if (ch.reader < 0) Fail(std::string("cannot create reader ") + info.reader_profile, ch.reader);
+    if (ch.reader < 0) {
+      const dds_return_t rc = ch.reader;
+      ch.reader = 0;
+      Refused("reader", info.reader_profile, rc);
+    }
+  }
+
+  // The role's own endpoints must exist: a secured participant whose permissions refuse
+  // one has a certificate of another role (or permissions of another set-up).
+  [[noreturn]] void Refused(const char* what, const char* name, dds_return_t rc) {
+    if (rc == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+      throw InputError(std::string("transport.security: the permissions refuse the ") + what + " " +
+                       name +
+                       " this participant's role needs: its certificate is not one of the role's "
+                       "(deploy/security/make-certs.sh)");
+    }
+    Fail(std::string("cannot create ") + what + " " + name, rc);
+  }
+
+  template <class W>
+  dds_return_t OpenTopic(Channel<W>& ch) {
+    if (ch.topic > 0) return ch.topic;
+    const dds_entity_t t = dds_create_topic(participant_, Gen<W>::desc(),
+                                            Info(TopicOf<W>()).topic_name, nullptr, nullptr);
+    if (t > 0) ch.topic = t;
+    return t;
+  }
+
+  template <class W>
+  dds_return_t OpenWriter(Channel<W>& ch) {
+    QosPtr wq = EndpointQosFor(LoadEndpointQos(qos_file_, Info(TopicOf<W>()).writer_profile, true));
+    const dds_entity_t w = dds_create_writer(publisher_, ch.topic, wq.get(), nullptr);
+    if (w > 0) ch.writer.store(w);
+    return w;
+  }
+
+  // The writer of a topic outside the role's (Publishes), made on its first publish; 0
+  // when the middleware refuses it (counted once).
+  template <class W>
+  dds_entity_t WriterFor(Channel<W>& ch) {
+    if (const dds_entity_t w = ch.writer.load(); w > 0) return w;
+    std::lock_guard lock(ch.writer_mutex);
+    if (ch.writer.load() > 0 || ch.writer_refused) return ch.writer.load();
+    if (OpenTopic(ch) < 0 || OpenWriter(ch) < 0) {
+      ch.writer_refused = true;
+      stats_.writer_refused();
+    }
+    return ch.writer.load();
+  }
+
+  // The participant of the writer of a sample, as wire::*::sender. Our own writers'
+  // samples come back to our own readers (standard DDS), and they are ours.
+  template <class W>
+  std::string SenderOf(Channel<W>& ch, dds_instance_handle_t writer) {
+    std::lock_guard lock(ch.sender_mutex);
+    if (const auto it = ch.sender_of.find(writer); it != ch.sender_of.end()) return it->second;
+    std::string sender;
+    if (dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(ch.reader, writer)) {
+      sender = GuidHex(ep->participant_key.v, sizeof ep->participant_key.v);
+      dds_builtintopic_free_endpoint(ep);
+    } else if (OwnWriter(writer)) {
+      sender = GuidHex(own_.data(), own_.size());
+    } else {
+      return sender;  // a writer no longer matched: unknown, not remembered
+    }
+    // Remote writers come and go; the map holds the ones seen lately.
+    constexpr std::size_t kMaxWriters = 4096;
+    if (ch.sender_of.size() >= kMaxWriters) ch.sender_of.clear();
+    ch.sender_of.emplace(writer, sender);
+    return sender;
+  }
+
+  bool OwnWriter(dds_instance_handle_t handle) const {
+    bool own = false;
+    ForEachEndpoint([&](dds_entity_t w, dds_entity_t) {
+      dds_instance_handle_t ih = 0;
+      if (w > 0 && dds_get_instance_handle(w, &ih) == DDS_RETCODE_OK && ih == handle) own = true;
+    });
+    return own;
   }
 
   std::vector<hhadp_idl_PathObservations> path_scratch_;  // send(ObservationBatch) only
@@ -450,13 +557,19 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
       sample = ToC(m, path_scratch_);
     else
       sample = ToC(m);
-    const dds_return_t rc = dds_write(std::get<Channel<W>>(channels_).writer, &sample);
+    const dds_entity_t writer = WriterFor(std::get<Channel<W>>(channels_));
+    if (writer <= 0) {
+      stats_.publish_failure();
+      return;
+    }
+    const dds_return_t rc = dds_write(writer, &sample);
     rc == DDS_RETCODE_OK ? stats_.published() : stats_.publish_failure();
   }
 
   template <class W>
   void drain(std::vector<W>& out) {
-    const dds_entity_t reader = std::get<Channel<W>>(channels_).reader;
+    Channel<W>& ch = std::get<Channel<W>>(channels_);
+    const dds_entity_t reader = ch.reader;
     if (reader == 0) return;
     constexpr std::size_t kBatch = 64;
     std::array<void*, kBatch> samples{};
@@ -466,9 +579,11 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
       const dds_return_t n = dds_take(reader, samples.data(), infos.data(), kBatch, kBatch);
       if (n <= 0) return;
       for (dds_return_t i = 0; i < n; ++i) {
-        if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
+        const dds_sample_info_t& info = infos[static_cast<std::size_t>(i)];
+        if (!info.valid_data) continue;
         W m;
         FromC(*static_cast<const typename Gen<W>::Type*>(samples[static_cast<std::size_t>(i)]), m);
+        m.sender = SenderOf(ch, info.publication_handle);
         if (Admit(m, options_.run_id, stats_)) out.push_back(std::move(m));
       }
       dds_return_loan(reader, samples.data(), n);
@@ -483,6 +598,7 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
 
   TransportOptions options_;
   std::string qos_file_;
+  bool secured_ = false;  // the participant was created with the security plugins
   StatsCounter stats_;
   Doorbell bell_;
   Guid own_{};

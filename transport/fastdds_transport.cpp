@@ -12,7 +12,11 @@
 //   only blocks when a KEEP_ALL history is full, bounded by max_blocking_time.
 // * take(): take_next_sample() into a reused sample, then moves its vectors and
 //   strings into the wire struct (one allocation per vector per sample, which
-//   the caller owns afterwards anyway).
+//   the caller owns afterwards anyway). `sender` is the participant of the writer
+//   (the GUID prefix of SampleInfo::publication_handle).
+// * Endpoints: topics, writers and readers of the role (Uses / Publishes /
+//   Subscribes in internal.h) at construction; any other writer on its first publish.
+#include <fastrtps/config.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -52,6 +56,13 @@ namespace gen = hhadp::idl;
 bool Ok(const ReturnCode& rc) {
   return rc == ReturnCode::RETCODE_OK;
 }
+
+// Whether this Fast DDS library has the DDS-Security plugins (fastrtps/config.h).
+#if HAVE_SECURITY
+constexpr bool kLibraryHasSecurity = true;
+#else
+constexpr bool kLibraryHasSecurity = false;
+#endif
 
 // ---- wire <-> generated type -------------------------------------------------
 // Out-going: copy into the reused sample (vector assignment reuses capacity).
@@ -261,11 +272,12 @@ struct Gen<wire::Control> {
 // One topic's entities plus the reused samples.
 template <class W>
 struct Channel {
-  fdds::Topic* topic = nullptr;
-  fdds::DataWriter* writer = nullptr;
+  fdds::Topic* topic = nullptr;              // null until the role uses the topic
+  fdds::DataWriter* writer = nullptr;        // null until the first publish (other roles)
+  bool writer_refused = false;               // the middleware would not create the writer
   fdds::DataReader* reader = nullptr;        // null when the role does not read the topic
   std::chrono::nanoseconds retry_budget{0};  // > 0 for KEEP_ALL writers, see send()
-  std::mutex write_mutex;
+  std::mutex write_mutex;                    // writer, writer_refused, retry_budget, out
   typename Gen<W>::Type out;
   std::mutex take_mutex;
   typename Gen<W>::Type in;
@@ -380,17 +392,34 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
         qos_file_(ResolvedQosFile(options)),
         reader_listener_(bell_, matches_),
         writer_listener_(matches_) {
+    RequireSecuritySupport(options_, kLibraryHasSecurity);
     LoadProfiles("qos_profiles_file", qos_file_);
     participant_ = Factory().create_participant(options_.domain_id, ParticipantQos(options_));
-    if (participant_ == nullptr) {
-      throw std::runtime_error(
-          "fastdds: cannot create the participant (domain " + std::to_string(options_.domain_id) +
-          (options_.security.enabled ? "; with security this usually means an unreadable file, "
-                                       "a certificate not in RFC 2253 subject order, or a "
-                                       "permissions subject that does not match the certificate"
-                                     : "") +
-          ")");
+    if (participant_ == nullptr && options_.security.enabled) {
+      // The files were readable (TransportOptions::Validate): their content is wrong.
+      throw InputError(
+          "transport.security: Fast DDS cannot create the secured participant "
+          "(domain " +
+          std::to_string(options_.domain_id) +
+          "): a certificate not signed by the identity CA or not in RFC 2253 "
+          "subject order, a governance or permissions file not signed by the "
+          "permissions CA, or no grant for the certificate's subject");
     }
+    if (participant_ == nullptr) {
+      throw std::runtime_error("fastdds: cannot create the participant (domain " +
+                               std::to_string(options_.domain_id) + ")");
+    }
+    // The authentication plugin derives a secured participant's GUID prefix from its
+    // certificate and sets its first bit; Fast DDS's own prefixes start with its vendor
+    // id (0x01). A clear bit means the dds.sec.* properties were ignored.
+    if (options_.security.enabled && (participant_->guid().guidPrefix.value[0] & 0x80) == 0) {
+      Destroy();
+      throw InputError(
+          "transport.security.enabled = true: this Fast DDS library created the "
+          "participant without authentication (it ignores the dds.sec.* properties) and "
+          "would run unsecured; use a build with security or run without --security-*");
+    }
+    secured_ = options_.security.enabled;
     try {
       CreateEntities();
     } catch (...) {
@@ -402,10 +431,14 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
 
   void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
   bool table_chunks_acknowledged() override {
-    fdds::DataWriter* w = channel<wire::TableChunk>().writer;
-    return w == nullptr || Ok(w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)));
+    Channel<wire::TableChunk>& ch = channel<wire::TableChunk>();
+    std::lock_guard lock(ch.write_mutex);
+    return ch.writer == nullptr ||
+           Ok(ch.writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)));
   }
   int matched_peers() const override { return matches_.peers(); }
+  bool secured() const override { return secured_; }
+  std::string participant_id() const override { return own_id_; }
   TransportStats stats() const override { return stats_.snapshot(); }
   std::string vendor() const override { return "fastdds"; }
 
@@ -415,6 +448,11 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
     const auto& prefix = participant_->guid().guidPrefix;
     std::copy(prefix.value, prefix.value + own.size(), own.begin());
     matches_.set_own(own);
+    const eprosima::fastrtps::rtps::GUID_t guid = participant_->guid();
+    std::array<unsigned char, 16> bytes{};
+    std::copy(guid.guidPrefix.value, guid.guidPrefix.value + 12, bytes.begin());
+    std::copy(guid.entityId.value, guid.entityId.value + 4, bytes.begin() + 12);
+    own_id_ = GuidHex(bytes.data(), bytes.size());
 
     fdds::PublisherQos pub_qos = fdds::PUBLISHER_QOS_DEFAULT;
     pub_qos.partition().push_back(options_.run_id.c_str());
@@ -430,6 +468,28 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
 
   template <class W>
   void Open(Channel<W>& ch) {
+    constexpr Topic topic = TopicOf<W>();
+    if (!Uses(options_.role, topic)) return;  // made on the first publish, if any
+    OpenTopic(ch);
+    if (Publishes(options_.role, topic) && !OpenWriter(ch)) {
+      const TopicInfo& info = Info(topic);
+      if (secured_) {
+        throw InputError(
+            std::string("transport.security: Fast DDS will not create the writer of ") +
+            info.topic_name +
+            ": the permissions do not grant this identity its role's topics "
+            "(deploy/security/make-certs.sh), or data_writer profile " +
+            info.writer_profile + " in " + qos_file_ + " is invalid");
+      }
+      throw InputError("transport.qos_profiles_file = " + qos_file_ +
+                       ": Fast DDS rejects data_writer profile " + info.writer_profile);
+    }
+    if (Subscribes(options_.role, topic)) OpenReader(ch, Info(topic));
+  }
+
+  template <class W>
+  void OpenTopic(Channel<W>& ch) {
+    if (ch.topic != nullptr) return;
     const TopicInfo& info = Info(TopicOf<W>());
     fdds::TypeSupport type(new typename Gen<W>::PubSub());
     type.register_type(participant_);
@@ -437,7 +497,12 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
         participant_->create_topic(info.topic_name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     if (ch.topic == nullptr)
       throw std::runtime_error(std::string("fastdds: topic ") + info.topic_name);
+  }
 
+  // False when Fast DDS will not create the writer (permissions, or a profile it rejects).
+  template <class W>
+  bool OpenWriter(Channel<W>& ch) {
+    const TopicInfo& info = Info(TopicOf<W>());
     fdds::DataWriterQos wq;
     if (!Ok(publisher_->get_datawriter_qos_from_profile(info.writer_profile, wq))) {
       throw InputError("transport.qos_profiles_file = " + qos_file_ + ": no data_writer profile " +
@@ -445,15 +510,12 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
     }
     ch.writer = publisher_->create_datawriter(ch.topic, wq, &writer_listener_,
                                               fdds::StatusMask::publication_matched());
+    if (ch.writer == nullptr) return false;
     if (wq.history().kind == fdds::KEEP_ALL_HISTORY_QOS) {
       const auto& t = wq.reliability().max_blocking_time;
       ch.retry_budget = std::chrono::seconds(t.seconds) + std::chrono::nanoseconds(t.nanosec);
     }
-    if (ch.writer == nullptr) {
-      throw InputError("transport.qos_profiles_file = " + qos_file_ +
-                       ": Fast DDS rejects data_writer profile " + info.writer_profile);
-    }
-    if (Subscribes(options_.role, TopicOf<W>())) OpenReader(ch, info);
+    return true;
   }
 
   template <class W>
@@ -466,6 +528,13 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
     const fdds::StatusMask mask = fdds::StatusMask::data_available()
                                   << fdds::StatusMask::subscription_matched();
     ch.reader = subscriber_->create_datareader(ch.topic, rq, &reader_listener_, mask);
+    if (ch.reader == nullptr && secured_) {
+      throw InputError(std::string("transport.security: Fast DDS will not create the reader of ") +
+                       info.topic_name +
+                       ": the permissions do not grant this identity its role's topics "
+                       "(deploy/security/make-certs.sh), or data_reader profile " +
+                       info.reader_profile + " in " + qos_file_ + " is invalid");
+    }
     if (ch.reader == nullptr) {
       throw InputError("transport.qos_profiles_file = " + qos_file_ +
                        ": Fast DDS rejects data_reader profile " + info.reader_profile);
@@ -496,6 +565,18 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
     bool ok = false;
     {
       std::lock_guard lock(ch.write_mutex);
+      if (ch.writer == nullptr && !ch.writer_refused) {
+        // A topic outside the role's (Publishes): its writer is made now, once.
+        OpenTopic(ch);
+        if (!OpenWriter(ch)) {
+          ch.writer_refused = true;
+          stats_.writer_refused();
+        }
+      }
+      if (ch.writer == nullptr) {
+        stats_.publish_failure();
+        return;
+      }
       ToIdl(m, ch.out);
       const auto deadline = std::chrono::steady_clock::now() + ch.retry_budget;
       ok = ch.writer->write(&ch.out);
@@ -517,12 +598,27 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
       if (!info.valid_data) continue;  // dispose / unregister notifications
       W m;
       FromIdl(ch.in, m);
+      m.sender = SenderOf(info);
       if (Admit(m, options_.run_id, stats_)) out.push_back(std::move(m));
     }
   }
 
+  // The writer's participant: its GUID prefix and the participant entity id, the GUID a
+  // Cyclone reader reports for the same participant.
+  static std::string SenderOf(const fdds::SampleInfo& info) {
+    std::array<unsigned char, 16> guid{};
+    const auto* bytes =
+        static_cast<const eprosima::fastrtps::rtps::octet*>(info.publication_handle.value);
+    std::copy(bytes, bytes + 12, guid.begin());
+    const auto& participant = eprosima::fastrtps::rtps::c_EntityId_RTPSParticipant.value;
+    std::copy(participant, participant + 4, guid.begin() + 12);
+    return GuidHex(guid.data(), guid.size());
+  }
+
   TransportOptions options_;
   std::string qos_file_;
+  bool secured_ = false;  // the participant was created with the dds.sec.* plugins
+  std::string own_id_;    // participant_id()
   StatsCounter stats_;
   Doorbell bell_;
   MatchTracker matches_;

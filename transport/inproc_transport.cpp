@@ -14,11 +14,17 @@
 //    later receives it (late joiners get the run announcement and the table);
 //  * reader histories are unbounded queues (take() drains them), i.e. nothing is
 //    ever dropped for lack of room; publish() never blocks beyond a copy per
-//    receiver.
+//    receiver;
+//  * `sender` of a received sample is the publishing transport's id, unique per
+//    process (32 hex digits, like a DDS participant GUID).
+#include <array>
+#include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <deque>
 #include <map>
 #include <mutex>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -70,7 +76,7 @@ class InProcTransport final : public transport_internal::Dispatching<InProcTrans
 
  public:
   InProcTransport(std::shared_ptr<InProcHub> hub, const TransportOptions& options)
-      : hub_(std::move(hub)), options_(options) {
+      : hub_(std::move(hub)), options_(options), id_(NextId()) {
     const std::string file = transport_internal::ResolvedQosFile(options_);
     for (int i = 0; i < kTopicCount; ++i) {
       const auto& info = Info(static_cast<Topic>(i));
@@ -90,18 +96,22 @@ class InProcTransport final : public transport_internal::Dispatching<InProcTrans
   int matched_peers() const override;
   TransportStats stats() const override { return stats_.snapshot(); }
   std::string vendor() const override { return "inproc"; }
+  std::string participant_id() const override { return id_; }
 
   const std::string& partition() const { return options_.run_id; }
+  const std::string& id() const { return id_; }
   bool reads(Topic t) const { return Subscribes(options_.role, t); }
   const EndpointQos& writer_qos(Topic t) const { return writer_qos_[static_cast<int>(t)]; }
   const EndpointQos& reader_qos(Topic t) const { return reader_qos_[static_cast<int>(t)]; }
 
-  // Called by the hub (under the hub mutex) for every sample of this partition.
+  // Called by the hub (under the hub mutex) for every sample of this partition, with the
+  // id of the transport that published it.
   template <class M>
-  void receive(const M& m) {
+  void receive(const M& m, const std::string& sender) {
     if (!Admit(m, options_.run_id, stats_)) return;
     std::lock_guard lock(mutex_);
     std::get<std::vector<M>>(inbox_).push_back(m);
+    std::get<std::vector<M>>(inbox_).back().sender = sender;
     pending_ = true;
     cv_.notify_all();
   }
@@ -113,6 +123,15 @@ class InProcTransport final : public transport_internal::Dispatching<InProcTrans
   void send(const M& m) {
     hub_->deliver(*this, m);
     stats_.published();
+  }
+
+  static std::string NextId() {
+    static std::atomic<std::uint64_t> next{1};
+    std::array<unsigned char, 16> id{};
+    std::uint64_t n = next.fetch_add(1);
+    for (std::size_t i = id.size(); i > 8; --i, n >>= 8)
+      id[i - 1] = static_cast<unsigned char>(n & 0xffu);
+    return transport_internal::GuidHex(id.data(), id.size());
   }
 
   template <class M>
@@ -129,6 +148,7 @@ class InProcTransport final : public transport_internal::Dispatching<InProcTrans
 
   std::shared_ptr<InProcHub> hub_;
   TransportOptions options_;
+  std::string id_;  // what receivers see as `sender`
   std::array<EndpointQos, kTopicCount> writer_qos_;
   std::array<EndpointQos, kTopicCount> reader_qos_;
   StatsCounter stats_;
@@ -169,6 +189,7 @@ void InProcHub::remember(const InProcTransport& from, const M& m) {
   if (!q.transient_local) return;
   auto& samples = std::get<DurableStore<M>>(durable_)[from.partition()][KeyOf(m)];
   samples.push_back(m);
+  samples.back().sender = from.id();  // replayed to late joiners as from its publisher
   const auto depth = static_cast<std::size_t>(q.keep_all ? q.max_samples_per_instance : q.depth);
   if (depth > 0) {
     while (samples.size() > depth) samples.pop_front();
@@ -180,7 +201,7 @@ void InProcHub::deliver(const InProcTransport& from, const M& m) {
   std::lock_guard lock(mutex_);
   remember(from, m);
   for (InProcTransport* t : transports_) {
-    if (t->partition() == from.partition() && t->reads(TopicOf<M>())) t->receive(m);
+    if (t->partition() == from.partition() && t->reads(TopicOf<M>())) t->receive(m, from.id());
   }
 }
 
@@ -192,7 +213,7 @@ void InProcHub::replay_to(InProcTransport& t) {
   const auto it = store.find(t.partition());
   if (it == store.end()) return;
   for (const auto& [key, samples] : it->second) {
-    for (const M& m : samples) t.receive(m);
+    for (const M& m : samples) t.receive(m, m.sender);
   }
 }
 

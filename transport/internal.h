@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -92,12 +93,31 @@ constexpr Topic TopicOf<wire::Control>() {
   return Topic::kControl;
 }
 
-// Which topics a role reads. Every role can publish every topic (writers are
-// cheap), but readers are created only where the role consumes the data, so the
-// coordinator does not receive (and deserialize) its own table chunks, and
-// workers do not receive every other worker's observations. take() for a topic
+// Which topics a role reads. Readers are created only where the role consumes the
+// data, so the coordinator does not receive (and deserialize) its own table chunks,
+// and workers do not receive every other worker's observations. take() for a topic
 // the role does not read returns nothing.
 bool Subscribes(TransportRole role, Topic topic);
+// Which topics a role publishes: their writers are created with the transport. A
+// publish on another topic creates its writer then (readers that have not matched it
+// yet miss the first samples); under DDS-Security the role's permissions refuse that
+// writer (deploy/security/make-certs.sh grants exactly Publishes and Subscribes), and
+// the publish fails and counts in TransportStats::writers_refused.
+bool Publishes(TransportRole role, Topic topic);
+// A topic the role neither publishes nor reads gets no DDS topic until it is
+// published on (Cyclone's access control refuses a topic the permissions never name).
+inline bool Uses(TransportRole role, Topic topic) {
+  return Publishes(role, topic) || Subscribes(role, topic);
+}
+
+// A participant GUID (16 bytes: prefix and entity id) as the 32 lower-case hex digits of
+// wire::*::sender.
+std::string GuidHex(const unsigned char* bytes, std::size_t size);
+
+// Throws InputError when `options` ask for DDS-Security but the vendor library was
+// built without it: such a library ignores the dds.sec.* properties and would run
+// unsecured. Each DDS transport calls it with its library's build flag.
+void RequireSecuritySupport(const TransportOptions& options, bool library_has_security);
 
 // Thread-safe counters behind TransportStats.
 class StatsCounter {
@@ -107,6 +127,7 @@ class StatsCounter {
   void foreign_run() { foreign_run_.fetch_add(1, std::memory_order_relaxed); }
   void bad_schema() { bad_schema_.fetch_add(1, std::memory_order_relaxed); }
   void publish_failure() { publish_failures_.fetch_add(1, std::memory_order_relaxed); }
+  void writer_refused() { writers_refused_.fetch_add(1, std::memory_order_relaxed); }
   TransportStats snapshot() const;
 
  private:
@@ -115,6 +136,7 @@ class StatsCounter {
   std::atomic<std::uint64_t> foreign_run_{0};
   std::atomic<std::uint64_t> bad_schema_{0};
   std::atomic<std::uint64_t> publish_failures_{0};
+  std::atomic<std::uint64_t> writers_refused_{0};
 };
 
 // Edge-triggered wake-up for wait(): rung by the vendor's data-available

@@ -2,6 +2,12 @@
 // Vendor-neutral messages of the distributed trainer. The wire format itself is
 // defined once in idl/hhadp.idl; each transport converts these plain structs to
 // and from its generated types. Units are in the field names.
+//
+// `sender` (every message) is not part of the wire format: the receiving transport
+// sets it to the publishing participant's GUID (32 hex digits; "" when the vendor no
+// longer knows the writer). Under DDS-Security the authentication handshake binds that
+// GUID to the participant's certificate, so the coordinator and the workers bind who
+// they talk to by it (docs/DISTRIBUTED.md, "Threat model"). Ignored on publish.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -23,6 +29,7 @@ struct RunAnnouncement {
   std::uint64_t table_cells = 0;
   std::uint64_t coordinator_incarnation = 0;  // bumps on every (re)start of the coordinator
   std::string mode;                           // "sync" or "async"
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // Worker -> coordinator: "I can take `credit` more sample paths".
@@ -33,6 +40,7 @@ struct WorkRequest {
   std::uint32_t credit = 0;
   std::uint64_t table_version = 0;  // version of the worker's replica
   bool needs_snapshot = false;      // replica is empty or missed a delta: send a snapshot
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // Coordinator -> one worker (addressed by worker_id): sample paths to simulate.
@@ -47,6 +55,7 @@ struct Lease {
   // the lease this long after receiving it. A duration, not a time of day: hosts' clocks
   // need not agree.
   std::int64_t timeout_ms = 0;
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // The post-decision observations of one sample path, in path order.
@@ -73,6 +82,7 @@ struct ObservationBatch {
   // rides on the result: one packet fewer per lease). table_version is then its replica's.
   std::uint32_t credit = 0;
   std::uint64_t table_version = 0;
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // Coordinator -> workers: part of a table. A delta holds the cells changed
@@ -90,6 +100,7 @@ struct TableChunk {
   std::vector<std::uint64_t> cells;   // cell of each entry (same length as values)
   std::vector<double> values;         // V̄(cell), N²
   std::vector<std::uint32_t> visits;  // n'(cell): workers need it for exploration κ/n'
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // Everyone -> everyone (keep-last): liveness and progress.
@@ -103,6 +114,7 @@ struct Heartbeat {
   std::uint64_t paths_done = 0;
   double paths_per_s = 0.0;
   std::int64_t time_unix_ms = 0;
+  std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 
 // Coordinator (or an operator tool) -> all.
@@ -111,6 +123,7 @@ struct Control {
   std::string run_id;
   std::uint64_t sequence = 0;
   std::string command;  // "stop", "checkpoint"
+  std::string sender;   // set on receipt by the transport: the publishing participant; not sent
 };
 
 }  // namespace hhadp::wire

@@ -32,14 +32,50 @@ bool Subscribes(TransportRole role, Topic topic) {
       return true;
     case TransportRole::kCoordinator:
       // RunAnnouncement: lets a coordinator notice a second coordinator on its run.
+      // Control: an operator's checkpoint request.
       return topic == Topic::kWorkRequest || topic == Topic::kObservationBatch ||
              topic == Topic::kHeartbeat || topic == Topic::kControl ||
              topic == Topic::kRunAnnouncement;
     case TransportRole::kWorker:
       return topic == Topic::kRunAnnouncement || topic == Topic::kLease ||
              topic == Topic::kTableChunk || topic == Topic::kHeartbeat || topic == Topic::kControl;
+    case TransportRole::kOperator:
+      return topic == Topic::kHeartbeat;
   }
   return false;
+}
+
+bool Publishes(TransportRole role, Topic topic) {
+  switch (role) {
+    case TransportRole::kObserver:
+      return true;
+    case TransportRole::kCoordinator:
+      return topic == Topic::kRunAnnouncement || topic == Topic::kLease ||
+             topic == Topic::kTableChunk || topic == Topic::kHeartbeat || topic == Topic::kControl;
+    case TransportRole::kWorker:
+      return topic == Topic::kWorkRequest || topic == Topic::kObservationBatch ||
+             topic == Topic::kHeartbeat;
+    case TransportRole::kOperator:
+      return topic == Topic::kControl;
+  }
+  return false;
+}
+
+std::string GuidHex(const unsigned char* bytes, std::size_t size) {
+  static constexpr char kDigits[] = "0123456789abcdef";
+  std::string hex(2 * size, '0');
+  for (std::size_t i = 0; i < size; ++i) {
+    hex[2 * i] = kDigits[bytes[i] >> 4];
+    hex[2 * i + 1] = kDigits[bytes[i] & 0xf];
+  }
+  return hex;
+}
+
+void RequireSecuritySupport(const TransportOptions& options, bool library_has_security) {
+  if (!options.security.enabled || library_has_security) return;
+  throw InputError("transport.security.enabled = true: this " + options.vendor +
+                   " library was built without DDS-Security and would run unsecured; use a "
+                   "build with security or run without --security-*");
 }
 
 TransportStats StatsCounter::snapshot() const {
@@ -49,6 +85,7 @@ TransportStats StatsCounter::snapshot() const {
   s.rejected_foreign_run = foreign_run_.load(std::memory_order_relaxed);
   s.rejected_schema = bad_schema_.load(std::memory_order_relaxed);
   s.publish_failures = publish_failures_.load(std::memory_order_relaxed);
+  s.writers_refused = writers_refused_.load(std::memory_order_relaxed);
   return s;
 }
 

@@ -13,7 +13,11 @@
 
 namespace hhadp {
 
-enum class TransportRole { kCoordinator, kWorker, kObserver };
+// What a participant publishes and reads (transport_internal::Publishes and Subscribes;
+// deploy/security/make-certs.sh grants each role exactly these topics). kOperator: an
+// operator's tool that asks a coordinator for a checkpoint (Control) and watches
+// heartbeats. kObserver: every topic both ways (tests, monitors; no certificate role).
+enum class TransportRole { kCoordinator, kWorker, kOperator, kObserver };
 
 struct SecurityOptions {
   bool enabled = false;
@@ -48,6 +52,9 @@ struct TransportStats {
   std::uint64_t rejected_foreign_run = 0;  // run_id does not match
   std::uint64_t rejected_schema = 0;       // schema_version does not match
   std::uint64_t publish_failures = 0;
+  // Topics this transport published on whose writer the middleware would not create
+  // (DDS-Security permissions deny the topic); every publish on them is a failure.
+  std::uint64_t writers_refused = 0;
 
   template <class A>
   void Serialize(A* a) {
@@ -56,6 +63,7 @@ struct TransportStats {
     a->Visit(HHADP_NVP(rejected_foreign_run));
     a->Visit(HHADP_NVP(rejected_schema));
     a->Visit(HHADP_NVP(publish_failures));
+    a->Visit(HHADP_NVP(writers_refused));
   }
 };
 
@@ -92,6 +100,11 @@ class Transport {
 
   // Number of matched remote participants (for "waiting for coordinator" logic).
   virtual int matched_peers() const = 0;
+  // True only when the participant was created with DDS-Security by a vendor library
+  // built with it (never from the options alone): what "(DDS-Security)" in a log means.
+  virtual bool secured() const { return false; }
+  // This participant as receivers see it in wire::*::sender (its GUID in hex).
+  virtual std::string participant_id() const = 0;
   virtual TransportStats stats() const = 0;
   virtual std::string vendor() const = 0;
 };

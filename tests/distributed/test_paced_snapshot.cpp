@@ -34,6 +34,7 @@ class AckSwitch final : public Transport {
   void wait(std::chrono::milliseconds timeout) override { t_->wait(timeout); }
   bool table_chunks_acknowledged() override { return acked; }
   int matched_peers() const override { return t_->matched_peers(); }
+  std::string participant_id() const override { return t_->participant_id(); }
   TransportStats stats() const override { return t_->stats(); }
   std::string vendor() const override { return "ackswitch"; }
 

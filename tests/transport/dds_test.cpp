@@ -148,6 +148,39 @@ TEST_P(DdsTransport, WaitWakesOnData) {
   EXPECT_TRUE(TakeTagged<wire::Control>(*sub, 2, 5000ms).has_value());
 }
 
+// `sender` of a received sample is the publishing participant (participant_id()), on
+// every topic, and a participant's own samples come back as its own.
+TEST_P(DdsTransport, SenderIsThePublishingParticipant) {
+  auto a = Make(TransportRole::kObserver, "a");
+  auto b = Make(TransportRole::kObserver, "b");
+  EXPECT_EQ(a->participant_id().size(), 32u);
+  EXPECT_NE(a->participant_id(), b->participant_id());
+  const auto lease = PublishUntilReceived(*a, *b, MakeLease(run_, 1), kMatchTimeout);
+  ASSERT_TRUE(lease.has_value());
+  EXPECT_EQ(lease->sender, a->participant_id());
+  const auto batch = PublishUntilReceived(*a, *b, MakeObservations(run_, 2, 4), kMatchTimeout);
+  ASSERT_TRUE(batch.has_value());
+  EXPECT_EQ(batch->sender, a->participant_id());
+  const auto beat = PublishUntilReceived(*b, *a, MakeHeartbeat(run_, 3), kMatchTimeout);
+  ASSERT_TRUE(beat.has_value());
+  EXPECT_EQ(beat->sender, b->participant_id());
+  b->publish(MakeControl(run_, 4));
+  const auto own = TakeTagged<wire::Control>(*b, 4, 5000ms);
+  ASSERT_TRUE(own.has_value());
+  EXPECT_EQ(own->sender, b->participant_id());
+}
+
+// A topic outside the role's (transport_internal::Publishes) gets its writer on the first
+// publish; without security nothing refuses it.
+TEST_P(DdsTransport, WriterOutsideTheRoleIsMadeOnItsFirstPublish) {
+  auto worker = Make(TransportRole::kWorker, "worker");
+  auto other = Make(TransportRole::kWorker, "other");
+  ExpectDelivered(*worker, *other, MakeControl(run_, 1));
+  ExpectDelivered(*worker, *other, MakeChunk(run_, 2, 8));
+  EXPECT_EQ(worker->stats().writers_refused, 0u);
+  EXPECT_FALSE(worker->secured());
+}
+
 INSTANTIATE_TEST_SUITE_P(Vendors, DdsTransport, ::testing::Values("fastdds", "cyclone"),
                          [](const auto& p) { return p.param; });
 

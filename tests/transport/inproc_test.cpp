@@ -117,6 +117,30 @@ TEST(InProcTransport, LateJoinerGetsTransientLocalHistory) {
   EXPECT_TRUE(TakeAll<wire::Control>(*late).empty());
 }
 
+// `sender` is the publishing transport's participant_id(), also for samples replayed to a
+// late joiner.
+TEST(InProcTransport, SenderIsThePublishingTransport) {
+  auto hub = MakeInProcHub();
+  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kCoordinator));
+  auto b = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  EXPECT_EQ(a->participant_id().size(), 32u);
+  EXPECT_NE(a->participant_id(), b->participant_id());
+  a->publish(MakeLease("r1", 1));
+  const auto leases = TakeAll<wire::Lease>(*b);
+  ASSERT_EQ(leases.size(), 1u);
+  EXPECT_EQ(leases[0].sender, a->participant_id());
+  b->publish(MakeWorkRequest("r1", 2));
+  const auto requests = TakeAll<wire::WorkRequest>(*a);
+  ASSERT_EQ(requests.size(), 1u);
+  EXPECT_EQ(requests[0].sender, b->participant_id());
+  a->publish(MakeAnnouncement("r1", 3));
+  auto late = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  const auto ann = TakeAll<wire::RunAnnouncement>(*late);
+  ASSERT_EQ(ann.size(), 1u);
+  EXPECT_EQ(ann[0].sender, a->participant_id());
+  EXPECT_FALSE(a->secured());
+}
+
 TEST(InProcTransport, WaitWakesOnDataAndTimesOutOtherwise) {
   auto hub = MakeInProcHub();
   auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 
 #include "common/error.h"
 #include "tests/transport/test_util.h"
@@ -64,6 +65,60 @@ TEST(TransportOptions, MakeTransportValidates) {
   auto o = Valid();
   o.run_id = "";
   EXPECT_THROW(MakeTransport(o), InputError);
+}
+
+// A vendor library built without DDS-Security would ignore the dds.sec.* properties and
+// run unsecured: asked for security, the transport refuses to start, in one line.
+TEST(TransportOptions, SecurityFromALibraryWithoutItIsRefused) {
+  auto o = Valid();
+  o.vendor = "fastdds";
+  EXPECT_NO_THROW(transport_internal::RequireSecuritySupport(o, false));  // not asked for
+  o.security.enabled = true;
+  EXPECT_NO_THROW(transport_internal::RequireSecuritySupport(o, true));
+  try {
+    transport_internal::RequireSecuritySupport(o, false);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("fastdds library was built without DDS-Security"), std::string::npos)
+        << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+}
+
+// Each role writes and reads exactly the topics deploy/security/make-certs.sh grants it
+// (the permissions test in security_test.cpp reads the grants themselves).
+TEST(TransportRoles, PublishAndReadTheirTopics) {
+  using transport_internal::Publishes;
+  using transport_internal::Subscribes;
+  using transport_internal::Topic;
+  auto topics = [](auto pred) {
+    std::set<Topic> out;
+    for (int i = 0; i < transport_internal::kTopicCount; ++i)
+      if (pred(static_cast<Topic>(i))) out.insert(static_cast<Topic>(i));
+    return out;
+  };
+  const auto pub = [&](TransportRole r) {
+    return topics([&](Topic t) { return Publishes(r, t); });
+  };
+  const auto sub = [&](TransportRole r) {
+    return topics([&](Topic t) { return Subscribes(r, t); });
+  };
+  using T = Topic;
+  EXPECT_EQ(
+      pub(TransportRole::kCoordinator),
+      (std::set<T>{T::kRunAnnouncement, T::kLease, T::kTableChunk, T::kHeartbeat, T::kControl}));
+  EXPECT_EQ(sub(TransportRole::kCoordinator),
+            (std::set<T>{T::kRunAnnouncement, T::kWorkRequest, T::kObservationBatch, T::kHeartbeat,
+                         T::kControl}));
+  EXPECT_EQ(pub(TransportRole::kWorker),
+            (std::set<T>{T::kWorkRequest, T::kObservationBatch, T::kHeartbeat}));
+  EXPECT_EQ(sub(TransportRole::kWorker), (std::set<T>{T::kRunAnnouncement, T::kLease,
+                                                      T::kTableChunk, T::kHeartbeat, T::kControl}));
+  EXPECT_EQ(pub(TransportRole::kOperator), (std::set<T>{T::kControl}));
+  EXPECT_EQ(sub(TransportRole::kOperator), (std::set<T>{T::kHeartbeat}));
+  EXPECT_EQ(pub(TransportRole::kObserver).size(), 7u);
+  EXPECT_EQ(sub(TransportRole::kObserver).size(), 7u);
 }
 
 #if !defined(HHADP_WITH_DDS)
