@@ -326,9 +326,14 @@ int RunDistributed(const TrainingRequest& r) {
   const std::uint64_t cells = TableCells(probe, r.config.learner.algorithm);
   ValueTable table(cells, r.config.table);
   const CoordinatorOptions& co = r.coordinator;
+  auto transport = MakeTransport(
+      ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
+  // "Secure" is what the participant is, not what the flags asked for: a library that
+  // cannot secure it refuses to make it (transport_internal::RequireSecuritySupport).
+  const bool secured = transport->secured();
   const nlohmann::ordered_json start_fields = {
       {"run_id", co.run_id},       {"dds", ToString(r.dds.vendor)},
-      {"domain", r.dds.domain_id}, {"secure", r.dds.secure()},
+      {"domain", r.dds.domain_id}, {"secure", secured},
       {"table_cells", cells},      {"table_dense", table.dense()},
       {"mode", ToString(co.mode)}, {"paths_total", r.config.learner.iterations},
       {"workers", r.workers}};
@@ -337,11 +342,9 @@ int RunDistributed(const TrainingRequest& r) {
       fmt::format("run {} on {} domain {}{}: table {} cells ({}, {:.1f} B/entry), {} "
                   "mode, {} iterations",
                   co.run_id, ToString(r.dds.vendor), r.dds.domain_id,
-                  r.dds.secure() ? " (DDS-Security)" : "", cells, table.dense() ? "dense" : "hash",
+                  secured ? " (DDS-Security)" : "", cells, table.dense() ? "dense" : "hash",
                   table.bytes_per_entry(), ToString(co.mode), r.config.learner.iterations),
       start_fields);
-  auto transport = MakeTransport(
-      ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
   CoordinatorOptions opts = co;
   std::optional<LegalTableKeeper> keeper;  // made once the coordinator's problem exists
   if (r.products.keep_legal_every > 0)
