@@ -5,16 +5,36 @@
 //     Reads every topic on run R and republishes each sample, with run_id set to
 //     R.echo, on run R.echo. Exits on a Control{command="exit"} or after --seconds.
 //   transport_probe --mode chatter --vendor fastdds --domain 7 --run R --name N
-//     Publishes Heartbeat{sender_id=N} every 100 ms and counts heartbeats of other
-//     senders. Exits after --seconds or once it heard --exit-when-heard of them;
-//     prints "heard <count>" last.
+//                   [--role ROLE] [--publish TOPICS] [--forge-results 1]
+//     Every 100 ms publishes one sample on each of TOPICS (comma-separated topic names
+//     without the "hhadp_" prefix, e.g. Lease,Control; "role": the topics ROLE publishes,
+//     the default; "all": every topic) and counts the samples other participants send on
+//     the topics ROLE reads. The samples are those a hostile participant would send:
+//     Heartbeat{sender_id=N}, Control "stop", a table update to version 2^64-1, leases for
+//     the worker ids heard, an announcement of another coordinator incarnation. With
+//     --forge-results 1 it also sends, for every lease it sees, results, a work request
+//     and a heartbeat that claim the lease's worker id. Exits after --seconds, or once
+//     it heard --exit-when-heard samples of every topic ROLE reads, or on SIGINT or
+//     SIGTERM. Prints "first_heard <Topic>" on the first sample from another participant
+//     (it is matched from then on) and at the end, per topic published, "published
+//     <Topic> <count>", or "refused <Topic>" when the middleware would not create the
+//     writer (DDS-Security permissions); per topic read "heard <Topic> <count>";
+//     "forged <count>"; and last "heard <heartbeats>".
+// ROLE: coordinator, worker, operator or observer (default; reads and writes everything).
 // Common options: --qos FILE --participant-file FILE --participant-profile NAME
-//   --cyclone-uri URI --security-dir DIR (make-certs.sh output; uses DIR/<name>/).
+//   --cyclone-uri URI --security-dir DIR (make-certs.sh output; uses DIR/<name>/, or
+//   DIR/<identity>/ with --identity).
+#include <signal.h>
+
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <limits>
 #include <map>
+#include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -25,6 +45,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using Args = std::map<std::string, std::string>;
+using hhadp::transport_internal::Topic;
+
+// SIGINT / SIGTERM end either mode early; chatter still prints what it counted.
+std::atomic<bool> g_stop{false};
+void OnStop(int) {
+  g_stop.store(true);
+}
 
 Args Parse(int argc, char** argv) {
   Args a;
@@ -41,6 +68,14 @@ std::string Get(const Args& a, const std::string& key, const std::string& fallba
   return it == a.end() ? fallback : it->second;
 }
 
+hhadp::TransportRole RoleOf(const std::string& name) {
+  if (name == "coordinator") return hhadp::TransportRole::kCoordinator;
+  if (name == "worker") return hhadp::TransportRole::kWorker;
+  if (name == "operator") return hhadp::TransportRole::kOperator;
+  if (name == "observer") return hhadp::TransportRole::kObserver;
+  throw std::runtime_error("unknown --role " + name);
+}
+
 hhadp::TransportOptions Options(const Args& a, const std::string& run_id) {
   hhadp::TransportOptions o;
   o.vendor = Get(a, "vendor", "fastdds");
@@ -51,10 +86,10 @@ hhadp::TransportOptions Options(const Args& a, const std::string& run_id) {
   o.participant_profile = Get(a, "participant-profile");
   o.cyclone_config_uri = Get(a, "cyclone-uri");
   o.participant_name = Get(a, "name", "probe");
-  o.role = hhadp::TransportRole::kObserver;
+  o.role = RoleOf(Get(a, "role", "observer"));
   const std::string dir = Get(a, "security-dir");
   if (!dir.empty())
-    o.security = hhadp::transport_internal::SecurityFromCertDir(dir, o.participant_name);
+    o.security = hhadp::SecurityFromCertDir(dir, Get(a, "identity", o.participant_name));
   return o;
 }
 
@@ -92,7 +127,7 @@ int Echo(const Args& a, double seconds) {
   std::fflush(stdout);
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
   bool exit = false;
-  while (!exit && Clock::now() < end) {
+  while (!exit && Clock::now() < end && !g_stop.load()) {
     in->wait(std::chrono::milliseconds(50));
     using namespace hhadp::wire;
     exit = ForwardAll<RunAnnouncement, WorkRequest, Lease, ObservationBatch, TableChunk, Heartbeat,
@@ -111,31 +146,247 @@ int Echo(const Args& a, double seconds) {
   return 0;
 }
 
+// ---- chatter ------------------------------------------------------------------------
+
+// Topic names without the "hhadp_" prefix, as --publish takes them.
+std::string ShortName(Topic t) {
+  return std::string(hhadp::transport_internal::Info(t).topic_name).substr(6);
+}
+
+std::set<Topic> PublishedTopics(const std::string& spec, hhadp::TransportRole role) {
+  std::set<Topic> out;
+  for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
+    const auto t = static_cast<Topic>(i);
+    if (spec == "all" || (spec == "role" && hhadp::transport_internal::Publishes(role, t)))
+      out.insert(t);
+  }
+  if (spec == "all" || spec == "role") return out;
+  std::istringstream in(spec);
+  for (std::string name; std::getline(in, name, ',');) {
+    bool found = false;
+    for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
+      if (ShortName(static_cast<Topic>(i)) == name) {
+        out.insert(static_cast<Topic>(i));
+        found = true;
+      }
+    }
+    if (!found) throw std::runtime_error("unknown topic in --publish: " + name);
+  }
+  return out;
+}
+
+// What the probe has seen and sent.
+struct Chat {
+  std::string run, name, own;  // own: this participant as `sender` shows it
+  std::uint64_t round = 0;
+  std::uint64_t coordinator_version = 0;  // last table version a coordinator announced
+  std::set<std::string> workers;          // worker ids heard in heartbeats
+  std::map<Topic, long> heard;            // samples from other participants, per topic
+  long heartbeats = 0;                    // heartbeats of other sender ids
+  long forged = 0;
+  std::vector<hhadp::wire::Lease> leases;  // seen since the last round (for forgeries)
+};
+
+// One sample of topic `t`, as a hostile participant would make it.
+void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
+  using namespace hhadp::wire;
+  constexpr std::uint64_t kMax = std::numeric_limits<std::uint64_t>::max();
+  switch (topic) {
+    case Topic::kRunAnnouncement: {
+      RunAnnouncement m;
+      m.run_id = c.run;
+      m.scenario_hash = "probe " + c.name;
+      m.table_cells = 1;
+      m.coordinator_incarnation = kMax - c.round;
+      m.mode = "sync";
+      t.publish(m);
+      break;
+    }
+    case Topic::kWorkRequest: {
+      WorkRequest m;
+      m.run_id = c.run;
+      m.worker_id = c.name;
+      m.credit = 1;
+      t.publish(m);
+      break;
+    }
+    case Topic::kLease: {
+      std::set<std::string> targets = c.workers;
+      targets.insert(c.name);
+      for (const std::string& w : targets) {
+        Lease m;
+        m.run_id = c.run;
+        m.worker_id = w;
+        m.lease_id = kMax - c.round;
+        m.path_ids = {0, 1, 2, 3};
+        m.timeout_ms = 60000;
+        t.publish(m);
+      }
+      break;
+    }
+    case Topic::kObservationBatch: {
+      ObservationBatch m;
+      m.run_id = c.run;
+      m.worker_id = c.name;
+      m.lease_id = c.round;
+      PathObservations& p = m.paths.emplace_back();
+      p.path_id = c.round;
+      p.cells = {0};
+      p.values = {1.0};
+      t.publish(m);
+      break;
+    }
+    case Topic::kTableChunk: {
+      // A delta from the coordinator's version and a snapshot, both to version 2^64-1.
+      for (const bool snapshot : {false, true}) {
+        TableChunk m;
+        m.run_id = c.run;
+        m.snapshot = snapshot;
+        m.from_version = snapshot ? 0 : c.coordinator_version;
+        m.to_version = kMax;
+        m.chunk_count = 1;
+        m.cells = {0};
+        m.values = {1e12};
+        m.visits = {1};
+        t.publish(m);
+      }
+      break;
+    }
+    case Topic::kHeartbeat: {
+      Heartbeat m;
+      m.run_id = c.run;
+      m.sender_id = c.name;
+      m.role = "worker";
+      m.state = "chatter";
+      t.publish(m);
+      break;
+    }
+    case Topic::kControl: {
+      Control m;
+      m.run_id = c.run;
+      m.sequence = c.round;
+      m.command = "stop";
+      t.publish(m);
+      break;
+    }
+  }
+}
+
+// Results, a request and a heartbeat that claim the worker id of a lease seen.
+void Forge(hhadp::Transport& t, Chat& c) {
+  for (const hhadp::wire::Lease& l : c.leases) {
+    hhadp::wire::ObservationBatch b;
+    b.run_id = c.run;
+    b.worker_id = l.worker_id;
+    b.lease_id = l.lease_id;
+    for (std::uint64_t path : l.path_ids) {
+      hhadp::wire::PathObservations& p = b.paths.emplace_back();
+      p.path_id = path;
+      p.table_version = l.table_version;
+      p.cells = {0, 1};
+      p.values = {1.0e6, 2.0e6};
+      p.path_objective_N2 = 3.0e6;
+    }
+    b.credit = 4;
+    b.table_version = l.table_version;
+    t.publish(b);
+    hhadp::wire::WorkRequest r;
+    r.run_id = c.run;
+    r.worker_id = l.worker_id;
+    r.credit = 4;
+    r.needs_snapshot = true;
+    t.publish(r);
+    hhadp::wire::Heartbeat hb;
+    hb.run_id = c.run;
+    hb.sender_id = l.worker_id;
+    hb.role = "worker";
+    t.publish(hb);
+    ++c.forged;
+  }
+  c.leases.clear();
+}
+
+template <class M>
+void Hear(hhadp::Transport& t, Chat& c) {
+  std::vector<M> got;
+  t.take(got);
+  for (M& m : got) {
+    if (m.sender == c.own) continue;  // DDS gives a participant its own samples too
+    if (c.heard.empty()) {
+      std::printf("first_heard %s\n", ShortName(hhadp::transport_internal::TopicOf<M>()).c_str());
+      std::fflush(stdout);
+    }
+    ++c.heard[hhadp::transport_internal::TopicOf<M>()];
+    if constexpr (std::is_same_v<M, hhadp::wire::Heartbeat>) {
+      if (m.sender_id != c.name) ++c.heartbeats;
+      if (m.role == "worker") c.workers.insert(m.sender_id);
+      if (m.role == "coordinator") c.coordinator_version = m.table_version;
+    }
+    if constexpr (std::is_same_v<M, hhadp::wire::Lease>) c.leases.push_back(std::move(m));
+  }
+}
+
 int Chatter(const Args& a, double seconds) {
-  auto t = hhadp::MakeTransport(Options(a, Get(a, "run")));
-  const std::string name = Get(a, "name", "probe");
+  const hhadp::TransportOptions options = Options(a, Get(a, "run"));
+  auto t = hhadp::MakeTransport(options);
+  Chat c;
+  c.run = options.run_id;
+  c.name = Get(a, "name", "probe");
+  c.own = t->participant_id();
+  const std::set<Topic> publish = PublishedTopics(Get(a, "publish", "role"), options.role);
+  const bool forge = Get(a, "forge-results", "0") == "1";
   const long exit_when = std::stol(Get(a, "exit-when-heard", "0"));
-  std::printf("ready\n");
+  std::printf("ready%s\n", t->secured() ? " (DDS-Security)" : "");
   std::fflush(stdout);
-  long heard = 0;
+  std::map<Topic, bool> refused;  // the writer was not created
+  auto heard_enough = [&] {
+    if (exit_when <= 0) return false;
+    for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
+      const auto topic = static_cast<Topic>(i);
+      if (hhadp::transport_internal::Subscribes(options.role, topic) && c.heard[topic] < exit_when)
+        return false;
+    }
+    return true;
+  };
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
   auto next = Clock::now();
-  while (Clock::now() < end && (exit_when <= 0 || heard < exit_when)) {
+  while (Clock::now() < end && !heard_enough() && !g_stop.load()) {
     if (Clock::now() >= next) {
-      hhadp::wire::Heartbeat hb;
-      hb.run_id = Get(a, "run");
-      hb.sender_id = name;
-      hb.role = "worker";
-      hb.state = "chatter";
-      t->publish(hb);
+      for (Topic topic : publish) {
+        const std::uint64_t before = t->stats().writers_refused;
+        PublishOne(*t, topic, c);
+        if (t->stats().writers_refused > before) refused[topic] = true;
+      }
+      if (forge) Forge(*t, c);
+      ++c.round;
       next += std::chrono::milliseconds(100);
     }
     t->wait(std::chrono::milliseconds(20));
-    std::vector<hhadp::wire::Heartbeat> got;
-    t->take(got);
-    for (const auto& hb : got) heard += hb.sender_id != name ? 1 : 0;
+    using namespace hhadp::wire;
+    Hear<Heartbeat>(*t, c);
+    Hear<RunAnnouncement>(*t, c);
+    Hear<WorkRequest>(*t, c);
+    Hear<Lease>(*t, c);
+    Hear<ObservationBatch>(*t, c);
+    Hear<TableChunk>(*t, c);
+    Hear<Control>(*t, c);
   }
-  std::printf("heard %ld\n", heard);
+  const hhadp::TransportStats s = t->stats();
+  for (Topic topic : publish) {
+    if (refused[topic])
+      std::printf("refused %s\n", ShortName(topic).c_str());
+    else
+      std::printf("published %s %llu\n", ShortName(topic).c_str(),
+                  static_cast<unsigned long long>(c.round));
+  }
+  std::printf("publish_failures %llu\n", static_cast<unsigned long long>(s.publish_failures));
+  for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
+    const auto topic = static_cast<Topic>(i);
+    if (hhadp::transport_internal::Subscribes(options.role, topic))
+      std::printf("heard %s %ld\n", ShortName(topic).c_str(), c.heard[topic]);
+  }
+  std::printf("forged %ld\n", c.forged);
+  std::printf("heard %ld\n", c.heartbeats);
   return 0;
 }
 
@@ -144,6 +395,8 @@ int Chatter(const Args& a, double seconds) {
 int main(int argc, char** argv) {
   try {
     const Args a = Parse(argc, argv);
+    ::signal(SIGINT, OnStop);
+    ::signal(SIGTERM, OnStop);
     const double seconds = std::stod(Get(a, "seconds", "30"));
     const std::string mode = Get(a, "mode", "echo");
     if (mode == "echo") return Echo(a, seconds);

@@ -1,18 +1,32 @@
 #!/usr/bin/env bash
 # Makes a complete DDS-Security set-up for hhadp (both Fast DDS and Cyclone DDS):
-#   make-certs.sh OUTDIR [NAME...]        (default names: coordinator worker)
+#   make-certs.sh OUTDIR [NAME | ROLE:NAME ...]     (default names: coordinator worker)
+# Every identity gets the grant of one role (docs/DISTRIBUTED.md, "Threat model"):
+#   coordinator  publishes RunAnnouncement, Lease, TableChunk, Control, Heartbeat;
+#                reads WorkRequest, ObservationBatch, Heartbeat, Control, RunAnnouncement
+#   worker       publishes WorkRequest, ObservationBatch, Heartbeat;
+#                reads RunAnnouncement, Lease, TableChunk, Heartbeat, Control
+#   operator     publishes Control (a coordinator acts on `checkpoint` only); reads Heartbeat
+# A bare NAME takes the role its name says: coordinator, coordinator-*, worker, worker-*,
+# operator, operator-*. Any other NAME must be written ROLE:NAME (e.g. worker:host1-3 for
+# `hhadp worker --worker-id host1-3`, which uses DIR/host1-3/); the script refuses to guess.
 # OUTDIR gets:
 #   identity_ca.pem, identity_ca_key.pem        CA that signs participant identities
 #   permissions_ca.pem, permissions_ca_key.pem  CA that signs governance/permissions
 #   governance.xml/.p7s   encrypt + authenticate everything, unauthenticated
 #                         participants refused, discovery/liveliness/RTPS protected,
-#                         every topic's data and metadata encrypted, domains 0-230 (Cyclone refuses ids > 230 in these files)
-#   permissions.xml/.p7s  one grant per NAME: publish + subscribe all topics and
-#                         partitions (= run ids) on domains 0-230 (Cyclone refuses ids > 230 in these files)
+#                         read and write access control on every topic, data and
+#                         metadata encrypted, domains 0-230 (Cyclone refuses ids > 230
+#                         in these files)
+#   permissions.xml/.p7s  one grant per NAME (the OMG DDS-Security 1.1 permissions
+#                         document both vendors read): its role's topics, every
+#                         partition (= run id), domains 0-230, everything else denied
 #   NAME/cert.pem, NAME/key.pem   identity of participant NAME (subject CN=NAME,O=hhadp,C=XX)
+# Every run makes new CAs: files of an earlier run do not validate against them, so
+# every host needs the new set.
 # Keys are EC P-256 (ECDSA-SHA256, supported by both vendors). The *_key.pem files
 # of the CAs are secrets: keep them off the worker hosts. TransportOptions.security
-# takes the paths (transport_internal::SecurityFromCertDir(OUTDIR, NAME) fills them).
+# takes the paths (SecurityFromCertDir(OUTDIR, NAME) fills them).
 # Subject names: the certificate subject, printed in RFC 2253 form (last RDN
 # first: `openssl x509 -noout -subject -nameopt RFC2253` shows
 # CN=NAME,O=hhadp,C=XX), must equal the permissions <subject_name> string
@@ -21,13 +35,61 @@
 # in its log (docs/DDS.md, vendor note 6).
 set -euo pipefail
 if [ $# -lt 1 ]; then
-  echo "usage: $0 OUTDIR [NAME...]" >&2
+  echo "usage: $0 OUTDIR [NAME | ROLE:NAME ...]" >&2
   exit 2
 fi
 out="$1"
 shift
-names=("$@")
-[ ${#names[@]} -eq 0 ] && names=(coordinator worker)
+specs=("$@")
+[ ${#specs[@]} -eq 0 ] && specs=(coordinator worker)
+
+# The role of a bare NAME, from the name; empty when the name does not say.
+role_of_name() {
+  case "$1" in
+    coordinator | coordinator-*) echo coordinator ;;
+    worker | worker-*) echo worker ;;
+    operator | operator-*) echo operator ;;
+    *) echo "" ;;
+  esac
+}
+
+# Parallel arrays: names[i] gets the grant of roles[i]. Checked before anything is written.
+names=()
+roles=()
+for spec in "${specs[@]}"; do
+  if [[ "$spec" == *:* ]]; then
+    role="${spec%%:*}"
+    name="${spec#*:}"
+  else
+    name="$spec"
+    role="$(role_of_name "$name")"
+  fi
+  if [ -z "$role" ]; then
+    echo "make-certs: cannot tell the role of '$name'; write coordinator:$name, worker:$name or operator:$name" >&2
+    exit 2
+  fi
+  case "$role" in
+    coordinator | worker | operator) ;;
+    *)
+      echo "make-certs: unknown role '$role' in '$spec' (coordinator, worker or operator)" >&2
+      exit 2
+      ;;
+  esac
+  # The name becomes a directory and a certificate subject: no separators or DN syntax.
+  if ! [[ "$name" =~ ^[A-Za-z0-9._-]+$ ]]; then
+    echo "make-certs: name '$name' may hold only [A-Za-z0-9._-]" >&2
+    exit 2
+  fi
+  # One certificate subject gets one grant: a second would give it a second role.
+  for n in "${names[@]}"; do
+    if [ "$n" = "$name" ]; then
+      echo "make-certs: name '$name' given twice" >&2
+      exit 2
+    fi
+  done
+  names+=("$name")
+  roles+=("$role")
+done
 org="hhadp"
 country="XX"
 days=3650
@@ -80,22 +142,37 @@ write_governance() {
 XML
 }
 
-write_grant() {  # $1 = participant name
+# The topics each role may publish and subscribe to (transport_internal::Publishes and
+# Subscribes in transport/transport.cpp create exactly these endpoints).
+topics_xml() {  # $1 = role, $2 = publish | subscribe
+  local t
+  case "$1/$2" in
+    coordinator/publish) t="hhadp_RunAnnouncement hhadp_Lease hhadp_TableChunk hhadp_Control hhadp_Heartbeat" ;;
+    coordinator/subscribe) t="hhadp_WorkRequest hhadp_ObservationBatch hhadp_Heartbeat hhadp_Control hhadp_RunAnnouncement" ;;
+    worker/publish) t="hhadp_WorkRequest hhadp_ObservationBatch hhadp_Heartbeat" ;;
+    worker/subscribe) t="hhadp_RunAnnouncement hhadp_Lease hhadp_TableChunk hhadp_Heartbeat hhadp_Control" ;;
+    operator/publish) t="hhadp_Control" ;;
+    operator/subscribe) t="hhadp_Heartbeat" ;;
+  esac
+  for topic in $t; do printf '<topic>%s</topic>' "$topic"; done
+}
+
+write_grant() {  # $1 = participant name, $2 = role
   local not_before not_after
   not_before="$(date -u -d '-1 day' +%Y-%m-%dT%H:%M:%S)"
   not_after="$(date -u -d "+$days days" +%Y-%m-%dT%H:%M:%S)"
   cat <<XML
-    <grant name="hhadp_$1">
+    <grant name="hhadp_$2_$1">
       <subject_name>CN=$1,O=$org,C=$country</subject_name>
       <validity><not_before>$not_before</not_before><not_after>$not_after</not_after></validity>
       <allow_rule>
         <domains><id_range><min>0</min><max>230</max></id_range></domains>
         <publish>
-          <topics><topic>*</topic></topics>
+          <topics>$(topics_xml "$2" publish)</topics>
           <partitions><partition>*</partition></partitions>
         </publish>
         <subscribe>
-          <topics><topic>*</topic></topics>
+          <topics>$(topics_xml "$2" subscribe)</topics>
           <partitions><partition>*</partition></partitions>
         </subscribe>
       </allow_rule>
@@ -110,7 +187,7 @@ write_permissions() {
     echo '<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"'
     echo '     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">'
     echo '  <permissions>'
-    for n in "${names[@]}"; do write_grant "$n"; done
+    for i in "${!names[@]}"; do write_grant "${names[$i]}" "${roles[$i]}"; done
     echo '  </permissions>'
     echo '</dds>'
   } > permissions.xml
@@ -129,3 +206,4 @@ write_permissions
 sign governance.xml
 sign permissions.xml
 echo "make-certs: wrote CAs, governance, permissions and ${#names[@]} identities to $(pwd)"
+for i in "${!names[@]}"; do echo "  ${names[$i]}: ${roles[$i]}"; done
