@@ -26,7 +26,7 @@ constexpr double kControlCheckpointEvery_s = 5.0;
 
 std::uint64_t RefusalCounts::total() const {
   return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version +
-         unknown_worker;
+         unknown_worker + wrong_sender;
 }
 
 std::uint64_t& RefusalCounts::count(Refusal why) {
@@ -45,6 +45,8 @@ std::uint64_t& RefusalCounts::count(Refusal why) {
       return bad_length;
     case Refusal::kFutureVersion:
       return future_version;
+    case Refusal::kWrongSender:
+      return wrong_sender;
     case Refusal::kUnknownWorker:
     case Refusal::kNone:
       break;
@@ -142,7 +144,7 @@ void Coordinator::Announce() {
 }
 
 Coordinator::WorkerInfo* Coordinator::Seen(const std::string& worker_id,
-                                           std::uint64_t table_version) {
+                                           std::uint64_t table_version, const std::string& sender) {
   auto it = workers_.find(worker_id);
   if (it == workers_.end()) {
     if (workers_.size() >= kMaxWorkers) {  // a flood of ids: known workers only
@@ -150,7 +152,17 @@ Coordinator::WorkerInfo* Coordinator::Seen(const std::string& worker_id,
       return nullptr;
     }
     it = workers_.emplace(worker_id, WorkerInfo{}).first;
+    it->second.sender = sender;
     ++sum_.workers_seen;
+  } else if (it->second.sender != sender) {
+    // A lost worker holds no paths any more (CheckLiveness released them), so its id may
+    // pass to the participant that uses it now, e.g. the worker restarted under that id.
+    if (!it->second.lost) {
+      Refuse(Refusal::kWrongSender, worker_id, 0, sender);
+      return nullptr;
+    }
+    it->second = WorkerInfo{};
+    it->second.sender = sender;
   }
   WorkerInfo& w = it->second;
   w.last_seen_s = Now_s();
@@ -165,7 +177,7 @@ void Coordinator::HandleRequests() {
   std::vector<wire::WorkRequest>& reqs = request_buf_;
   transport_.take(reqs);
   for (const auto& r : reqs) {
-    WorkerInfo* found = Seen(r.worker_id, r.table_version);
+    WorkerInfo* found = Seen(r.worker_id, r.table_version, r.sender);
     if (!found) continue;
     WorkerInfo& w = *found;
     if (r.needs_snapshot) {
@@ -209,7 +221,7 @@ void Coordinator::HandleHeartbeats() {
   std::vector<wire::Heartbeat> beats;
   transport_.take(beats);
   for (const auto& b : beats)
-    if (b.role == "worker") Seen(b.sender_id, b.table_version);
+    if (b.role == "worker") Seen(b.sender_id, b.table_version, b.sender);
 }
 
 void Coordinator::HandleControl() {
@@ -240,18 +252,29 @@ Refusal Coordinator::Check(const wire::PathObservations& b) const {
   return Refusal::kNone;
 }
 
-void Coordinator::Refuse(Refusal why, const std::string& sender, std::uint64_t path) {
+bool Coordinator::FromBoundSender(const std::string& worker_id, const std::string& sender) const {
+  const auto it = workers_.find(worker_id);
+  return it == workers_.end() || it->second.sender == sender;
+}
+
+void Coordinator::Refuse(Refusal why, const std::string& worker_id, std::uint64_t path,
+                         const std::string& participant) {
   ++sum_.refused.count(why);
   // One line per reason per second at most, with how many it stands for.
   RefusalLogState& l = refusal_log_[static_cast<std::size_t>(why)];
   ++l.unlogged;
   const double now = Now_s();
   if (now - l.last_s < 1.0) return;
-  logging::Event(
-      "warn", "coordinator", "refused",
-      fmt::format("refused {} result(s) as {} (latest: path {} from '{}')", l.unlogged,
-                  ToString(why), path, sender),
-      {{"reason", ToString(why)}, {"sender", sender}, {"path_id", path}, {"count", l.unlogged}});
+  const std::string from = participant.empty()
+                               ? fmt::format("'{}'", worker_id)
+                               : fmt::format("'{}' sent by participant {}", worker_id, participant);
+  nlohmann::ordered_json fields = {
+      {"reason", ToString(why)}, {"sender", worker_id}, {"path_id", path}, {"count", l.unlogged}};
+  if (!participant.empty()) fields["participant"] = participant;
+  logging::Event("warn", "coordinator", "refused",
+                 fmt::format("refused {} sample(s) as {} (latest: path {} from {})", l.unlogged,
+                             ToString(why), path, from),
+                 fields);
   l.last_s = now;
   l.unlogged = 0;
 }
@@ -287,6 +310,12 @@ void Coordinator::HandleObservations() {
   obs_buf_.clear();
   transport_.take(obs_buf_);
   for (auto& batch : obs_buf_) {
+    // Results for a worker id count only from the participant the id is bound to: no
+    // other participant may fill (or spoil) another worker's leases.
+    if (!FromBoundSender(batch.worker_id, batch.sender)) {
+      Refuse(Refusal::kWrongSender, batch.worker_id, 0, batch.sender);
+      continue;
+    }
     if (batch.paths.empty() || batch.paths.size() > kMaxPathsPerBatch) {
       Refuse(Refusal::kBadLength, batch.worker_id, 0);  // one refusal for the whole sample
       continue;
@@ -297,6 +326,7 @@ void Coordinator::HandleObservations() {
       r.worker_id = batch.worker_id;
       r.credit = batch.credit;
       r.table_version = batch.table_version;
+      r.sender = batch.sender;
     }
     // Each path of a batch is judged on its own: one bad or stale path does not take
     // the others with it. A bad result is dropped and never reaches the table.

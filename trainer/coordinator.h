@@ -104,8 +104,9 @@ enum class Refusal {
   kBadLength,      // cells/values lengths differ or absurd size
   kFutureVersion,  // claims a table version the coordinator never had
   kUnknownWorker,  // a new worker id past the number the coordinator tracks
+  kWrongSender,    // claims a worker id bound to another participant
 };
-inline constexpr EnumNameTable<Refusal, 9> kRefusalNames{
+inline constexpr EnumNameTable<Refusal, 10> kRefusalNames{
     {{Refusal::kNone, "none"},
      {Refusal::kUnknownLease, "unknown_lease"},
      {Refusal::kDuplicate, "duplicate"},
@@ -114,7 +115,8 @@ inline constexpr EnumNameTable<Refusal, 9> kRefusalNames{
      {Refusal::kBadValue, "bad_value"},
      {Refusal::kBadLength, "bad_length"},
      {Refusal::kFutureVersion, "future_version"},
-     {Refusal::kUnknownWorker, "unknown_worker"}}};
+     {Refusal::kUnknownWorker, "unknown_worker"},
+     {Refusal::kWrongSender, "wrong_sender"}}};
 constexpr const auto& EnumNames(Refusal) {
   return kRefusalNames;
 }
@@ -129,6 +131,9 @@ struct RefusalCounts {
   std::uint64_t bad_length = 0;      // cells/values lengths differ or absurd size
   std::uint64_t future_version = 0;  // claims a table version the coordinator never had
   std::uint64_t unknown_worker = 0;  // ids past the tracked number of workers
+  // Requests, heartbeats and results for a worker id from another participant than the
+  // one the id is bound to (Coordinator::WorkerInfo::sender).
+  std::uint64_t wrong_sender = 0;
   std::uint64_t total() const;
   std::uint64_t& count(Refusal why);
 
@@ -144,6 +149,7 @@ struct RefusalCounts {
     a->Visit(HHADP_NVP(bad_length));
     a->Visit(HHADP_NVP(future_version));
     a->Visit(HHADP_NVP(unknown_worker));
+    a->Visit(HHADP_NVP(wrong_sender));
   }
 };
 
@@ -232,6 +238,11 @@ class Coordinator {
 
  private:
   struct WorkerInfo {
+    // The participant (wire::*::sender) whose sample first named this worker id. Only
+    // its requests, heartbeats and results count for the id; under DDS-Security that is
+    // the certificate it authenticated with. Rebound when the record is lost (its
+    // leases were released) or forgotten.
+    std::string sender;
     double last_seen_s = 0.0;
     std::uint64_t table_version = 0;
     bool lost = false;
@@ -243,16 +254,22 @@ class Coordinator {
   std::int64_t NowSteady_ms() const;  // leases and liveness: monotonic
   bool CrashHookFired() const;
   void Announce();
-  // The worker's record, made on first sight; null past kMaxWorkers (refused).
-  WorkerInfo* Seen(const std::string& worker_id, std::uint64_t table_version);
+  // The worker's record, made on first sight and bound to `sender`; null (refused) past
+  // kMaxWorkers, or when the id is bound to another live participant.
+  WorkerInfo* Seen(const std::string& worker_id, std::uint64_t table_version,
+                   const std::string& sender);
+  // False when `worker_id` is bound to another participant than `sender`.
+  bool FromBoundSender(const std::string& worker_id, const std::string& sender) const;
   void HandleRequests();
   void GrantWanted();
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();
   Refusal Check(const wire::PathObservations& b) const;
-  // Counts a refusal and logs it, one line per reason per second at most.
-  void Refuse(Refusal why, const std::string& sender, std::uint64_t path);
+  // Counts a refusal and logs it, one line per reason per second at most. `worker_id`:
+  // the id the sample claims; `participant`: who sent it, when that is the reason.
+  void Refuse(Refusal why, const std::string& worker_id, std::uint64_t path,
+              const std::string& participant = "");
   void ApplyResult(const std::string& worker_id, const wire::PathObservations& b);
   void BroadcastDelta(bool force);
   void SendSnapshot();

@@ -86,6 +86,11 @@ class WorkQueue {
 struct Worker::JoinedRun {
   std::string run_id;
   std::uint64_t incarnation = 0;
+  // The participant that announced this incarnation (wire::*::sender): leases, table
+  // chunks and control count only from it. Under DDS-Security that is the certificate
+  // it authenticated with.
+  std::string coordinator;
+  double coordinator_heard_s = 0.0;  // last sample from it
   std::string mode;
   Scenario scenario;
   TrainConfig config;
@@ -128,6 +133,8 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   auto r = std::make_unique<JoinedRun>();
   r->run_id = a.run_id;
   r->incarnation = a.coordinator_incarnation;
+  r->coordinator = a.sender;
+  r->coordinator_heard_s = Now_s();
   r->mode = a.mode;
   r->scenario = ParseScenario(a.scenario_toml, "run announcement");
   if (r->scenario.hash != a.scenario_hash)
@@ -157,12 +164,31 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   RequestWork(true);
 }
 
+bool Worker::FromCoordinator(const std::string& sender) {
+  if (run_ && sender == run_->coordinator) {
+    run_->coordinator_heard_s = Now_s();
+    return true;
+  }
+  ++sum_.foreign_samples;
+  return false;
+}
+
 void Worker::HandleAnnouncements() {
+  // A coordinator announces every second and sends leases, chunks and heartbeats in
+  // between; one not heard from for this long has gone, and another participant's
+  // announcement (a restarted coordinator) may be joined.
+  constexpr double kCoordinatorGoneAfter_s = 3.0;
   std::vector<wire::RunAnnouncement> anns;
   transport_.take(anns);
   for (const auto& a : anns) {
     if (!opt_.run_id.empty() && a.run_id != opt_.run_id) continue;
-    if (run_ && run_->incarnation == a.coordinator_incarnation) {
+    if (run_ && a.sender != run_->coordinator &&
+        Now_s() - run_->coordinator_heard_s < kCoordinatorGoneAfter_s) {
+      ++sum_.foreign_samples;  // a second coordinator, or a forgery: the joined one is alive
+      continue;
+    }
+    if (run_ && run_->incarnation == a.coordinator_incarnation && a.sender == run_->coordinator) {
+      FromCoordinator(a.sender);
       last_coordinator_s_ = Now_s();
       continue;
     }
@@ -217,9 +243,11 @@ void Worker::HandleChunks() {
   std::vector<wire::TableChunk> chunks;
   transport_.take(chunks);
   auto& r = *run_;
-  for (auto& c : chunks)
+  for (auto& c : chunks) {
+    if (!FromCoordinator(c.sender)) continue;
     if (std::optional<TableUpdate> u = r.assembler.Add(std::move(c), r.replica->cells()))
       ApplyUpdate(*u);
+  }
   // Drop assemblies that can no longer apply, so lost chunks do not pile up.
   r.assembler.DropUseless(r.version, r.have_table);
 }
@@ -230,6 +258,7 @@ void Worker::HandleLeases() {
   if (!run_) return;
   for (auto& l : leases) {
     if (l.worker_id != opt_.worker_id || l.run_id != run_->run_id) continue;
+    if (!FromCoordinator(l.sender)) continue;
     ++sum_.leases_received;
     const std::uint64_t lease_id = l.lease_id;
     const std::size_t paths = l.path_ids.size();
@@ -250,7 +279,7 @@ void Worker::HandleControl() {
   std::vector<wire::Control> ctl;
   transport_.take(ctl);
   for (const auto& c : ctl)
-    if (c.command == "stop" && run_ && c.run_id == run_->run_id) {
+    if (c.command == "stop" && run_ && c.run_id == run_->run_id && FromCoordinator(c.sender)) {
       sum_.stopped_by_coordinator = true;
       stop_.store(true);
     }

@@ -70,6 +70,9 @@ struct WorkerSummary {
   std::uint64_t paths_applied_locally = 0;  // own paths applied to the replica (local_apply)
   std::uint64_t snapshots_applied = 0;
   std::uint64_t reconnects = 0;  // coordinator incarnations seen after the first
+  // Announcements, leases, table chunks and control messages from another participant
+  // than the coordinator joined (wire::*::sender), ignored.
+  std::uint64_t foreign_samples = 0;
   double wall_time_s = 0.0;
   // Where this process's time goes (CPU time of the worker's own thread, not of the DDS
   // threads): simulating sample paths, applying own paths to the replica, and the rest.
@@ -88,6 +91,7 @@ struct WorkerSummary {
     a->Visit(HHADP_NVP(paths_applied_locally));
     a->Visit(HHADP_NVP(snapshots_applied));
     a->Visit(HHADP_NVP(reconnects));
+    a->Visit(HHADP_NVP(foreign_samples));
     a->Visit(HHADP_NVP(wall_time_s));
     a->Visit(HHADP_NVP(simulate_cpu_s));
     a->Visit(HHADP_NVP(local_apply_cpu_s));
@@ -108,6 +112,8 @@ class Worker {
   double Now_s() const;
   void Join(const wire::RunAnnouncement& a);
   void HandleAnnouncements();
+  // True for a sample of the coordinator joined (and notes it alive); counts the others.
+  bool FromCoordinator(const std::string& sender);
   void HandleChunks();
   void ApplyUpdate(TableUpdate& update);
   void HandleLeases();

@@ -18,8 +18,11 @@ if(HHADP_WITH_DDS)
   target_compile_definitions(distributed_process_tests
                              PRIVATE HHADP_INJECT="$<TARGET_FILE:hhadp_inject>")
   add_dependencies(distributed_process_tests hhadp hhadp_inject)
-  # The commands as a user runs them: JSON logs, `train --workers 2 --security-dir`.
+  # The commands as a user runs them: JSON logs, `train --workers 2 --security-dir` with
+  # hostile and unsecured transport_probe processes beside it.
   hhadp_test(NAME distributed_cli_tests LABEL integration TIMEOUT 300
              SOURCES test_cli.cpp LIBS hhadp::worker hhadp::trainer)
-  add_dependencies(distributed_cli_tests hhadp)
+  target_compile_definitions(distributed_cli_tests
+                             PRIVATE HHADP_TRANSPORT_PROBE="$<TARGET_FILE:transport_probe>")
+  add_dependencies(distributed_cli_tests hhadp transport_probe)
 endif()

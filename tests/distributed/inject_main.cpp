@@ -5,7 +5,11 @@
 // It waits for the run announcement (table size) and for a lease with table version
 // > 0 granted to a real worker (so that path 0 is already applied and a real
 // worker id, lease id and path id are known), then sends every kind of bad sample
-// `--repeat` times and prints one JSON object with the number sent per kind.
+// `--repeat` times, each twice: claiming the real worker's id (a forgery the
+// coordinator must refuse as wrong_sender, whatever it holds: the id is bound to
+// that worker's participant) and under its own worker id "injector" (for the
+// coordinator's checks of the content). It prints one JSON object with the number
+// sent per kind.
 // With `--flood S` it then floods the run for S seconds: work requests and heartbeats
 // from ever new worker ids, garbage results, operator checkpoint requests, and table
 // chunks of updates that never complete (for the workers' memory).
@@ -120,6 +124,8 @@ int main(int argc, char** argv) {
 
     // `b.paths[0]` is the one path of `good`.
     std::map<std::string, std::function<void(hhadp::wire::ObservationBatch&)>> kinds = {
+        // Plausible results for the real worker's live lease: only who sent them is wrong.
+        {"plausible", [](auto&) {}},
         {"foreign_run", [&](auto& b) { b.run_id = to.run_id + "-other"; }},
         {"schema", [](auto& b) { b.schema_version = hhadp::wire::kSchemaVersion + 7; }},
         {"cell_out_of_range", [&](auto& b) { b.paths[0].cells[1] = cells; }},
@@ -150,10 +156,13 @@ int main(int argc, char** argv) {
     nlohmann::json sent = nlohmann::json::object();
     for (int r = 0; r < repeat; ++r) {
       for (auto& [name, breakit] : kinds) {
-        hhadp::wire::ObservationBatch b = good;
-        breakit(b);
-        t->publish(b);
-        sent[name] = sent.value(name, 0) + 1;
+        for (const std::string& id : {lease.worker_id, std::string("injector")}) {
+          hhadp::wire::ObservationBatch b = good;
+          b.worker_id = id;
+          breakit(b);
+          t->publish(b);
+          sent[name] = sent.value(name, 0) + 1;
+        }
       }
       std::this_thread::sleep_for(300ms);
     }

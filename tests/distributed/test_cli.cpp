@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <fmt/format.h>
 
@@ -94,61 +95,6 @@ TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressField
   EXPECT_GE(worker_json, 2) << worker.log();
 }
 
-TEST(DistributedCli, SecuredLocalTrainingWithTwoWorkersCompletes) {
-  TempDir dir("sectrain");
-  const std::string certs = dir / "certs";
-  const std::string make = std::string(HHADP_SOURCE_DIR) + "/deploy/security/make-certs.sh";
-  ASSERT_EQ(std::system(fmt::format("bash '{}' '{}' coordinator worker > '{}' 2>&1", make, certs,
-                                    dir / "certs.log")
-                            .c_str()),
-            0)
-      << ReadText(dir / "certs.log");
-  // Cyclone: the vendor whose secure runs start fastest here (both are tested in
-  // tests/transport/security_test.cpp); domain <= 230 as the permissions require.
-  const int domain = UniqueDomain();
-  Proc train({kHhadp,
-              "--quiet",
-              "train",
-              "--scenario",
-              kCase1,
-              "--workers",
-              "2",
-              "--dds",
-              "cyclone",
-              "--domain",
-              std::to_string(domain),
-              "--security-dir",
-              certs,
-              "--mode",
-              "sync",
-              "--iterations",
-              "64",
-              "--seed",
-              "3",
-              "--no-plots",
-              "--out",
-              dir / "out"},
-             dir / "train.log");
-  ASSERT_EQ(train.WaitOrKill(240s), 0) << train.log();
-  const nlohmann::json s = ReadSummary(dir / "out");
-  EXPECT_TRUE(s["completed"].get<bool>());
-  EXPECT_EQ(s["paths_applied"], 64);
-  EXPECT_GE(s["workers_seen"].get<int>(), 1);  // the second may join after a short run
-  // The products carry the configuration the run used, flags included.
-  EXPECT_EQ(LoadTrainConfig(dir / "out/train.toml", LoadScenario(kCase1)).learner.iterations, 64u);
-  // Sync mode: the secured run reaches the same table as the rounds computed here.
-  TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
-  tc.learner.iterations = 64;
-  tc.learner.seed = 3;
-  const auto ref = SyncReference(LoadScenario(kCase1), tc, 32);
-  const auto got = ReadTable(dir / "out");
-  ASSERT_EQ(got.size(), ref.size());
-  for (std::size_t i = 0; i < ref.size(); ++i) {
-    EXPECT_EQ(got[i].cell, ref[i].cell);
-    EXPECT_EQ(got[i].value, ref[i].value);
-  }
-}
-
 // The worker processes of a `train` process: its children (every thread's).
 std::vector<pid_t> Children(pid_t parent) {
   std::vector<pid_t> out;
@@ -159,6 +105,148 @@ std::vector<pid_t> Children(pid_t parent) {
   }
   return out;
 }
+
+// What transport_probe --mode chatter printed: "heard <Topic> <n>" per topic it reads.
+std::map<std::string, long> ProbeHeard(const std::string& log) {
+  std::map<std::string, long> out;
+  std::istringstream in(log);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream words(line);
+    std::string what, topic;
+    long n = 0;
+    if (words >> what >> topic >> n && what == "heard") out[topic] = n;
+  }
+  return out;
+}
+
+// "forged <n>": results it forged for the leases it read.
+long ProbeForged(const std::string& log) {
+  const auto at = log.rfind("forged ");
+  return at == std::string::npos ? -1 : std::stol(log.substr(at + 7));
+}
+
+std::vector<std::string> ProbeArgv(const std::string& vendor, const std::string& run, int domain,
+                                   std::vector<std::string> extra) {
+  std::vector<std::string> a = {
+      HHADP_TRANSPORT_PROBE,  "--mode", "chatter", "--vendor",  vendor, "--domain",
+      std::to_string(domain), "--run",  run,       "--seconds", "300"};
+  if (vendor == "fastdds") {
+    a.insert(a.end(), {"--participant-file", kDdsDir + "/fastdds-loopback.xml",
+                       "--participant-profile", "hhadp_loopback"});
+  } else {
+    a.insert(a.end(), {"--cyclone-uri", "file://" + kDdsDir + "/cyclone-loopback.xml"});
+  }
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+// `train --workers 2 --security-dir` on each vendor, with two processes on its domain and
+// run: one holding the workers' own certificate that sends what a coordinator sends
+// (Control stop, table updates to version 2^64-1, leases, another incarnation) and forges
+// results, requests and heartbeats for the leases it reads; one without security that
+// reads and publishes every topic. The run completes with the sync reference table, no
+// worker exits early, the forged results are refused as from the wrong participant, and
+// the unsecured process sees no sample.
+class SecuredTraining : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCertificate) {
+  const std::string vendor = GetParam();
+  TempDir dir("sectrain");
+  const std::string certs = dir / "certs";
+  const std::string make = std::string(HHADP_SOURCE_DIR) + "/deploy/security/make-certs.sh";
+  ASSERT_EQ(std::system(fmt::format("bash '{}' '{}' coordinator worker > '{}' 2>&1", make, certs,
+                                    dir / "certs.log")
+                            .c_str()),
+            0)
+      << ReadText(dir / "certs.log");
+  // Domain <= 230 as the permissions require.
+  const int domain = UniqueDomain();
+  const std::string run = UniqueRun("sectrain");
+  constexpr int kIterations = 3000;
+  std::vector<std::string> argv = {kHhadp,           "train",
+                                   "--scenario",     kCase1,
+                                   "--workers",      "2",
+                                   "--dds",          vendor,
+                                   "--domain",       std::to_string(domain),
+                                   "--run-id",       run,
+                                   "--security-dir", certs,
+                                   "--mode",         "sync",
+                                   "--iterations",   std::to_string(kIterations),
+                                   "--seed",         "3",
+                                   "--no-plots",     "--out",
+                                   dir / "out"};
+  // The probes' participant set-up: Fast DDS's default (SHM and multicast) does not reach
+  // a UDP-loopback participant; `train` on Cyclone uses the loopback config already.
+  if (vendor == "fastdds") {
+    argv.insert(argv.end(), {"--participant-profiles", kDdsDir + "/fastdds-loopback.xml",
+                             "--participant-profile", "hhadp_loopback"});
+  }
+  Proc train(argv, dir / "train.log");
+  // The workers wait (stopped) until the hostile process has authenticated and hears the
+  // run, so it is there for the rest of it, however long a handshake takes. A stopped
+  // worker may be declared lost meanwhile; sync mode gives the same table whatever.
+  auto joined = [&](int i) {
+    return ReadText(dir / fmt::format("out/logs/worker-{}.log", i)).find("joined") !=
+           std::string::npos;
+  };
+  std::vector<pid_t> workers;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        workers = Children(train.pid());
+        return workers.size() == 2 && joined(1) && joined(2);
+      },
+      120s))
+      << train.log();
+  for (pid_t w : workers) ::kill(w, SIGSTOP);
+  Proc hostile(
+      ProbeArgv(vendor, run, domain,
+                {"--name", "worker", "--role", "worker", "--security-dir", certs, "--publish",
+                 "RunAnnouncement,Lease,TableChunk,Control,Heartbeat", "--forge-results", "1"}),
+      dir / "hostile.log");
+  Proc unsecured(ProbeArgv(vendor, run, domain,
+                           {"--name", "intruder", "--role", "observer", "--publish", "all"}),
+                 dir / "unsecured.log");
+  const bool heard =
+      WaitFor([&] { return hostile.log().find("first_heard") != std::string::npos; }, 30s);
+  for (pid_t w : workers) ::kill(w, SIGCONT);
+  ASSERT_TRUE(heard) << hostile.log();
+  ASSERT_EQ(train.WaitOrKill(300s), 0) << train.log();
+  for (Proc* p : {&hostile, &unsecured}) {
+    p->Signal(SIGINT);
+    EXPECT_EQ(p->WaitOrKill(20s), 0) << p->log();
+  }
+  const nlohmann::json s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_applied"], kIterations);
+  EXPECT_EQ(s["worker_restarts"], 0) << train.log();
+  EXPECT_GE(s["workers_seen"].get<int>(), 1);
+  // The participant said it is secured, not only the flags.
+  EXPECT_NE(train.log().find("(DDS-Security)"), std::string::npos) << train.log();
+  // The hostile process read leases and forged results for them: refused, not applied.
+  EXPECT_GT(ProbeForged(hostile.log()), 0) << hostile.log();
+  EXPECT_GE(s["refused"]["wrong_sender"].get<int>(), 1) << s.dump(2);
+  // The unsecured process saw nothing of any topic.
+  const auto seen = ProbeHeard(unsecured.log());
+  EXPECT_EQ(seen.size(), 7u) << unsecured.log();
+  for (const auto& [topic, n] : seen) EXPECT_EQ(n, 0) << topic << "\n" << unsecured.log();
+  // The products carry the configuration the run used, flags included.
+  EXPECT_EQ(LoadTrainConfig(dir / "out/train.toml", LoadScenario(kCase1)).learner.iterations,
+            static_cast<std::uint64_t>(kIterations));
+  // Sync mode: the secured run reaches the same table as the rounds computed here.
+  TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
+  tc.learner.iterations = kIterations;
+  tc.learner.seed = 3;
+  const auto ref = SyncReference(LoadScenario(kCase1), tc, 32);
+  const auto got = ReadTable(dir / "out");
+  ASSERT_EQ(got.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    EXPECT_EQ(got[i].cell, ref[i].cell);
+    EXPECT_EQ(got[i].value, ref[i].value);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Vendors, SecuredTraining, ::testing::Values("fastdds", "cyclone"),
+                         [](const auto& p) { return p.param; });
 
 // Case 1 with another name, in `dir`.
 std::string RenamedCase1(const TempDir& dir, const std::string& toml_name_value) {
@@ -191,6 +279,9 @@ TEST(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["scenario"], "c \"1\"");
+  // Without security the start line says so by leaving it out.
+  EXPECT_NE(train.log().find("[coordinator] run "), std::string::npos) << train.log();
+  EXPECT_EQ(train.log().find("DDS-Security"), std::string::npos) << train.log();
 }
 
 // A worker killed mid-run is restarted, and the run keeps its two workers.

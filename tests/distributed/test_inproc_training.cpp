@@ -4,8 +4,12 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <limits>
+#include <optional>
+#include <set>
 #include <thread>
 
 #include <fmt/format.h>
@@ -260,6 +264,222 @@ TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
   EXPECT_GE(sum.refused.bad_cell, 3u);
   EXPECT_NE(sum.stop_reason.find("refused 3 times as bad_cell"), std::string::npos)
       << sum.stop_reason;
+}
+
+// Another participant (a transport of its own) claims the worker's id and sends what only
+// the coordinator may send: plausible results for the worker's live leases, requests and
+// heartbeats as the worker, Control "stop", table updates to version 2^64-1, leases for
+// paths outside the run and an announcement of another incarnation. The coordinator binds
+// the worker id to the participant that first used it and refuses the claims; the
+// worker acts only on what the coordinator it joined sends. The run ends with the table
+// of an undisturbed one.
+TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndisturbed) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 48);
+  const auto undisturbed = RunDistributed(s, rc, 1, 8, "sync");
+  auto hub = MakeInProcHub();
+  TransportOptions to;
+  to.vendor = "inproc";
+  to.run_id = "bind-run";
+  to.role = TransportRole::kCoordinator;
+  auto ct = MakeInProcTransport(hub, to);
+  to.role = TransportRole::kWorker;
+  auto wt = MakeInProcTransport(hub, to);
+  auto hostile = MakeInProcTransport(hub, to);
+  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  CoordinatorOptions co;
+  co.run_id = "bind-run";
+  co.mode = CoordinatorMode::kSync;
+  co.round_paths = 8;
+  co.quiet = true;
+  co.announce_interval_s = 0.05;
+  co.no_worker_timeout_s = 20;  // a worker stopped by a forgery fails the run, not the test
+  Coordinator coord(s, rc, table, *ct, co);
+  WorkerOptions wo;
+  wo.worker_id = "w0";
+  wo.run_id = "bind-run";
+  wo.quiet = true;
+  wo.coordinator_timeout_s = 30;
+  Worker worker(*wt, wo);
+  WorkerSummary ws;
+  std::thread worker_thread([&] { ws = worker.Run(); });
+  std::atomic<bool> done{false};
+  std::uint64_t forgeries = 0;
+  std::thread hostile_thread([&] {
+    constexpr std::uint64_t kMax = std::numeric_limits<std::uint64_t>::max();
+    std::optional<wire::RunAnnouncement> announced;
+    std::optional<wire::Lease> lease;  // the latest lease of w0
+    while (!done.load()) {
+      hostile->wait(std::chrono::milliseconds(2));
+      std::vector<wire::RunAnnouncement> anns;
+      hostile->take(anns);
+      if (!anns.empty()) announced = anns.back();
+      std::vector<wire::Lease> leases;
+      hostile->take(leases);
+      for (auto& l : leases)
+        if (l.worker_id == "w0") lease = l;
+      std::vector<wire::TableChunk> chunks;
+      std::vector<wire::Heartbeat> beats;
+      std::vector<wire::Control> ctl;
+      hostile->take(chunks);
+      hostile->take(beats);
+      hostile->take(ctl);
+      if (!announced || !lease) continue;  // w0 has joined and holds a lease from here on
+      wire::ObservationBatch b;
+      b.run_id = "bind-run";
+      b.worker_id = "w0";
+      b.lease_id = lease->lease_id;
+      for (std::uint64_t p : lease->path_ids) {
+        wire::PathObservations& o = b.paths.emplace_back();
+        o.path_id = p;
+        o.table_version = lease->table_version;
+        o.cells = {0, 1};
+        o.values = {1.0e6, 2.0e6};
+        o.path_objective_N2 = 3.0e6;
+      }
+      b.credit = 4;
+      b.table_version = lease->table_version;
+      hostile->publish(b);
+      wire::WorkRequest req;
+      req.run_id = "bind-run";
+      req.worker_id = "w0";
+      req.credit = 64;
+      req.needs_snapshot = true;
+      hostile->publish(req);
+      wire::Heartbeat hb;
+      hb.run_id = "bind-run";
+      hb.sender_id = "w0";
+      hb.role = "worker";
+      hostile->publish(hb);
+      wire::Control stop;
+      stop.run_id = "bind-run";
+      stop.command = "stop";
+      hostile->publish(stop);
+      for (const bool snapshot : {false, true}) {
+        wire::TableChunk c;
+        c.run_id = "bind-run";
+        c.snapshot = snapshot;
+        c.from_version = snapshot ? 0 : lease->table_version;
+        c.to_version = kMax;
+        c.chunk_count = 1;
+        c.cells = {0};
+        c.values = {1e12};
+        c.visits = {1};
+        hostile->publish(c);
+      }
+      wire::Lease forged = *lease;
+      forged.lease_id = kMax - forgeries;
+      forged.path_ids = {rc.learner.first_path_id + rc.learner.iterations + 7};
+      hostile->publish(forged);
+      wire::RunAnnouncement other = *announced;
+      other.coordinator_incarnation += 1 + forgeries;
+      hostile->publish(other);
+      ++forgeries;
+    }
+  });
+  // A worker misled by a forgery may never finish the run: it then fails, not hangs.
+  std::thread watchdog([&] {
+    for (int i = 0; i < 600 && !done.load(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    coord.Stop();
+  });
+  const CoordinatorSummary sum = coord.Run();
+  done.store(true);
+  worker.Stop();
+  watchdog.join();
+  hostile_thread.join();
+  worker_thread.join();
+  EXPECT_GT(forgeries, 10u);
+  EXPECT_TRUE(sum.completed) << sum.stop_reason;
+  EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
+  EXPECT_EQ(sum.paths_by_worker.at("w0"), rc.learner.iterations);
+  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  // Nothing else was refused: the worker never worked a forged lease or table.
+  EXPECT_EQ(sum.refused.total(), sum.refused.wrong_sender);
+  EXPECT_EQ(ws.reconnects, 0u);
+  EXPECT_GT(ws.foreign_samples, 0u);
+  std::vector<CellEntry> cells;
+  table.Visited(cells);
+  EXPECT_EQ(cells, undisturbed);
+}
+
+// A worker id bound to a participant passes to another one only once the coordinator has
+// lost the first (its leases went back to the queue): a worker restarted under its id
+// rejoins, and nobody takes over a live worker's id.
+TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 1000);
+  auto hub = MakeInProcHub();
+  TransportOptions to;
+  to.vendor = "inproc";
+  to.run_id = "rebind-run";
+  to.role = TransportRole::kCoordinator;
+  auto ct = MakeInProcTransport(hub, to);
+  to.role = TransportRole::kWorker;
+  auto first = MakeInProcTransport(hub, to);
+  auto second = MakeInProcTransport(hub, to);
+  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  CoordinatorOptions co;
+  co.run_id = "rebind-run";
+  co.mode = CoordinatorMode::kAsync;
+  co.quiet = true;
+  co.worker_timeout_s = 0.5;
+  co.lease_timeout_ms = 100000;
+  Coordinator coord(s, rc, table, *ct, co);
+  CoordinatorSummary sum;
+  std::thread run([&] { sum = coord.Run(); });
+  wire::WorkRequest req;
+  req.run_id = "rebind-run";
+  req.worker_id = "wx";
+  req.credit = 1;
+  req.needs_snapshot = true;
+  // The lease ids granted to "wx" (both participants read every lease).
+  auto leases_for_wx = [](Transport& t) {
+    std::vector<wire::Lease> leases;
+    t.take(leases);
+    std::set<std::uint64_t> ids;
+    for (const auto& l : leases)
+      if (l.worker_id == "wx") ids.insert(l.lease_id);
+    return ids;
+  };
+  auto until = [](double seconds) {
+    return std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  };
+  std::set<std::uint64_t> granted;
+  first->publish(req);  // binds "wx" to the first participant; one request, one lease
+  for (auto end = until(5); granted.empty() && std::chrono::steady_clock::now() < end;) {
+    first->wait(std::chrono::milliseconds(20));
+    granted = leases_for_wx(*first);
+  }
+  ASSERT_EQ(granted.size(), 1u);
+  // Leases for "wx" other than the first's (which reaches the second too, possibly after
+  // the first took it).
+  auto others = [&](const std::set<std::uint64_t>& ids) {
+    return std::count_if(ids.begin(), ids.end(), [&](auto id) { return !granted.count(id); });
+  };
+  // While the first keeps "wx" alive, the second's requests as "wx" get nothing.
+  wire::Heartbeat alive;
+  alive.run_id = "rebind-run";
+  alive.sender_id = "wx";
+  alive.role = "worker";
+  for (auto end = until(1.0); std::chrono::steady_clock::now() < end;) {
+    first->publish(alive);
+    second->publish(req);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(others(leases_for_wx(*second)), 0u);
+  // Once the first is silent past the worker timeout, the id is the second's.
+  long second_leases = 0;
+  for (auto end = until(5); second_leases == 0 && std::chrono::steady_clock::now() < end;) {
+    second->publish(req);
+    second->wait(std::chrono::milliseconds(20));
+    second_leases = others(leases_for_wx(*second));
+  }
+  coord.Stop();
+  run.join();
+  EXPECT_GT(second_leases, 0);
+  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  EXPECT_GE(sum.workers_lost, 1u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Stepsizes, ResumeWithEveryStepsize,

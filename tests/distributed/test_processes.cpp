@@ -317,8 +317,14 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
   const auto& ref = s["refused"];
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
-  // 3 × (out of range + huge) cells, 3 × (NaN, inf, NaN objective), 3 × (mismatch,
-  // absurd size, no paths, too many paths).
+  // Every kind claiming the real worker's id, plausible results for its live lease
+  // included, comes from another participant than the one the id is bound to: 3 × 15
+  // kinds, less the two the transport drops (foreign run, schema).
+  EXPECT_GE(ref["wrong_sender"].get<int>(), 1) << s.dump(2);
+  EXPECT_LE(ref["wrong_sender"].get<int>(), 3 * 13);
+  // The same kinds under the injector's own id reach the content checks: 3 × (out of
+  // range + huge) cells, 3 × (NaN, inf, NaN objective), 3 × (mismatch, absurd size, no
+  // paths, too many paths).
   EXPECT_GE(ref["bad_cell"].get<int>(), 1) << s.dump(2);
   EXPECT_LE(ref["bad_cell"].get<int>(), 6);
   EXPECT_GE(ref["bad_value"].get<int>(), 1);
@@ -326,17 +332,20 @@ TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied
   EXPECT_GE(ref["bad_length"].get<int>(), 1);
   EXPECT_LE(ref["bad_length"].get<int>(), 12);
   EXPECT_GE(ref["future_version"].get<int>(), 1);
-  // Path 0 again (duplicate) and the forged lease id, which is refused as not the live
-  // lease, as another round's, or as a duplicate when the real result came first.
+  // Path 0 again (duplicate), the injector's plausible results and the forged lease id,
+  // which are refused as not its lease, as another round's, or as a duplicate when the
+  // real result came first.
   EXPECT_GE(ref["duplicate"].get<int>(), 1);
   EXPECT_GE(ref["unknown_lease"].get<int>() + ref["stale"].get<int>() + ref["duplicate"].get<int>(),
             2);
   EXPECT_GE(s["transport"]["rejected_foreign_run"].get<int>(), 1);
   EXPECT_GE(s["transport"]["rejected_schema"].get<int>(), 1);
   // Every refusal reason seen is logged with its sender (rate-limited).
-  for (const char* reason : {"as bad_cell", "as bad_value", "as bad_length", "as future_version"})
+  for (const char* reason :
+       {"as bad_cell", "as bad_value", "as bad_length", "as future_version", "as wrong_sender"})
     EXPECT_NE(coord.log().find(reason), std::string::npos) << reason << "\n" << coord.log();
   EXPECT_NE(coord.log().find("from '"), std::string::npos) << coord.log();
+  EXPECT_NE(coord.log().find("sent by participant "), std::string::npos) << coord.log();
   ExpectSameTable(ReadTable(dir / "out"),
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
