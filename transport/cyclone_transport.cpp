@@ -22,12 +22,17 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 #include <type_traits>
 #include <unordered_map>
@@ -398,7 +403,7 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
   }
   ~CycloneTransport() override { Destroy(); }
 
-  void wait(std::chrono::milliseconds timeout) override { bell_.wait(timeout); }
+  void wait(std::chrono::milliseconds timeout) override { bell_->wait(timeout); }
   bool table_chunks_acknowledged() override {
     const dds_entity_t w = std::get<Channel<wire::TableChunk>>(channels_).writer;
     return w <= 0 || dds_wait_for_acks(w, 0) == DDS_RETCODE_OK;
@@ -457,7 +462,7 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
     if (!Subscribes(options_.role, topic)) return;
 
     QosPtr rq = EndpointQosFor(LoadEndpointQos(qos_file_, info.reader_profile, false));
-    dds_listener_t* listener = dds_create_listener(&bell_);
+    dds_listener_t* listener = dds_create_listener(bell_.get());
     dds_lset_data_available(listener, OnDataAvailable);
     ch.reader = dds_create_reader(subscriber_, ch.topic, rq.get(), listener);
     dds_delete_listener(listener);  // the reader keeps a copy
@@ -544,10 +549,88 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
 
   std::vector<hhadp_idl_PathObservations> path_scratch_;  // send(ObservationBatch) only
 
+  // Takes and drops what `reader` holds (nothing once it is deleted).
+  static void Discard(dds_entity_t reader) {
+    constexpr std::size_t kBatch = 64;
+    std::array<void*, kBatch> samples{};
+    std::array<dds_sample_info_t, kBatch> infos{};
+    const dds_return_t n = dds_take(reader, samples.data(), infos.data(), kBatch, kBatch);
+    if (n > 0) dds_return_loan(reader, samples.data(), n);
+  }
+
   void Destroy() {
-    if (participant_ > 0) dds_delete(participant_);  // deletes every contained entity
+    if (participant_ > 0 && !DeleteParticipant()) {
+      std::fprintf(stderr,
+                   "cyclone: deleting the participant of domain %d did not finish (docs/DDS.md, "
+                   "vendor note 13); it is left to the end of the process\n",
+                   options_.domain_id);
+      (void)bell_.release();  // its remaining readers' listeners may still ring it
+      participant_ = 0;
+      return;  // the domain too: deleting it would wait for the same thread
+    }
     participant_ = 0;
     DomainRegistry::instance().release(options_.domain_id);
+  }
+
+  // Deletes the participant and everything in it; false when Cyclone has not finished after
+  // kDeleteTimeout. Cyclone's receive thread retries storing a reliable sample in a full
+  // KEEP_ALL reader until there is room, and deleting any reader waits for that thread
+  // (docs/DDS.md, vendor note 13). So the readers are deleted first, one by one, while the
+  // ones still open are drained; a remote writer that fills a closed reader before Cyclone
+  // has let go of it still blocks the deletion, which then goes on in the background.
+  bool DeleteParticipant() {
+    constexpr auto kDeleteTimeout = std::chrono::seconds(15);
+    struct State {
+      std::mutex m;
+      std::condition_variable cv;
+      std::vector<dds_entity_t> readers;
+      std::size_t closed = 0;  // readers[0, closed) are being deleted: not taken from
+      bool readers_gone = false;
+      bool finished = false;
+    };
+    auto st = std::make_shared<State>();
+    ForEachEndpoint([&](dds_entity_t, dds_entity_t r) {
+      if (r > 0) st->readers.push_back(r);
+    });
+    std::thread drain([st] {
+      std::unique_lock lock(st->m);
+      while (!st->readers_gone) {
+        for (std::size_t i = st->closed; i < st->readers.size(); ++i) Discard(st->readers[i]);
+        st->cv.wait_for(lock, std::chrono::milliseconds(1));
+      }
+    });
+    std::thread deleter([st, participant = participant_] {
+      for (std::size_t i = 0; i < st->readers.size(); ++i) {
+        {
+          std::lock_guard lock(st->m);
+          st->closed = i + 1;
+        }
+        dds_delete(st->readers[i]);
+      }
+      {
+        std::lock_guard lock(st->m);
+        st->readers_gone = true;
+      }
+      st->cv.notify_all();
+      dds_delete(participant);  // every other contained entity
+      {
+        std::lock_guard lock(st->m);
+        st->finished = true;
+      }
+      st->cv.notify_all();
+    });
+    std::unique_lock lock(st->m);
+    const bool finished = st->cv.wait_for(lock, kDeleteTimeout, [&] { return st->finished; });
+    st->readers_gone = true;  // stops the drain if a reader's deletion is what hangs
+    lock.unlock();
+    st->cv.notify_all();
+    drain.join();
+    if (finished) {
+      deleter.join();
+    } else {
+      deleter.detach();
+    }
+    return finished;
   }
 
   template <class W>
@@ -600,7 +683,9 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
   std::string qos_file_;
   bool secured_ = false;  // the participant was created with the security plugins
   StatsCounter stats_;
-  Doorbell bell_;
+  // The readers' listeners ring it; on the heap, because a participant whose deletion does
+  // not finish (Destroy) keeps it.
+  std::unique_ptr<Doorbell> bell_ = std::make_unique<Doorbell>();
   Guid own_{};
   dds_entity_t participant_ = 0;
   dds_entity_t publisher_ = 0;

@@ -5,8 +5,9 @@
 //     Reads every topic on run R and republishes each sample, with run_id set to
 //     R.echo, on run R.echo. Exits on a Control{command="exit"} or after --seconds.
 //   transport_probe --mode chatter --vendor fastdds --domain 7 --run R --name N
-//                   [--role ROLE] [--publish TOPICS] [--forge-results 1]
-//     Every 100 ms publishes one sample on each of TOPICS (comma-separated topic names
+//                   [--role ROLE] [--publish TOPICS] [--forge-results 1] [--period-ms 100]
+//                   [--mark-after N] [--stop-taking 1]
+//     Every --period-ms publishes one sample on each of TOPICS (comma-separated topic names
 //     without the "hhadp_" prefix, e.g. Lease,Control; "role": the topics ROLE publishes,
 //     the default; "all": every topic) and counts the samples other participants send on
 //     the topics ROLE reads. The samples are those a hostile participant would send:
@@ -16,10 +17,14 @@
 //     and a heartbeat that claim the lease's worker id. Exits after --seconds, or once
 //     it heard --exit-when-heard samples of every topic ROLE reads, or on SIGINT or
 //     SIGTERM. Prints "first_heard <Topic>" on the first sample from another participant
-//     (it is matched from then on) and at the end, per topic published, "published
-//     <Topic> <count>", or "refused <Topic>" when the middleware would not create the
-//     writer (DDS-Security permissions); per topic read "heard <Topic> <count>";
-//     "forged <count>"; and last "heard <heartbeats>".
+//     (it is matched from then on), "first_publish_failure <Topic>" on the first publish
+//     that fails (e.g. a full KEEP_ALL history: a reader stopped taking), "mark <N>" after
+//     N rounds of publishing (--mark-after), and at the end,
+//     per topic published, "published <Topic> <count>", or "refused <Topic>" when the
+//     middleware would not create the writer (DDS-Security permissions); per topic read
+//     "heard <Topic> <count>"; "forged <count>"; and last "heard <heartbeats>". With
+//     --stop-taking 1 it takes nothing more once it heard a first sample, so its KEEP_ALL
+//     readers fill up (a coordinator whose run is over).
 // ROLE: coordinator, worker, operator or observer (default; reads and writes everything).
 // Common options: --qos FILE --participant-file FILE --participant-profile NAME
 //   --cyclone-uri URI --security-dir DIR (make-certs.sh output; uses DIR/<name>/, or
@@ -339,6 +344,10 @@ int Chatter(const Args& a, double seconds) {
   std::printf("ready%s\n", t->secured() ? " (DDS-Security)" : "");
   std::fflush(stdout);
   std::map<Topic, bool> refused;  // the writer was not created
+  bool failed = false;            // a publish failed (refused, or a full KEEP_ALL history)
+  const std::chrono::milliseconds period(std::stol(Get(a, "period-ms", "100")));
+  const std::uint64_t mark_after = std::stoull(Get(a, "mark-after", "0"));
+  const bool stop_taking = Get(a, "stop-taking", "0") == "1";
   auto heard_enough = [&] {
     if (exit_when <= 0) return false;
     for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
@@ -353,15 +362,25 @@ int Chatter(const Args& a, double seconds) {
   while (Clock::now() < end && !heard_enough() && !g_stop.load()) {
     if (Clock::now() >= next) {
       for (Topic topic : publish) {
-        const std::uint64_t before = t->stats().writers_refused;
+        const hhadp::TransportStats before = t->stats();
         PublishOne(*t, topic, c);
-        if (t->stats().writers_refused > before) refused[topic] = true;
+        const hhadp::TransportStats after = t->stats();
+        if (after.writers_refused > before.writers_refused) refused[topic] = true;
+        if (after.publish_failures > before.publish_failures && !failed) {
+          failed = true;
+          std::printf("first_publish_failure %s\n", ShortName(topic).c_str());
+          std::fflush(stdout);
+        }
       }
       if (forge) Forge(*t, c);
-      ++c.round;
-      next += std::chrono::milliseconds(100);
+      if (++c.round == mark_after) {
+        std::printf("mark %llu\n", static_cast<unsigned long long>(c.round));
+        std::fflush(stdout);
+      }
+      next += period;
     }
     t->wait(std::chrono::milliseconds(20));
+    if (stop_taking && !c.heard.empty()) continue;
     using namespace hhadp::wire;
     Hear<Heartbeat>(*t, c);
     Hear<RunAnnouncement>(*t, c);

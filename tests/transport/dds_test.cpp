@@ -323,6 +323,53 @@ TEST_P(CrossProcess, EchoesEveryTypeAndLargeSamplesIntact) {
   EXPECT_EQ(probe.WaitOrKill(15000ms), 0) << probe.log();
 }
 
+// A coordinator that stops taking (its run is over) while a worker keeps sending requests:
+// its KEEP_ALL reader fills, and the process must still end when asked to (Cyclone's
+// receive thread waits for room in a full KEEP_ALL reader, and deleting a reader waits for
+// that thread; docs/DDS.md, vendor note 13). Both are transport_probe processes.
+class FullReader : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(FullReader, AProcessWhoseKeepAllReaderIsFullStillEnds) {
+  const int domain = UniqueDomain();
+  const std::string run = UniqueRun("full");
+  auto probe = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args = ProbeArgs(
+        LoopbackOptions(GetParam(), run, domain, TransportRole::kObserver, name), "chatter", "120");
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ChildProcess coordinator(
+      probe("coordinator", {"--role", "coordinator", "--publish", "", "--stop-taking", "1"}),
+      ScratchLog("full-coordinator"));
+  ChildProcess flooder(probe("flooder", {"--role", "worker", "--publish", "WorkRequest",
+                                         "--period-ms", "2", "--mark-after", "100"}),
+                       ScratchLog("flooder"));
+  // The coordinator has matched the flooder and stopped taking; 100 requests later (or a
+  // failed one: the flooder's own history is full too) its limit of 16 per worker id is long
+  // reached.
+  ASSERT_TRUE(WaitFor(
+      [&] { return coordinator.log().find("first_heard WorkRequest") != std::string::npos; },
+      kMatchTimeout))
+      << coordinator.log() << flooder.log();
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const std::string log = flooder.log();
+        return log.find("first_publish_failure") != std::string::npos ||
+               log.find("mark ") != std::string::npos;
+      },
+      30000ms))
+      << flooder.log();
+  coordinator.Signal(SIGINT);
+  EXPECT_EQ(coordinator.WaitOrKill(40000ms), 0) << coordinator.log();
+  std::printf("%s: %s\n", GetParam().c_str(),
+              coordinator.log().find("did not finish") != std::string::npos
+                  ? "the participant's deletion was left to the end of the process"
+                  : "the participant was deleted");
+}
+
+INSTANTIATE_TEST_SUITE_P(Vendors, FullReader, ::testing::Values("fastdds", "cyclone"),
+                         [](const auto& p) { return p.param; });
+
 INSTANTIATE_TEST_SUITE_P(Vendors, CrossProcess,
                          ::testing::Values(Pairing{"fastdds", "fastdds"},
                                            Pairing{"cyclone", "cyclone"},
