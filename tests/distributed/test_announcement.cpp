@@ -46,8 +46,9 @@ TEST(Announcement, EveryShippedScenarioAndTrainingFileRoundTrips) {
 
 TEST(Announcement, HostileNamesRoundTrip) {
   Scenario sc = LoadScenario(kScenarios + "case1.toml");
-  for (const std::string& name : std::vector<std::string>{"c \"1\"", "c '1'", "c1 `touch pwned`", "$(touch pwned)", "a\nb = 1\n[train]",
-       "\\\"\"\"", "line\r\nbreak\ttab", "Zug Ü 列車", std::string("nul\0byte", 8)}) {
+  for (const std::string& name : std::vector<std::string>{
+           "c \"1\"", "c '1'", "c1 `touch pwned`", "$(touch pwned)", "a\nb = 1\n[train]",
+           "\\\"\"\"", "line\r\nbreak\ttab", "Zug Ü 列車", std::string("nul\0byte", 8)}) {
     SCOPED_TRACE(name);
     sc.name = name;
     sc.description = name;
