@@ -6,12 +6,18 @@
 // > 0 granted to a real worker (so that path 0 is already applied and a real
 // worker id, lease id and path id are known), then sends every kind of bad sample
 // `--repeat` times and prints one JSON object with the number sent per kind.
+// With `--hold` it prints "listening" once it has the announcement, and, once it has
+// seen that lease, takes a lease of its own (worker id "inject-hold") and heartbeats
+// while it injects: in a sync run that round cannot close, so the run outlasts the
+// injection whatever its speed; the coordinator re-issues the held paths once the
+// injector has left and is declared lost.
 // With `--flood S` it then floods the run for S seconds: work requests and heartbeats
 // from ever new worker ids, garbage results, operator checkpoint requests, and table
 // chunks of updates that never complete (for the workers' memory).
 //
 //   hhadp_inject --dds fastdds --domain 7 --run-id r1 [--participant-profiles F
-//                --participant-profile P | --cyclone-config URI] [--repeat 3] [--flood S]
+//                --participant-profile P | --cyclone-config URI] [--repeat 3] [--hold]
+//                [--flood S]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,7 +38,8 @@ using namespace std::chrono_literals;
 int Usage(const char* why) {
   std::cerr << "hhadp_inject: " << why
             << "\nusage: hhadp_inject --dds V --domain N --run-id R [--participant-profiles F "
-               "--participant-profile P] [--cyclone-config URI] [--repeat N] [--timeout-s S]\n";
+               "--participant-profile P] [--cyclone-config URI] [--repeat N] [--timeout-s S] "
+               "[--hold] [--flood S]\n";
   return 2;
 }
 
@@ -48,8 +55,13 @@ int main(int argc, char** argv) {
   int repeat = 3;
   double timeout_s = 60;
   double flood_s = 0;
+  bool hold = false;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
+    if (k == "--hold") {
+      hold = true;
+      continue;
+    }
     if (i + 1 >= argc) return Usage(("missing value of " + k).c_str());
     const std::string v = argv[++i];
     if (k == "--dds")
@@ -92,7 +104,10 @@ int main(int argc, char** argv) {
       t->wait(50ms);
       std::vector<hhadp::wire::RunAnnouncement> anns;
       t->take(anns);
-      for (const auto& a : anns) cells = a.table_cells;
+      for (const auto& a : anns) {
+        if (!cells) std::cerr << "hhadp_inject: listening to run " << to.run_id << std::endl;
+        cells = a.table_cells;
+      }
       std::vector<hhadp::wire::Lease> leases;
       t->take(leases);
       for (const auto& l : leases)
@@ -101,9 +116,47 @@ int main(int argc, char** argv) {
           have_lease = true;
         }
     }
+    const std::string hold_id = "inject-hold";
+    const auto heartbeat = [&] {
+      hhadp::wire::Heartbeat hb;
+      hb.run_id = to.run_id;
+      hb.sender_id = hold_id;
+      hb.role = "worker";
+      t->publish(hb);
+    };
+    if (hold) {
+      hhadp::wire::WorkRequest req;
+      req.run_id = to.run_id;
+      req.worker_id = hold_id;
+      req.credit = 1;
+      req.needs_snapshot = true;  // joins this incarnation, as a starting worker does
+      bool held = false;
+      auto next_request = std::chrono::steady_clock::now();
+      while (!held) {
+        if (std::chrono::steady_clock::now() > deadline) {
+          std::cerr << "hhadp_inject: no lease of our own in run " << to.run_id << "\n";
+          return 1;
+        }
+        if (std::chrono::steady_clock::now() >= next_request) {
+          t->publish(req);
+          heartbeat();
+          next_request = std::chrono::steady_clock::now() + 200ms;
+        }
+        t->wait(20ms);
+        std::vector<hhadp::wire::Lease> leases;
+        t->take(leases);
+        for (const auto& l : leases) held = held || (l.worker_id == hold_id && !l.path_ids.empty());
+        std::vector<hhadp::wire::TableChunk> chunks;
+        t->take(chunks);
+      }
+      std::cerr << "hhadp_inject: holding a lease" << std::endl;
+    }
     // Discovery of our observation writer by the coordinator's reader happens with
     // the rest of the endpoints; give it a moment so the first samples are not lost.
-    std::this_thread::sleep_for(1000ms);
+    for (int i = 0; i < 10; ++i) {
+      if (hold) heartbeat();
+      std::this_thread::sleep_for(100ms);
+    }
 
     // A well-formed batch for the observed lease; each kind below breaks one thing.
     hhadp::wire::ObservationBatch good;
@@ -155,6 +208,7 @@ int main(int argc, char** argv) {
         t->publish(b);
         sent[name] = sent.value(name, 0) + 1;
       }
+      if (hold) heartbeat();
       std::this_thread::sleep_for(300ms);
     }
     std::uint64_t flooded = 0;
@@ -208,7 +262,10 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(1ms);
     }
     sent["flood_rounds"] = flooded;
-    std::this_thread::sleep_for(1000ms);  // let reliable delivery finish before leaving
+    for (int i = 0; i < 10; ++i) {  // let reliable delivery finish before leaving
+      if (hold) heartbeat();
+      std::this_thread::sleep_for(100ms);
+    }
     nlohmann::json out = {{"sent", sent},
                           {"worker_id", lease.worker_id},
                           {"lease_id", lease.lease_id},

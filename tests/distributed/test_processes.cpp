@@ -302,16 +302,22 @@ TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
 TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied) {
   TempDir dir("inject");
   RunSpec r;
-  r.iterations = 2000;         // long enough for the injector to discover the run and inject
+  r.iterations = 2000;
   r.lease_timeout_ms = 60000;  // no expiry: every refusal below comes from the injector
-  r.worker_timeout_s = 30;
+  r.worker_timeout_s = 4;      // the injector's held lease is re-issued this long after it left
   Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
-  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
-  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "3"};
+  // The injector listens before any worker starts, and holds a lease of the round it
+  // injects in, so the run cannot end before the bad samples have arrived.
+  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "3", "--hold"};
   for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
   Proc injector(inject, dir / "inject.log");
+  ASSERT_TRUE(
+      WaitFor([&] { return injector.log().find("listening") != std::string::npos; }, 60000ms))
+      << injector.log();
+  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
+  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
   ASSERT_EQ(injector.WaitOrKill(120000ms), 0) << injector.log();
+  EXPECT_NE(injector.log().find("holding a lease"), std::string::npos) << injector.log();
   ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   const auto& ref = s["refused"];
@@ -377,7 +383,11 @@ TEST(DistributedProcesses, AFloodFromAHostileProcessLeavesMemoryFlatAndTheTableR
   }
   ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   ASSERT_EQ(injector.WaitOrKill(60000ms), 0) << injector.log();
-  const nlohmann::json sent = nlohmann::json::parse(injector.log());
+  // Its report is the one JSON line; progress lines go to the same log.
+  const std::string log = injector.log();
+  const std::size_t report = log.rfind("\n{", log.size() - 2);
+  const nlohmann::json sent =
+      nlohmann::json::parse(log.substr(report == std::string::npos ? 0 : report + 1));
   EXPECT_GT(sent["sent"]["flood_rounds"].get<int>(), 1000) << injector.log();
   for (std::size_t i = 0; i < procs.size(); ++i) {
     std::printf("flood: process %zu RSS %.1f MiB before, peak %.1f MiB\n", i, base[i], peak[i]);
