@@ -97,6 +97,8 @@ struct Workspace {
   std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
   std::vector<char> visited;      // candidate's cell visited (or terminal); visited_first
   std::vector<size_t> kept;       // indices the look-ahead filter keeps
+  std::vector<Lookahead::Verdict> verdicts;  // full verdicts when no candidate is safe
+  std::vector<char> fallback;                // candidates kept when none is safe
   Workspace() {
     allowed.reserve(81);
     candidates.reserve(81);
@@ -116,6 +118,19 @@ class LazyGuard {
   LazyGuard(const LearningProblem& p, Workspace& ws)
       : p_(p), ws_(ws), applies_(p.LookaheadApplies(ws.candidates)) {
     ws_.safe.assign(ws_.candidates.size(), -1);
+  }
+  // The candidates kept when none is safe (Lookahead::KeepWhenNoneSafe), computed once.
+  const std::vector<char>& Fallback() {
+    if (fallback_ready_) return ws_.fallback;
+    const size_t n = ws_.candidates.size();
+    ws_.verdicts.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const Candidate& c = ws_.candidates[i];
+      ws_.verdicts[i] = p_.lookahead().Check(c.post, c.rules);
+    }
+    Lookahead::KeepWhenNoneSafe(ws_.verdicts, ws_.fallback);
+    fallback_ready_ = true;
+    return ws_.fallback;
   }
   bool Safe(size_t i) {
     if (!applies_) return true;
@@ -156,7 +171,8 @@ class LazyGuard {
       if (Safe(best)) return best;
     }
     if (AnySafe()) return n;  // safe ones exist, but `in` accepts none of them
-    return first_min([](size_t) { return true; });
+    const std::vector<char>& keep = Fallback();
+    return first_min([&](size_t i) { return keep[i] != 0; });
   }
   bool AnySafe() {
     for (size_t i = 0; i < ws_.candidates.size(); ++i)
@@ -168,8 +184,11 @@ class LazyGuard {
     k.clear();
     for (size_t i = 0; i < ws_.candidates.size(); ++i)
       if (Safe(i)) k.push_back(i);
-    if (k.empty())
-      for (size_t i = 0; i < ws_.candidates.size(); ++i) k.push_back(i);
+    if (k.empty()) {
+      const std::vector<char>& keep = Fallback();
+      for (size_t i = 0; i < ws_.candidates.size(); ++i)
+        if (keep[i]) k.push_back(i);
+    }
     return k;
   }
 
@@ -177,6 +196,7 @@ class LazyGuard {
   const LearningProblem& p_;
   Workspace& ws_;
   bool applies_;
+  bool fallback_ready_ = false;
 };
 
 // Value of a candidate under the table: ADP: C_t + V̄(S^x_t); Q: Q(s_t, x). With the

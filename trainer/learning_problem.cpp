@@ -147,7 +147,17 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
       c.lookahead_safe = c.terminal || lookahead_.Safe(c.post, c.rules);
       safe += c.lookahead_safe ? 1 : 0;
     }
-    if (safe > 0 && safe < count) keep([](const Candidate& c) { return c.lookahead_safe; });
+    if (safe > 0 && safe < count) {
+      keep([](const Candidate& c) { return c.lookahead_safe; });
+    } else if (safe == 0) {
+      // None is safe: keep the ones that still run fastest.
+      std::vector<Lookahead::Verdict> verdicts(count);
+      for (size_t i = 0; i < count; ++i) verdicts[i] = lookahead_.Check(out[i].post, out[i].rules);
+      std::vector<char> kept;
+      Lookahead::KeepWhenNoneSafe(verdicts, kept);
+      size_t k = 0;
+      keep([&](const Candidate&) { return kept[k++] != 0; });
+    }
   }
   out.resize(count);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -22,6 +23,10 @@ void LookaheadOptions::Validate() const {
     fail("lookahead_speed_margin_kmh", speed_margin_kmh, "must be a finite number >= 0");
   if (!(release_margin_kmh >= 0.0 && std::isfinite(release_margin_kmh)))
     fail("lookahead_release_margin_kmh", release_margin_kmh, "must be a finite number >= 0");
+  if (!(arrival_speed_margin_kmh >= 0.0 && arrival_speed_margin_kmh <= 50.0))
+    fail("lookahead_arrival_speed_margin_kmh", arrival_speed_margin_kmh, "must be in [0, 50]");
+  if (!(arrival_margin_s >= 0.0 && arrival_margin_s <= 600.0))
+    fail("lookahead_arrival_margin_s", arrival_margin_s, "must be in [0, 600]");
 }
 
 Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
@@ -39,11 +44,38 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
   hold_s_ = sc.rules.min_hold_s;
   fill_s_ = sc.rules.air_filled_time_s;
   min_release_mps_ = kmh_to_mps(sc.rules.min_release_speed_kmh);
+  trip_time_s_ = sc.trip.trip_time_s;
   for (double kPa : sc.brake.notches_kPa)
     beta_.push_back(kPa > 0.0 ? sc.brake.service_coefficient(kPa) : 0.0);
   decay_apply_ = std::exp(-opt_.step_s / sc.brake.apply_time_constant_s);
   decay_release_ = std::exp(-opt_.step_s / sc.brake.release_time_constant_s);
   deepest_ = beta_.empty() ? 0.0 : *std::max_element(beta_.begin(), beta_.end());
+  {
+    const Track& track = model.track();
+    const auto points = static_cast<std::size_t>(std::ceil(route_m_ / kSpanStep_m)) + 3;
+    span_line_N_per_kN_.resize(points);
+    span_limit_mps_.resize(points);
+    for (std::size_t k = 0; k < points; ++k) {
+      const double x = static_cast<double>(k) * kSpanStep_m;
+      span_line_N_per_kN_[k] = track.mean_line_resistance_N_per_kN(x, x + train_length_m_);
+      span_limit_mps_[k] = track.min_speed_limit_mps(x, x + kSpanStep_m + train_length_m_);
+    }
+  }
+  if (opt_.enabled && opt_.arrival) {
+    // The time to go of the fastest running from every grid point, every brake
+    // released and free: FastRun reads it once a candidate's commitments are over.
+    double v_max = 0.0;
+    for (const auto& sec : sc.track.speed_limit_mps) v_max = std::max(v_max, sec.value);
+    ttg_nx_ = static_cast<std::size_t>(std::ceil(route_m_ / ttg_dx_m_)) + 2;
+    ttg_nv_ = static_cast<std::size_t>(std::ceil((v_max + 2.0) / ttg_dv_mps_)) + 2;
+    ttg_.resize(ttg_nx_ * ttg_nv_);
+    for (std::size_t i = 0; i < ttg_nx_; ++i)
+      for (std::size_t j = 0; j < ttg_nv_; ++j) {
+        const double t = FastRun(0.0, static_cast<double>(i) * ttg_dx_m_,
+                                 static_cast<double>(j) * ttg_dv_mps_, {}, {}, 0.0, false);
+        ttg_[i * ttg_nv_ + j] = std::min(t, 1e9);
+      }
+  }
 }
 
 double Lookahead::NetForce_N(double speed_mps, double distance_m,
@@ -54,10 +86,23 @@ double Lookahead::NetForce_N(double speed_mps, double distance_m,
   double braked_level_kg = 0.0;
   for (int g = 0; g < n_; ++g)
     braked_level_kg += model_.mass(g).braked_mass_kg * level[static_cast<size_t>(g)];
-  const double head = train_length_m_ + distance_m;
   return -rheostatic_N_ - DavisForce_N(sc.train, mass_kg_, speed_mps) -
-         LineForce_N(model_.track(), mass_kg_, head - train_length_m_, head) -
+         mass_kg_ * kGravity_mps2 * SpanLine_N_per_kN(distance_m) * 1e-3 -
          AirBrakeForce_N(sc.brake, braked_level_kg, speed_mps, 1.0) + mass_kg_ * w_mps2;
+}
+
+double Lookahead::SpanLine_N_per_kN(double x) const {
+  const double u =
+      std::clamp(x / kSpanStep_m, 0.0, static_cast<double>(span_line_N_per_kN_.size() - 1));
+  const auto k = std::min(static_cast<std::size_t>(u), span_line_N_per_kN_.size() - 2);
+  const double a = u - static_cast<double>(k);
+  return (1 - a) * span_line_N_per_kN_[k] + a * span_line_N_per_kN_[k + 1];
+}
+
+double Lookahead::SpanLimit_mps(double x) const {
+  const double u =
+      std::clamp(x / kSpanStep_m, 0.0, static_cast<double>(span_limit_mps_.size() - 1));
+  return span_limit_mps_[static_cast<std::size_t>(u)];
 }
 
 double Lookahead::LevelAfter(double level, double target, double h_s) const {
@@ -119,7 +164,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       x += 0.5 * h * (v + v1);
       t += h;
       v = v1;
-      if (v > model_.track().min_speed_limit_mps(x, x + train_length_m_) - margin) {
+      if (v > SpanLimit_mps(x) - margin) {
         verdict.overspeed = true;
         break;
       }
@@ -128,6 +173,12 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
   }
 
   if (stop_when_unsafe && verdict.overspeed) return verdict;
+
+  if (opt_.arrival) {
+    verdict.fastest_arrival_s = FastestArrival_s(post, rules, v0, level0);
+    verdict.late = verdict.fastest_arrival_s > trip_time_s_ - opt_.arrival_margin_s;
+    if (stop_when_unsafe && verdict.late) return verdict;
+  }
 
   // Release-trap check: hold every applied notch to its end, release there, w = 0.
   bool any_applied = false;
@@ -176,6 +227,105 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     }
   }
   return verdict;
+}
+
+void Lookahead::KeepWhenNoneSafe(const std::vector<Verdict>& v, std::vector<char>& keep) {
+  keep.assign(v.size(), 0);
+  double earliest = std::numeric_limits<double>::infinity();
+  bool any_only_late = false;
+  for (const Verdict& x : v)
+    if (!x.overspeed && !x.release_trap) {
+      any_only_late = true;
+      earliest = std::min(earliest, x.fastest_arrival_s);
+    }
+  for (size_t i = 0; i < v.size(); ++i)
+    keep[i] = !any_only_late || (!v[i].overspeed && !v[i].release_trap &&
+                                 v[i].fastest_arrival_s <= earliest + kArrivalTie_s);
+}
+
+double Lookahead::FastestArrival_s(const GroupState& post, const RuleState& rules, double v0,
+                                   const std::array<double, kMaxGroups>& level0) const {
+  std::array<FastGroup, kMaxGroups> grp{};
+  double free_s = post.time_s;
+  for (int g = 0; g < n_; ++g) {
+    const auto gi = static_cast<size_t>(g);
+    const GroupRuleState& r = rules.group[gi];
+    FastGroup& q = grp[gi];
+    q.notch = r.notch;
+    q.release_at = std::max(post.time_s, r.notch_since_s + hold_s_);
+    q.now = q.next = beta_[r.notch];
+    free_s = std::max(free_s, (r.notch != 0 ? q.release_at : r.last_braked_epoch_s) + fill_s_);
+  }
+  return FastRun(post.time_s, post.distance_m, v0, grp, level0, free_s, true);
+}
+
+double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kMaxGroups> grp,
+                          std::array<double, kMaxGroups> level, double free_s,
+                          bool use_table) const {
+  // The groups as one driver runs them fast: an applied group holds its notch to the
+  // end of its hold and releases then (not below the minimum release speed); once the
+  // air-filled time has passed since the last release, every group applies the
+  // lightest notch as the speed comes within arrival_speed_margin of the limit and
+  // holds it for the minimum hold. Between applications the speed is capped at that
+  // margin below the limit. A command acts after the group's brake delay.
+  const int lightest = beta_.size() > 1 ? 1 : 0;
+  const double margin = kmh_to_mps(opt_.arrival_speed_margin_kmh);
+  auto command = [&](FastGroup& q, int notch, double at_s, double delay_s) {
+    q.notch = notch;
+    q.now = q.next;
+    q.next = beta_[static_cast<size_t>(notch)];
+    q.switch_at = at_s + delay_s;
+  };
+  const double t0 = t;
+  while (x < route_m_) {
+    if (t > trip_time_s_) return t;  // late whatever follows
+    const double limit = SpanLimit_mps(x);
+    bool any_applied = false, any_level = false;
+    for (int g = 0; g < n_; ++g) {
+      const auto gi = static_cast<size_t>(g);
+      FastGroup& q = grp[gi];
+      if (q.notch != 0 && t >= q.release_at && v >= min_release_mps_) {
+        command(q, 0, t, delay_s_[gi]);
+        free_s = std::max(free_s, t + fill_s_);
+      }
+      any_applied |= q.notch != 0;
+      any_level |= level[gi] > 1e-4 || q.next > 0.0;
+    }
+    if (use_table && t >= free_s && !any_applied && !any_level)
+      return t + TimeToGo_s(x, v);  // released and free again: the grid's start
+    if (!any_applied && lightest > 0 && t >= free_s && v >= limit - margin)
+      for (int g = 0; g < n_; ++g) {
+        FastGroup& q = grp[static_cast<size_t>(g)];
+        command(q, lightest, t, delay_s_[static_cast<size_t>(g)]);
+        q.release_at = t + hold_s_;
+      }
+    const double h = t - t0 < 6.0 * opt_.step_s ? opt_.step_s : 2.0 * opt_.step_s;
+    for (int g = 0; g < n_; ++g) {
+      FastGroup& q = grp[static_cast<size_t>(g)];
+      if (t + 0.5 * h >= q.switch_at) q.now = q.next;
+      level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
+    }
+    const double f = NetForce_N(v, x, level, 0.0);
+    const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
+    const double dx = 0.5 * h * (v + v1);
+    if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives
+    if (x + dx >= route_m_) return t + h * (route_m_ - x) / dx;
+    x += dx;
+    t += h;
+    v = v1;
+  }
+  return t;
+}
+
+double Lookahead::TimeToGo_s(double x, double v) const {
+  const double u = std::clamp(x / ttg_dx_m_, 0.0, static_cast<double>(ttg_nx_ - 1));
+  const double w = std::clamp(v / ttg_dv_mps_, 0.0, static_cast<double>(ttg_nv_ - 1));
+  const auto i = std::min(static_cast<std::size_t>(u), ttg_nx_ - 2);
+  const auto j = std::min(static_cast<std::size_t>(w), ttg_nv_ - 2);
+  const double a = u - static_cast<double>(i), b = w - static_cast<double>(j);
+  auto at = [this](std::size_t ii, std::size_t jj) { return ttg_[ii * ttg_nv_ + jj]; };
+  return (1 - a) * ((1 - b) * at(i, j) + b * at(i, j + 1)) +
+         a * ((1 - b) * at(i + 1, j) + b * at(i + 1, j + 1));
 }
 
 }  // namespace hhadp

@@ -22,10 +22,19 @@
 //     before it turns around;
 //   release-trap check — w = 0, every applied group holds its notch to the end of its
 //     hold and releases then; unsafe if at that moment the speed is below the minimum
-//     release speed plus `release_margin_kmh` while the train decelerates.
+//     release speed plus `release_margin_kmh` while the train decelerates;
+//   arrival check — the fastest legal running from here: every applied group holds its
+//     notch to the end of its hold and releases then (it cannot below the minimum
+//     release speed), no group applies again, w = 0, and the speed never exceeds the
+//     lowest limit over the train's span minus `arrival_speed_margin_kmh` (a driver
+//     holding the limit); unsafe if the route's end is reached later than
+//     T − `arrival_margin_s`, i.e. on-time arrival is impossible after this action.
 // Point mass, coarse steps and a mean disturbance make this an estimate, not a proof:
 // the one-step worst-case filter stays in force, the guard only removes candidates
-// when others pass it, and a candidate it removes is never penalised.
+// when others pass it, and a candidate it removes is never penalised. When none
+// passes, the filter keeps the candidates that still run fastest (KeepWhenNoneSafe).
+#include <vector>
+
 #include "common/brake_rules.h"
 #include "common/group_model.h"
 #include "common/name_value.h"
@@ -38,6 +47,9 @@ struct LookaheadOptions {
   double disturbance_fraction = 0.7;  // of w_max, on every group, overspeed check
   double speed_margin_kmh = 1.0;
   double release_margin_kmh = 3.0;
+  bool arrival = true;
+  double arrival_speed_margin_kmh = 2.0;
+  double arrival_margin_s = 5.0;
   void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
 
   // Keys of the training file's [problem] table.
@@ -48,17 +60,24 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_disturbance_fraction", &disturbance_fraction));
     a->Visit(MakeNameValue("lookahead_speed_margin_kmh", &speed_margin_kmh));
     a->Visit(MakeNameValue("lookahead_release_margin_kmh", &release_margin_kmh));
+    a->Visit(MakeNameValue("lookahead_arrival", &arrival));
+    a->Visit(MakeNameValue("lookahead_arrival_speed_margin_kmh", &arrival_speed_margin_kmh));
+    a->Visit(MakeNameValue("lookahead_arrival_margin_s", &arrival_margin_s));
   }
 };
+
+class Lookahead;
 
 class Lookahead {
  public:
   Lookahead(const GroupModel& model, const LookaheadOptions& options);
 
   struct Verdict {
-    bool overspeed = false;     // a later overspeed is predicted whatever is done
-    bool release_trap = false;  // an applied group cannot release at its hold end
-    bool safe() const { return !overspeed && !release_trap; }
+    bool overspeed = false;          // a later overspeed is predicted whatever is done
+    bool release_trap = false;       // an applied group cannot release at its hold end
+    bool late = false;               // even the fastest legal running arrives after T
+    double fastest_arrival_s = 0.0;  // of the arrival check (when it ran)
+    bool safe() const { return !overspeed && !release_trap && !late; }
   };
   // `post`: S^x (after Predict), `rules`: the rule state after the action.
   Verdict Check(const GroupState& post, const RuleState& rules) const {
@@ -71,6 +90,13 @@ class Lookahead {
   }
   const LookaheadOptions& options() const { return opt_; }
 
+  // The candidates a filter keeps when none is safe, from their full verdicts (Check):
+  // those only late, if any, and of those the ones with the earliest fastest arrival
+  // (within kArrivalTie_s): the train then runs as fast as it still can. If every one
+  // breaks the overspeed or release-trap check, all of them. Sets keep[i] to 0 or 1.
+  static void KeepWhenNoneSafe(const std::vector<Verdict>& verdicts, std::vector<char>& keep);
+  static constexpr double kArrivalTie_s = 0.5;
+
  private:
   // Brake plan of the overspeed check: per group, target β `first` until `switch_s`
   // (delay included), then `then`.
@@ -82,8 +108,27 @@ class Lookahead {
   double NetForce_N(double speed_mps, double distance_m,
                     const std::array<double, kMaxGroups>& level, double w_mps2) const;
   double LevelAfter(double level, double target, double h_s) const;
-  // Both checks; with `stop_when_unsafe` the second is skipped after a failed first.
+  // Every check; with `stop_when_unsafe` the later ones are skipped after a failed one.
   Verdict Run(const GroupState& post, const RuleState& rules, bool stop_when_unsafe) const;
+  // The arrival time of the fastest legal running from `post` (see above).
+  double FastestArrival_s(const GroupState& post, const RuleState& rules, double v0,
+                          const std::array<double, kMaxGroups>& level0) const;
+  // One group's brake in the fastest running: its notch, the end of its hold, and the
+  // target level in force and the one that follows at switch_at (after the delay).
+  struct FastGroup {
+    int notch = 0;
+    double release_at = 0.0;
+    double now = 0.0, next = 0.0;
+    double switch_at = 0.0;
+  };
+  // The fastest running from time t at (x, v); `free_s`: when the air-filled time of
+  // every group has passed. With `use_table`, once every brake is released and free
+  // again the rest is read from ttg_ (it starts from such a state).
+  double FastRun(double t, double x, double v, std::array<FastGroup, kMaxGroups> grp,
+                 std::array<double, kMaxGroups> level, double free_s, bool use_table) const;
+  // Time to go of the fastest running from (x, v) with every brake released and free,
+  // interpolated in ttg_.
+  double TimeToGo_s(double x, double v) const;
 
   const GroupModel& model_;
   LookaheadOptions opt_;
@@ -96,6 +141,18 @@ class Lookahead {
   double hold_s_ = 0.0;  // τ
   double fill_s_ = 0.0;  // σ
   double min_release_mps_ = 0.0;
+  double trip_time_s_ = 0.0;
+  // The track under the whole train after travelling x, every kSpanStep_m: the mean
+  // line resistance (interpolated) and the lowest limit (over the step's spans).
+  static constexpr double kSpanStep_m = 10.0;
+  std::vector<double> span_line_N_per_kN_;
+  std::vector<double> span_limit_mps_;
+  double SpanLine_N_per_kN(double x) const;
+  double SpanLimit_mps(double x) const;
+  // TimeToGo_s on a grid: distance every ttg_dx_m_, speed every ttg_dv_mps_.
+  std::vector<double> ttg_;
+  double ttg_dx_m_ = 50.0, ttg_dv_mps_ = 0.5;
+  std::size_t ttg_nx_ = 0, ttg_nv_ = 0;
   double decay_apply_ = 0.0;                  // e^{−step/T_apply}
   double decay_release_ = 0.0;                // e^{−step/T_release}
   double deepest_ = 0.0;                      // β of the deepest notch

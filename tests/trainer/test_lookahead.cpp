@@ -19,7 +19,7 @@ Scenario Case1() {
 void Prepare(const GroupModel& m, double speed_kmh, int notch, double since_s, GroupState& s,
              RuleState& r) {
   s = m.InitialState();
-  s.time_s = 200.0;
+  s.time_s = 150.0;  // on schedule: 7 km to go in 400 s
   s.distance_m = 3000.0;
   const double beta = notch == 0 ? 0.0
                                  : m.scenario().brake.service_coefficient(
@@ -124,6 +124,42 @@ TEST(Lookahead, OverspeedAfterReleaseAgreesWithTheGroupModel) {
   // Released long ago (free to apply at once): no certain overspeed at 75 km/h.
   Prepare(m, 75.0, 0, 500.0, s, r);
   EXPECT_FALSE(guard.Check(s, r).overspeed);
+}
+
+TEST(Lookahead, ArrivalCheckFlagsOnlyStatesThatCannotArriveOnTime) {
+  const Scenario sc = Case1();  // 10 km in 550 s
+  const GroupModel m(sc);
+  const Lookahead guard(m, LookaheadOptions{});
+  GroupState s;
+  RuleState r;
+  Prepare(m, 70.0, 0, 500.0, s, r);  // 7 km to go in 400 s
+  const Lookahead::Verdict on_time = guard.Check(s, r);
+  EXPECT_FALSE(on_time.late);
+  EXPECT_LT(on_time.fastest_arrival_s, sc.trip.trip_time_s - 5.0);
+  EXPECT_GT(on_time.fastest_arrival_s, s.time_s + 7000.0 / kmh_to_mps(80.0));
+  s.time_s = 450.0;  // 7 km in 100 s: impossible under the limits
+  const Lookahead::Verdict late = guard.Check(s, r);
+  EXPECT_TRUE(late.late);
+  EXPECT_FALSE(late.safe());
+  LookaheadOptions off;
+  off.arrival = false;
+  EXPECT_FALSE(Lookahead(m, off).Check(s, r).late);
+  // None safe: keep those only late, and of them the earliest (within 0.5 s).
+  std::vector<Lookahead::Verdict> v(4);
+  v[0].overspeed = true;
+  v[0].fastest_arrival_s = 400.0;
+  v[1].late = true;
+  v[1].fastest_arrival_s = 560.0;
+  v[2].late = true;
+  v[2].fastest_arrival_s = 560.3;
+  v[3].late = true;
+  v[3].fastest_arrival_s = 580.0;
+  std::vector<char> keep;
+  Lookahead::KeepWhenNoneSafe(v, keep);
+  EXPECT_EQ(keep, (std::vector<char>{0, 1, 1, 0}));
+  for (auto& x : v) x.overspeed = true;  // all break the overspeed check: keep all
+  Lookahead::KeepWhenNoneSafe(v, keep);
+  EXPECT_EQ(keep, (std::vector<char>{1, 1, 1, 1}));
 }
 
 TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
