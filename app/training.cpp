@@ -252,7 +252,7 @@ class ProductLog {
 void WriteProducts(const TrainingRequest& r, const LearningProblem& problem,
                    const ValueTable& table, const std::vector<double>& objective_N2,
                    std::uint64_t iterations, const nlohmann::json& extra,
-                   const LegalTableKeeper* keeper) {
+                   const ConvergenceMonitor* monitor) {
   if (r.products.out.empty()) return;
   ProductOptions po;
   po.csv = r.products.csv;
@@ -260,19 +260,12 @@ void WriteProducts(const TrainingRequest& r, const LearningProblem& problem,
   po.eval_trips = r.products.eval_trips;
   po.scenario_path = r.scenario_path;
   po.iterations = iterations;
-  po.legal_fallback = keeper;
+  po.convergence = monitor;
   ProductLog log(r.execution == Execution::kSerial ? "train" : "coordinator");
   po.log = log.stream();
   WriteTrainingProducts(r.products.out, r.scenario, r.config, problem, table, objective_N2, extra,
                         po);
   log.Flush();
-}
-
-void MakeKeeper(const TrainingRequest& r, const LearningProblem& problem,
-                std::optional<LegalTableKeeper>& k) {
-  if (r.products.keep_legal_every > 0 && !r.products.out.empty())
-    k.emplace(problem, r.config.learner.algorithm, r.products.keep_legal_every,
-              GreedyTrips(r.scenario, r.products.eval_trips));
 }
 
 int RunSerial(const TrainingRequest& r, const GlobalOptions& g) {
@@ -297,16 +290,20 @@ int RunSerial(const TrainingRequest& r, const GlobalOptions& g) {
   std::cout.flush();
 
   Progress bar(ProgressFor(g, "train", static_cast<long>(r.config.learner.iterations)));
-  std::optional<LegalTableKeeper> keeper;
-  MakeKeeper(r, problem, keeper);
+  ConvergenceMonitor monitor(problem, alg, r.config.convergence, r.config.learner.iterations);
   ProgressCallback progress;
   progress.every = std::max<std::uint64_t>(1, r.config.learner.iterations / 2000);
   progress.fn = [&](const TrainingProgress& p) {
+    const bool go_on = monitor.Offer(table, p.iteration);
+    bar.SetDetail(monitor.Status(), {{"converged", monitor.converged()},
+                                     {"converged_at_path", monitor.converged_at_path()}});
     bar.Update(static_cast<long>(p.iteration), p.objective_N2 * 1e-6);
-    if (keeper) keeper->Offer(table, p.iteration);
-    return true;
+    return go_on;
   };
   const TrainingSummary ts = Train(problem, r.config.learner, table, progress);
+  monitor.Offer(table, ts.iterations, true);
+  bar.SetDetail(monitor.Status(), {{"converged", monitor.converged()},
+                                   {"converged_at_path", monitor.converged_at_path()}});
   bar.Finish();
   std::cout << ts.Format();
   const nlohmann::json extra = {{"wall_time_s", ts.wall_time_s},
@@ -316,8 +313,7 @@ int RunSerial(const TrainingRequest& r, const GlobalOptions& g) {
                                 {"forced_violations", ts.forced_violations},
                                 {"execution", "serial"},
                                 {"workers", 0}};
-  WriteProducts(r, problem, table, ts.objective_N2, ts.iterations, extra,
-                keeper ? &*keeper : nullptr);
+  WriteProducts(r, problem, table, ts.objective_N2, ts.iterations, extra, &monitor);
   return kExitOk;
 }
 
@@ -343,13 +339,14 @@ int RunDistributed(const TrainingRequest& r) {
   auto transport = MakeTransport(
       ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
   CoordinatorOptions opts = co;
-  std::optional<LegalTableKeeper> keeper;  // made once the coordinator's problem exists
-  if (r.products.keep_legal_every > 0)
-    opts.on_applied = [&keeper](const ValueTable& t, std::uint64_t paths) {
-      if (keeper) keeper->Offer(t, paths);
-    };
+  std::optional<ConvergenceMonitor> monitor;  // made once the coordinator's problem exists
+  opts.on_applied = [&monitor](const ValueTable& t, std::uint64_t paths) {
+    return monitor ? monitor->Offer(t, paths) : true;
+  };
+  opts.status = [&monitor] { return monitor ? monitor->Status() : std::string(); };
   Coordinator coord(r.scenario, r.config, table, *transport, opts);
-  MakeKeeper(r, coord.problem(), keeper);
+  monitor.emplace(coord.problem(), r.config.learner.algorithm, r.config.convergence,
+                  r.config.learner.iterations);
   if (r.resume && !coord.Resume())
     throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
   InstallStopSignals(&coord, nullptr);
@@ -358,6 +355,11 @@ int RunDistributed(const TrainingRequest& r) {
   const CoordinatorSummary s = coord.Run();
   InstallStopSignals(nullptr, nullptr);
   if (local) local->Finish();
+  if (s.rival_coordinator) {
+    logging::Event("error", "coordinator", "rival_coordinator", s.stop_reason);
+    return kExitInput;
+  }
+  monitor->Offer(table, s.paths_applied, true);
 
   const bool json = logging::Format() == LogFormat::kJson;
   if (json) {
@@ -395,8 +397,7 @@ int RunDistributed(const TrainingRequest& r) {
     extra["workers"] = s.workers_seen;
     extra["mode"] = ToString(co.mode);
     extra["dds"] = ToString(r.dds.vendor);
-    WriteProducts(r, coord.problem(), table, s.objective_N2, s.paths_applied, extra,
-                  keeper ? &*keeper : nullptr);
+    WriteProducts(r, coord.problem(), table, s.objective_N2, s.paths_applied, extra, &*monitor);
     logging::Event("info", "coordinator", "wrote",
                    fmt::format("wrote {} (products, coordinator_summary.json)", r.products.out),
                    {{"out", r.products.out}});
@@ -502,11 +503,8 @@ void AddTrainingFlags(CLI::App* sub, TrainingFlags& f, Execution execution) {
                   "Greedy trips for the policy table and the final check (default: 1 without "
                   "disturbance, 20 with)")
       ->check(CLI::NonNegativeNumber);
-  sub->add_option("--keep-legal-every", f.keep_legal_every,
-                  fmt::format("Check the greedy policy every N paths; if the final table's greedy "
-                              "trips break a rule, export the last checked table whose trips "
-                              "broke none (0: always the final table; default {})",
-                              ProductSettings{}.keep_legal_every));
+  f.convergence = std::make_unique<FieldFlags<ConvergenceOptions>>(sub, ConvergenceOptions{},
+                                                                   "Convergence test");
   if (execution == Execution::kLocalWorkers) {
     f.workers = kDefaultWorkers;
     sub->add_option("--workers", f.workers,
@@ -540,13 +538,13 @@ TrainingRequest ResolveTrainingRequest(const TrainingFlags& f, Execution executi
   if (f.given("--seed")) r.config.learner.seed = f.seed;
   if (f.given("--algorithm")) r.config.learner.algorithm = *FromString<Algorithm>(f.algorithm);
   if (f.given("--memory-limit-mb")) r.config.table.memory_limit_mb = f.memory_limit_mb;
+  f.convergence->ApplyTo(&r.config.convergence);
   r.config.Validate("training configuration");
   // Products.
   r.products.out = f.out;
   r.products.csv = f.csv;
   r.products.plots = !f.no_plots;
   r.products.eval_trips = f.eval_trips;
-  r.products.keep_legal_every = f.keep_legal_every;
   if (r.execution == Execution::kSerial) return r;
   // Distributed: defaults < local preset < flags.
   r.workers = f.workers;

@@ -104,9 +104,6 @@ struct ProductSettings {
   bool csv = false;
   bool plots = true;
   int eval_trips = 0;  // greedy trips of the check; 0: 1 without disturbance, 20 with
-  // > 0: check the greedy policy every this many paths and export the last table whose
-  // trips broke no rule if the final one's do (trainer/greedy_check.h LegalTableKeeper).
-  std::uint64_t keep_legal_every = 10000;
 
   template <class A>
   void Serialize(A* a) {
@@ -114,7 +111,6 @@ struct ProductSettings {
     a->Visit(HHADP_NVP(csv));
     a->Visit(HHADP_NVP(plots));
     a->Visit(HHADP_NVP(eval_trips));
-    a->Visit(HHADP_NVP(keep_legal_every));
   }
 };
 
@@ -146,10 +142,10 @@ struct TrainingFlags {
   double memory_limit_mb = 0.0;
   bool csv = false, no_plots = false, resume = false;
   int eval_trips = 0;
-  std::uint64_t keep_legal_every = ProductSettings{}.keep_legal_every;
   int workers = 0;
   int worker_restarts = 3;
   CLI::App* sub = nullptr;
+  std::unique_ptr<FieldFlags<ConvergenceOptions>> convergence;
   std::unique_ptr<FieldFlags<CoordinatorOptions>> coordinator;
   std::unique_ptr<FieldFlags<WorkerOptions>> worker;
   std::unique_ptr<FieldFlags<DdsArgs>> dds;

@@ -275,6 +275,18 @@ std::vector<KeyFigure> TrainingFigures(const fs::path& dir, const nlohmann::json
     detail += fmt::format("{}exported table: {}", detail.empty() ? "" : "; ",
                           j["exported_table"]["source"].get<std::string>());
   out.push_back({"run", "Training", run, detail});
+  if (j.contains("convergence") && j["convergence"].is_object()) {
+    const nlohmann::json& c = j["convergence"];
+    const bool yes =
+        c.contains("converged") && c["converged"].is_boolean() && c["converged"].get<bool>();
+    out.push_back(
+        {"converged", "Converged",
+         yes ? fmt::format("yes, at path {:.0f}", Number(c, "converged_at_path")) : "no",
+         fmt::format("{:.0f} convergence tests, every {:.0f} paths, of {:.0f} greedy trips "
+                     "each; last policy change {:.1f} %",
+                     Number(c, "checks"), Number(c, "every_paths"), Number(c, "trips"),
+                     100.0 * Number(c, "last_policy_change"))});
+  }
   return out;
 }
 

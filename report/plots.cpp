@@ -627,7 +627,35 @@ PlotScript ConvergenceScript(const std::vector<NamedTable>& curves, const PlotOp
         Q(fmt::format("{}: moving average (last {} kN²)", curves[c].label,
                       FormatFigure(ma.back()))));
   }
+  if (!o.greedy_checks_csv.empty()) {
+    const CsvTable checks = ReadCsv(o.greedy_checks_csv);
+    const auto at = checks.Numbers("paths");
+    const auto obj = checks.Numbers("greedy_objective_kN2");
+    const auto legal = checks.Numbers("greedy_legal");
+    std::vector<std::vector<double>> legal_rows, illegal_rows;
+    for (size_t i = 0; i < at.size(); ++i) {
+      const double y = (o.log_y && obj[i] <= 0.0) ? NAN : obj[i];
+      (legal[i] > 0.5 ? legal_rows : illegal_rows).push_back({at[i], y});
+    }
+    auto block = [&](const std::string& name, const std::string& what,
+                     std::vector<std::vector<double>>& rows, const char* color, int pt) {
+      if (rows.empty()) return;
+      s.Block(name, what, rows);
+      plot +=
+          fmt::format("${} using 1:2 with linespoints lw 1.5 pt {} ps 1.1 lc rgb '{}' title {}, ",
+                      name, pt, color, Q(what));
+    };
+    block("greedy_legal", "greedy trips, fixed evaluation set (legal)", legal_rows, "#1a9850", 9);
+    block("greedy_illegal", "greedy trips, fixed evaluation set (breaks a rule)", illegal_rows,
+          "#d73027", 11);
+  }
   s.Line(fmt::format("set title {} font ',13'", Q(title)));
+  if (o.converged_at_iteration > 0.0)
+    s.Line(fmt::format(
+        "set arrow from {0}, graph 0 to {0}, graph 1 nohead dt 2 lw 1.5 lc rgb '#444444'\n"
+        "set label {1} at {0}, graph 0.04 offset 0.5, 0 tc rgb '#444444'",
+        Num(o.converged_at_iteration),
+        Q(fmt::format("converged at {:.0f}", o.converged_at_iteration))));
   s.Line("set xlabel 'Iteration'; set ylabel 'Trip objective Σ C_t (kN²)'");
   s.Line(fmt::format("set xrange [0:{}]", Num(x_end)));
   s.Line("set format y '%.3g'");

@@ -33,6 +33,10 @@ struct PlotOptions {
   bool log_y = false;               // convergence: logarithmic objective axis
   int moving_average_window = 0;    // convergence: 0 = use the CSV's moving_average_kN2
   int max_points_per_curve = 4000;  // convergence: raw points kept per curve (evenly)
+  // convergence: the convergence tests' CSV (greedy_checks.csv), drawn as the greedy
+  // trips' objective on the fixed evaluation set; empty: none.
+  std::string greedy_checks_csv;
+  double converged_at_iteration = 0.0;  // convergence: > 0 draws "converged" there
   int width_px = 1280;
   int height_px = 0;      // 0: a height that suits the kind
   void Validate() const;  // throws InputError naming the bad field

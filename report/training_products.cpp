@@ -100,37 +100,11 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   // Greedy trips with the learned table: the policy table and a final check.
   GreedyRun run = RunGreedy(problem, final_table, alg, trips, true);
 
-  // Policy selection (ProductOptions::legal_fallback): the final table unless its greedy
-  // trips break a rule and a checked table whose trips broke none was kept.
-  const ValueTable* chosen = &final_table;
-  std::uint64_t iterations = final_iterations;
-  nlohmann::json exported = {{"source", "final"}, {"paths", final_iterations}};
-  if (opt.legal_fallback != nullptr) {
-    exported["checks"] = opt.legal_fallback->checks();
-    const GreedyCheck final_check = run.check;
-    if (BreaksNoRule(final_check) || !opt.legal_fallback->has()) {
-      fs::remove(dir / "value_table_final.h5", ec);  // none from an earlier run either
-    } else {
-      WriteTableFile((dir / "value_table_final.h5").string(),
-                     MakeTableFile(problem, alg, final_table, final_iterations));
-      chosen = &opt.legal_fallback->table();
-      iterations = opt.legal_fallback->paths();
-      run = RunGreedy(problem, *chosen, alg, trips, true);
-      exported = {{"source", "last legal check"},
-                  {"paths", iterations},
-                  {"checks", opt.legal_fallback->checks()},
-                  {"final_paths", final_iterations},
-                  {"final_greedy", FieldsToJson(final_check)},
-                  {"final_table_file", "value_table_final.h5"}};
-      if (opt.log != nullptr)
-        *opt.log << fmt::format(
-            "hhadp: warning: the final table's greedy policy breaks {} rule(s) (latest "
-            "arrival {:.1f} s); exporting the table of path {} instead, the last one checked "
-            "whose greedy trips broke none (final table in value_table_final.h5)\n",
-            final_check.rule_violations, final_check.latest_arrival_s, iterations);
-    }
-  }
-  const ValueTable& table = *chosen;
+  // The exported table is the final one: the convergence test says whether it settled.
+  const std::uint64_t iterations = final_iterations;
+  const nlohmann::json exported = {{"source", "final"}, {"paths", final_iterations}};
+  fs::remove(dir / "value_table_final.h5", ec);  // an earlier run's policy selection
+  const ValueTable& table = final_table;
   const int window =
       opt.moving_average_window > 0 ? opt.moving_average_window : cfg.learner.moving_average_window;
 
@@ -179,6 +153,15 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
   j["training"] = training;
   j["greedy"] = FieldsToJson(check);
   j["exported_table"] = exported;
+  const bool have_checks = opt.convergence != nullptr && !opt.convergence->checks().empty();
+  if (opt.convergence != nullptr) {
+    j["convergence"] = FieldsToJson(opt.convergence->Report());
+    j["convergence"]["criterion"] = FieldsToJson(cfg.convergence);
+  }
+  if (have_checks)
+    WriteGreedyChecksCsv((dir / "greedy_checks.csv").string(), opt.convergence->checks());
+  else
+    fs::remove(dir / "greedy_checks.csv", ec);
   OpenOut(dir / "summary.json") << j.dump(2) << "\n";
 
   if (opt.plots) {
@@ -202,6 +185,10 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
     attempt(report::PlotKind::kCouplers, dir / "greedy_trajectory.csv", "couplers",
             fmt::format("{} — greedy {} policy: coupler forces", sc.name, label), {});
     po.log_y = true;
+    if (have_checks) {
+      po.greedy_checks_csv = (dir / "greedy_checks.csv").string();
+      po.converged_at_iteration = static_cast<double>(opt.convergence->converged_at_path());
+    }
     attempt(report::PlotKind::kConvergence, dir / "convergence.csv", "convergence",
             fmt::format("{} — {} objective per iteration", sc.name, label), {label});
   }
@@ -221,14 +208,22 @@ GreedyCheck WriteTrainingProducts(const std::string& out_dir, const Scenario& sc
     if (check.rule_violations > 0 || check.speed_violation_epochs > 0)
       *opt.log << fmt::format(
           "hhadp: warning: the greedy policy of this table breaks {} rule(s) (latest arrival "
-          "{:.1f} s); learning on a deterministic route alternates between legal and "
-          "penalized stretches (docs/DISTRIBUTED.md), so train longer (--iterations) or "
-          "with another --seed, and check with hhadp drive before using it\n",
+          "{:.1f} s); train longer (--iterations, --until-converged) and check it with "
+          "hhadp drive before using it\n",
           check.rule_violations, check.latest_arrival_s);
+    if (opt.convergence != nullptr) {
+      const ConvergenceReport cr = opt.convergence->Report();
+      *opt.log << fmt::format(
+          "convergence            {} ({} tests every {} paths, {} greedy trips each{})\n",
+          cr.converged ? fmt::format("converged: yes, at path {}", cr.converged_at_path)
+                       : std::string("converged: no"),
+          cr.checks, cr.every_paths, cr.trips, cr.stopped_when_converged ? "; stopped there" : "");
+    }
     *opt.log << fmt::format(
         "wrote                  {}/{{value_table.h5,policy.csv,convergence.csv,summary.json,"
-        "greedy_trajectory.csv,train.toml{}}}\n",
-        out_dir, opt.plots ? ",trajectory.png,couplers.png,convergence.png" : "");
+        "greedy_trajectory.csv,train.toml{}{}}}\n",
+        out_dir, have_checks ? ",greedy_checks.csv" : "",
+        opt.plots ? ",trajectory.png,couplers.png,convergence.png" : "");
   }
   return check;
 }

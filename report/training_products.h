@@ -2,18 +2,17 @@
 // The products of a training run (docs/LEARNING.md "Training products"), written the
 // same way whatever executed the run (serial, local workers, a coordinator):
 //
-//   value_table.h5        the learned table (HDF5, self-describing; trainer/table_io.h);
-//                         with ProductOptions::legal_fallback possibly a checked earlier
-//                         one, the final table then in value_table_final.h5
+//   value_table.h5        the final table (HDF5, self-describing; trainer/table_io.h)
 //   value_table.csv       the same as CSV (ProductOptions::csv)
 //   policy.csv            greedy action per pre-decision cell met in the greedy trips
 //   convergence.csv       iteration,objective_kN2,moving_average_kN2 (one row per path)
+//   greedy_checks.csv one row per convergence test (trainer/convergence.h)
 //   greedy_trajectory.csv greedy trip 0 on the group model (docs/FORMATS.md columns)
 //   train.toml            the resolved training configuration (flags included)
 //   summary.json          scenario (name, hash, path, trip time, notches), aggregation,
 //                         config, iterations, hhadp version, training figures
-//                         (summary_extra merged in), greedy-trip results, which table
-//                         was exported
+//                         (summary_extra merged in), greedy-trip results, the
+//                         convergence test's verdict
 //   trajectory.png/.svg, couplers.png/.svg, convergence.png/.svg  (report::MakePlot;
 //                         a missing gnuplot is a warning, never a failure)
 #include <cstdint>
@@ -25,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/scenario.h"
+#include "trainer/convergence.h"
 #include "trainer/greedy_check.h"
 #include "trainer/learning_problem.h"
 #include "trainer/train_config.h"
@@ -41,10 +41,9 @@ struct ProductOptions {
   std::uint64_t iterations = 0;
   int moving_average_window = 0;  // 0: config.learner.moving_average_window
   std::ostream* log = nullptr;    // one-line results ("greedy trips ...", "wrote ..."); null: none
-  // Policy selection: when the final table's greedy trips break a rule and this keeper
-  // holds a table whose trips broke none, that table is exported instead (the final one
-  // goes to value_table_final.h5, and summary.json "exported_table" says so).
-  const LegalTableKeeper* legal_fallback = nullptr;
+  // The run's convergence tests (summary.json "convergence", greedy_checks.csv and
+  // the greedy points of the convergence plot); null: none.
+  const ConvergenceMonitor* convergence = nullptr;
 };
 
 // Writes every product above into `dir` (created if needed). `table` must have been

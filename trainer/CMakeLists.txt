@@ -12,6 +12,7 @@ add_library(hhadp_trainer STATIC
   checkpoint.cpp
   path_schedule.cpp
   table_sync.cpp
+  convergence.cpp
   greedy_check.cpp
   train_config.cpp
   table_io.cpp

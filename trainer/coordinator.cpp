@@ -212,6 +212,36 @@ void Coordinator::HandleHeartbeats() {
     if (b.role == "worker") Seen(b.sender_id, b.table_version);
 }
 
+void Coordinator::HandleAnnouncements() {
+  std::vector<wire::RunAnnouncement> anns;
+  transport_.take(anns);
+  const double now = Now_s();
+  // Discovery takes up to a few announcement periods; a coordinator still inside this
+  // window has hardly started and is the one to give way.
+  const double window_s = std::max(3.0, 3.0 * opt_.announce_interval_s);
+  for (const auto& a : anns) {
+    if (a.run_id != opt_.run_id || a.coordinator_incarnation == incarnation_) continue;
+    const bool starting = now - start_s_ < window_s;
+    // Two starting at once: the earlier incarnation stays.
+    if (starting && a.coordinator_incarnation < incarnation_) {
+      sum_.rival_coordinator = true;
+      sum_.stop_reason = fmt::format(
+          "run {} already has a coordinator (incarnation {}); refusing to run a second one "
+          "(stop it, or give this one another --run-id)",
+          opt_.run_id, a.coordinator_incarnation);
+      return;
+    }
+    if (now - last_rival_log_s_ >= 10.0) {
+      last_rival_log_s_ = now;
+      logging::Event("warn", "coordinator", "rival_coordinator",
+                     fmt::format("another coordinator (incarnation {}) announces run {}; it "
+                                 "should refuse to run",
+                                 a.coordinator_incarnation, opt_.run_id),
+                     {{"incarnation", a.coordinator_incarnation}});
+    }
+  }
+}
+
 void Coordinator::HandleControl() {
   std::vector<wire::Control> ctl;
   transport_.take(ctl);
@@ -407,8 +437,10 @@ void Coordinator::UpdateProgress(bool final) {
   const int alive = LiveWorkers();
   const std::string workers =
       alive > 0 ? fmt::format("workers {}", alive) : std::string("waiting for workers");
-  progress_->SetDetail(fmt::format("{}  {:.0f} obs/s  staleness {:.1f}  v{}  refused {}", workers,
-                                   obs_rate, stale, table_.version(), sum_.refused.total()),
+  const std::string status = opt_.status ? opt_.status() : std::string();
+  progress_->SetDetail(fmt::format("{}  {:.0f} obs/s  staleness {:.1f}  v{}  refused {}{}{}",
+                                   workers, obs_rate, stale, table_.version(), sum_.refused.total(),
+                                   status.empty() ? "" : "  ", status),
                        {{"observations_per_s", obs_rate},
                         {"workers_alive", alive},
                         {"staleness_mean", stale},
@@ -451,6 +483,8 @@ CoordinatorSummary Coordinator::Run() {
       hb.time_unix_ms = NowUnix_ms();
       transport_.publish(hb);
     }
+    HandleAnnouncements();
+    if (sum_.rival_coordinator) break;
     HandleHeartbeats();
     HandleControl();
     HandleObservations();
@@ -466,7 +500,11 @@ CoordinatorSummary Coordinator::Run() {
     }
     if (opt_.on_applied && sum_.paths_applied != paths_offered_) {
       paths_offered_ = sum_.paths_applied;
-      opt_.on_applied(table_, sum_.paths_applied);
+      if (!opt_.on_applied(table_, sum_.paths_applied)) {
+        sum_.completed = true;
+        sum_.ended_early = true;
+        break;
+      }
     }
     SendSnapshot();
     HandleRequests();
@@ -492,7 +530,8 @@ CoordinatorSummary Coordinator::Run() {
   }
   if (stop_.load() && sum_.stop_reason.empty()) sum_.stop_reason = "stopped";
   if (CrashHookFired() && !sum_.completed) sum_.stop_reason = "crash hook";
-  if (!CrashHookFired()) {
+  // A refused second coordinator leaves the run's checkpoints and workers alone.
+  if (!CrashHookFired() && !sum_.rival_coordinator) {
     BroadcastDelta(true);
     MaybeCheckpoint(true);
     if (sum_.completed) {

@@ -64,8 +64,11 @@ struct CoordinatorOptions {
   std::string checkpoint_dir;  // empty: no checkpoints
   bool quiet = false;          // no progress line
   // Called in the main loop with the table whenever paths were applied since the last
-  // call (async: after each pass; sync: after each round).
-  std::function<void(const ValueTable&, std::uint64_t paths_applied)> on_applied;
+  // call (async: after each pass; sync: after each round). Returning false ends the run
+  // there, completed (the convergence test's --until-converged).
+  std::function<bool(const ValueTable&, std::uint64_t paths_applied)> on_applied;
+  // Appended to the progress line (the convergence test's status); may be empty.
+  std::function<std::string()> status;
 
   void Validate() const;  // throws InputError naming the field
 
@@ -172,9 +175,11 @@ struct CoordinatorSummary {
   double mean_staleness = 0.0;
   std::uint64_t max_staleness_seen = 0;
   std::map<std::string, std::uint64_t> paths_by_worker;  // applied paths per worker id
-  bool completed = false;                                // all iterations applied
+  bool completed = false;                                // all iterations applied, or ended_early
+  bool ended_early = false;  // on_applied ended the run (converged) before its budget
   bool resumed = false;
   std::string stop_reason;           // why Run() returned before completion (empty: completed)
+  bool rival_coordinator = false;    // refused: another coordinator already runs this run id
   std::vector<double> objective_N2;  // per applied path, in apply order (Σ C_t + penalties)
 
   // Text lines "name  value" of every field but the objective curve.
@@ -207,8 +212,10 @@ struct CoordinatorSummary {
     a->Visit(HHADP_NVP(max_staleness_seen));
     a->Visit(HHADP_NVP(paths_by_worker));
     a->Visit(HHADP_NVP(completed));
+    a->Visit(HHADP_NVP(ended_early));
     a->Visit(HHADP_NVP(resumed));
     a->Visit(HHADP_NVP(stop_reason));
+    a->Visit(HHADP_NVP(rival_coordinator));
   }
 };
 
@@ -250,6 +257,9 @@ class Coordinator {
   void HandleHeartbeats();
   void HandleObservations();
   void HandleControl();
+  // Another coordinator announcing this run: during our start-up window we refuse to
+  // run beside one that was there first; later, a newcomer is only logged (it refuses).
+  void HandleAnnouncements();
   Refusal Check(const wire::PathObservations& b) const;
   // Counts a refusal and logs it, one line per reason per second at most.
   void Refuse(Refusal why, const std::string& sender, std::uint64_t path);
@@ -272,6 +282,7 @@ class Coordinator {
   std::string config_toml_;  // sent to workers
   std::string config_json_;  // recorded in checkpoints
   std::uint64_t incarnation_ = 0;
+  double last_rival_log_s_ = -1e9;
   std::atomic<bool> stop_{false};
 
   LeaseBook book_;

@@ -80,25 +80,4 @@ bool BreaksNoRule(const GreedyCheck& c) {
   return c.trips > 0 && c.rule_violations == 0 && c.speed_violation_epochs == 0;
 }
 
-LegalTableKeeper::LegalTableKeeper(const LearningProblem& problem, Algorithm algorithm,
-                                   std::uint64_t every_paths, int trips)
-    : problem_(problem),
-      algorithm_(algorithm),
-      every_paths_(every_paths),
-      trips_(trips),
-      next_check_(every_paths) {
-  HHADP_CHECK(every_paths > 0 && trips > 0, "keeper checks every > 0 paths, > 0 trips");
-}
-
-void LegalTableKeeper::Offer(const ValueTable& table, std::uint64_t paths_applied) {
-  if (paths_applied < next_check_) return;
-  next_check_ = paths_applied + every_paths_;
-  ++checks_;
-  const GreedyCheck c = RunGreedyTrips(problem_, table, algorithm_, trips_);
-  if (!BreaksNoRule(c)) return;
-  kept_ = table;
-  kept_paths_ = paths_applied;
-  kept_check_ = c;
-}
-
 }  // namespace hhadp

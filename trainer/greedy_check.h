@@ -1,11 +1,10 @@
 #pragma once
 // What a learned table's greedy policy does: its trips on the group model (the check
-// of every training run), the greedy action per pre-decision cell it met (policy.csv),
-// and the keeper of the last table whose trips broke no rule.
+// of every training run and of its convergence test) and the greedy action per
+// pre-decision cell it met (policy.csv).
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <optional>
 #include <vector>
 
 #include "common/name_value.h"
@@ -62,33 +61,5 @@ GreedyCheck RunGreedyTrips(const LearningProblem& problem, const TableReader& ta
 int GreedyTrips(const Scenario& scenario, int eval_trips);
 // No rule broken, no epoch over a speed limit, in any trip.
 bool BreaksNoRule(const GreedyCheck& check);
-
-// Keeps a copy of the latest table, checked every `every_paths` applied paths, whose
-// greedy trips broke no rule (docs/LEARNING.md "Which table is exported"). A check is
-// `trips` greedy trips and a table copy: about a millisecond per trip plus the table's
-// size in memory.
-class LegalTableKeeper {
- public:
-  LegalTableKeeper(const LearningProblem& problem, Algorithm algorithm, std::uint64_t every_paths,
-                   int trips);
-  // Called with the table after `paths_applied` paths; checks when a check is due.
-  void Offer(const ValueTable& table, std::uint64_t paths_applied);
-  bool has() const { return kept_.has_value(); }
-  const ValueTable& table() const { return *kept_; }
-  std::uint64_t paths() const { return kept_paths_; }  // paths applied to the kept table
-  const GreedyCheck& check() const { return kept_check_; }
-  int checks() const { return checks_; }
-
- private:
-  const LearningProblem& problem_;
-  Algorithm algorithm_;
-  std::uint64_t every_paths_;
-  int trips_;
-  std::uint64_t next_check_;
-  int checks_ = 0;
-  std::optional<ValueTable> kept_;
-  std::uint64_t kept_paths_ = 0;
-  GreedyCheck kept_check_;
-};
 
 }  // namespace hhadp

@@ -52,6 +52,7 @@ void TrainConfig::Validate(const std::string& where) const {
   };
   aggregation.Validate(where);
   prefixed([this] { learner.Validate(); });
+  prefixed([this] { convergence.Validate(); });
   if (!(table.memory_limit_mb > 0))
     throw InputError(
         fmt::format("{}: table.memory_limit_mb = {}: must be > 0", where, table.memory_limit_mb));

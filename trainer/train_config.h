@@ -8,6 +8,7 @@
 #include "common/json_archive.h"
 #include "common/scenario.h"
 #include "trainer/aggregation.h"
+#include "trainer/convergence.h"
 #include "trainer/learner.h"
 #include "trainer/lookahead.h"
 #include "trainer/value_table.h"
@@ -18,8 +19,9 @@ struct TrainConfig {
   AggregationConfig aggregation;
   LearnerOptions learner;
   TableOptions table;
-  int disturbance_levels = 0;  // 0: continuous U[0, w_max] (MODEL.md §3)
-  LookaheadOptions lookahead;  // rule look-ahead guard (trainer/lookahead.h)
+  int disturbance_levels = 0;      // 0: continuous U[0, w_max] (MODEL.md §3)
+  LookaheadOptions lookahead;      // rule look-ahead guard (trainer/lookahead.h)
+  ConvergenceOptions convergence;  // the convergence test (trainer/convergence.h)
 
   // Throws InputError "<where>: <key> = <value>: <why>" on the first bad field.
   void Validate(const std::string& where) const;
@@ -30,6 +32,7 @@ struct TrainConfig {
     a->Visit(HHADP_NVP(aggregation));
     a->Visit(HHADP_NVP(learner));
     a->Visit(HHADP_NVP(table));
+    a->Visit(HHADP_NVP(convergence));
     a->Section("problem", [this](auto* p) {
       p->Visit(HHADP_NVP(disturbance_levels));
       lookahead.Serialize(p);

@@ -40,12 +40,30 @@ TEST(TrainingRequest, FlagsOverrideTheTrainingFileForEveryExecution) {
   }
 }
 
-TEST(TrainingRequest, OneDefaultForTheLegalTableCheck) {
-  const TrainingRequest train =
-      Resolve(Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d"});
-  const TrainingRequest coord = Resolve(Execution::kCoordinator, {"--scenario", kCase1});
-  EXPECT_EQ(train.products.keep_legal_every, coord.products.keep_legal_every);
-  EXPECT_GT(train.products.keep_legal_every, 0u);
+TEST(TrainingRequest, OneConvergenceTestForEveryExecution) {
+  const std::vector<std::string> flags = {"--until-converged", "--cost-tolerance", "0.02",
+                                          "--convergence-every-paths", "500"};
+  for (const Execution e : {Execution::kLocalWorkers, Execution::kCoordinator}) {
+    std::vector<std::string> args = {"--scenario", kCase1, "--out", "/tmp/hhadp-unused"};
+    const TrainingRequest plain = Resolve(e, args);
+    EXPECT_FALSE(plain.config.convergence.until_converged) << ToString(e);
+    EXPECT_EQ(plain.config.convergence.cost_tolerance, ConvergenceOptions{}.cost_tolerance);
+    args.insert(args.end(), flags.begin(), flags.end());
+    const TrainingRequest r = Resolve(e, args);
+    EXPECT_TRUE(r.config.convergence.until_converged) << ToString(e);
+    EXPECT_EQ(r.config.convergence.cost_tolerance, 0.02);
+    EXPECT_EQ(r.config.convergence.convergence_every_paths, 500u);
+    EXPECT_NE(TrainConfigToToml(r.config).find("until_converged = true"), std::string::npos);
+  }
+  // A tolerance outside [0, 1] is refused, naming the key.
+  try {
+    Resolve(Execution::kLocalWorkers,
+            {"--scenario", kCase1, "--out", "d", "--policy-tolerance", "1.5"});
+    FAIL() << "accepted policy_tolerance = 1.5";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("convergence.policy_tolerance"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(TrainingRequest, LocalWorkersGetTheLoopbackPresetBelowTheFlags) {

@@ -15,6 +15,7 @@
 
 #include "report/csv_table.h"
 #include "report/gnuplot.h"
+#include "trainer/convergence.h"
 
 namespace hhadp::report {
 namespace {
@@ -316,28 +317,32 @@ TEST(Cli, EvaluateWritesTablesPlotsAndReport) {
   fs::remove_all(out);
 }
 
-// Serial Case 1 training is deterministic, and at 9e4 paths it ends in a penalized
-// stretch (its greedy trip is late) after legal ones: train exports the last table
-// checked legal (--keep-legal-every, default 10000) and keeps the final one aside
-// (docs/LEARNING.md, "Which table is exported"). About 45 s.
-TEST(TrainProducts, ExportsTheLastLegalTableWhenTheFinalOneBreaksARule) {
-  const fs::path dir = Temp("keep_legal");
+// --until-converged: serial Case 1 stops at the convergence test that completes the
+// window, says where it converged, and exports the final table, which is legal.
+TEST(TrainProducts, StopsWhenConvergedAndSaysWhere) {
+  const fs::path dir = Temp("until_converged");
   const auto r = Hhadp({"--quiet", "train", "--scenario", kScenarios + "case1.toml", "--workers",
-                        "0", "--iterations", "90000", "--no-plots", "--out", dir.string()});
+                        "0", "--iterations", "200000", "--until-converged",
+                        "--convergence-every-paths", "1000", "--no-plots", "--out", dir.string()});
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(Has(r.output, "converged: yes, at path")) << r.output;
   std::ifstream in(dir / "summary.json");
   const auto s = nlohmann::json::parse(in);
-  const auto& exported = s["exported_table"];
-  ASSERT_EQ(exported["source"], "last legal check") << exported.dump(2);
-  EXPECT_TRUE(Has(r.output, "exporting the table of path")) << r.output;
-  EXPECT_TRUE(fs::exists(dir / "value_table_final.h5"));
-  EXPECT_GT(exported["final_greedy"]["rule_violations"].get<long>(), 0);
+  const auto& c = s["convergence"];
+  ASSERT_TRUE(c["converged"].get<bool>()) << c.dump(2);
+  EXPECT_TRUE(c["stopped_when_converged"].get<bool>());
+  const auto at = c["converged_at_path"].get<std::uint64_t>();
+  const auto paths = s["iterations"].get<std::uint64_t>();
+  const int window = ConvergenceOptions{}.convergence_window;
+  // The window's tests are 1000 paths apart, the first of them at `at`.
+  EXPECT_EQ(paths, at + 1000u * static_cast<std::uint64_t>(window - 1)) << c.dump(2);
+  EXPECT_LT(paths, 200000u);
+  EXPECT_EQ(s["exported_table"]["source"], "final");
+  EXPECT_EQ(s["exported_table"]["paths"].get<std::uint64_t>(), paths);
   EXPECT_EQ(s["greedy"]["rule_violations"].get<long>(), 0);
-  EXPECT_EQ(s["greedy"]["speed_violation_epochs"].get<int>(), 0);
-  const auto kept = exported["paths"].get<std::uint64_t>();
-  EXPECT_GE(kept, 10000u);
-  EXPECT_LT(kept, 90000u);
-  EXPECT_EQ(s["iterations"].get<std::uint64_t>(), kept);  // the exported table's own count
+  const CsvTable checks = ReadCsv((dir / "greedy_checks.csv").string());
+  EXPECT_EQ(checks.rows(), c["checks"].get<std::size_t>());
+  EXPECT_EQ(checks.Numbers("paths").back(), static_cast<double>(paths));
   fs::remove_all(dir);
 }
 
