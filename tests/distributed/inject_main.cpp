@@ -6,6 +6,7 @@
 // > 0 granted to a real worker (so that path 0 is already applied and a real
 // worker id, lease id and path id are known), then sends every kind of bad sample
 // `--repeat` times and prints one JSON object with the number sent per kind.
+// With `--until-announced` it exits 0 as soon as the run has been announced.
 // With `--hold` it prints "listening" once it has the announcement, and, once it has
 // seen that lease, takes a lease of its own (worker id "inject-hold") and heartbeats
 // while it injects: in a sync run that round cannot close, so the run outlasts the
@@ -56,10 +57,15 @@ int main(int argc, char** argv) {
   double timeout_s = 60;
   double flood_s = 0;
   bool hold = false;
+  bool announced_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     if (k == "--hold") {
       hold = true;
+      continue;
+    }
+    if (k == "--until-announced") {
+      announced_only = true;
       continue;
     }
     if (i + 1 >= argc) return Usage(("missing value of " + k).c_str());
@@ -108,6 +114,7 @@ int main(int argc, char** argv) {
         if (!cells) std::cerr << "hhadp_inject: listening to run " << to.run_id << std::endl;
         cells = a.table_cells;
       }
+      if (announced_only && cells) return 0;
       std::vector<hhadp::wire::Lease> leases;
       t->take(leases);
       for (const auto& l : leases)

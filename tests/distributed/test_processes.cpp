@@ -299,6 +299,31 @@ TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
   ExpectSameTable(ReadTable(dir / "out"), ReadTableFile(dir / "reference.h5").entries);
 }
 
+// A second coordinator started on a run that has one refuses (exit 2, one line, no
+// checkpoint); the first goes on and ends with the sync reference table.
+TEST(DistributedProcesses, ASecondCoordinatorOnARunRefusesAndTheFirstFinishes) {
+  TempDir dir("rival");
+  RunSpec r;
+  Proc first(CoordinatorArgv(r, dir / "out1"), dir / "coordinator1.log");
+  std::vector<std::string> probe = {HHADP_INJECT, "--until-announced"};
+  for (auto& a : DdsArgs(r.vendor, r.run, r.domain)) probe.push_back(a);
+  Proc announced(probe, dir / "probe.log");
+  ASSERT_EQ(announced.WaitOrKill(60000ms), 0) << announced.log();
+  Proc second(CoordinatorArgv(r, dir / "out2"), dir / "coordinator2.log");
+  EXPECT_EQ(second.WaitOrKill(60000ms), 2) << second.log();
+  EXPECT_NE(second.log().find("already has a coordinator"), std::string::npos) << second.log();
+  EXPECT_EQ(CheckpointPaths(dir / "out2/checkpoint"), 0u);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out2/value_table.h5"));
+  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
+  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
+  ASSERT_EQ(first.WaitOrKill(kRunTimeout), 0) << first.log();
+  const auto s = ReadSummary(dir / "out1");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_FALSE(s["rival_coordinator"].get<bool>());
+  ExpectSameTable(ReadTable(dir / "out1"),
+                  SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
+}
+
 TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied) {
   TempDir dir("inject");
   RunSpec r;
@@ -442,33 +467,26 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
   return obj;
 }
 
-// The bound: async training's converged objective within 2 % of serial on
-// Case 1 with a fixed budget (80 000 paths, the settings of `hhadp train --workers 2`).
-// Async training with local apply (WorkerOptions::local_apply) escapes the penalty
-// level as serial training does, at a budget that varies from run to run
-// (docs/DISTRIBUTED.md "Staleness" has the measured spread). The test asks
-// that async escaped it (legal trips in the tail; serial at least 50 % for the budget
-// to be sound), that the median legal trip is within 2 % of serial's, and that the
-// exported policies (the last table checked legal, --keep-legal-every) are legal and
-// within 2 % of each other.
+// The bound: async training's converged objective within 2 % of serial on Case 1 with
+// a fixed budget (40 000 paths, the settings of `hhadp train --workers 2`). With the
+// arrival look-ahead no path of either ends late after the first 10 %, the tails'
+// medians are within 2 %, and the exported (final) tables are legal and within 2 % of
+// each other.
 TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
   r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 80000;
+  r.iterations = 40000;
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
-  // The loopback settings of `hhadp train --workers N` (app/cmd_train.cpp): 2 ms deltas,
-  // 4-path leases asked for with credit 8 (two leases, so requests ride on results), a
-  // 0.5 ms coordinator loop; local apply is the worker's default.
-  // The exported table is the last one checked (every 5000 paths) whose greedy trip broke
-  // no rule, as `train` does with --keep-legal-every.
-  Proc coord(
-      CoordinatorArgv(r, dir / "out",
-                      {"--delta-interval-s", "0.002", "--max-lease-paths", "4", "--loop-period-s",
-                       "0.0005", "--keep-legal-every", "5000", "--no-plots"}),
-      dir / "coordinator.log");
+  // The loopback settings of `hhadp train --workers N` (app/training.cpp ApplyLocalPreset):
+  // 2 ms deltas, 4-path leases asked for with credit 8 (two leases, so requests ride on
+  // results), a 0.5 ms coordinator loop; local apply is the worker's default.
+  Proc coord(CoordinatorArgv(r, dir / "out",
+                             {"--delta-interval-s", "0.002", "--max-lease-paths", "4",
+                              "--loop-period-s", "0.0005", "--no-plots"}),
+             dir / "coordinator.log");
   auto worker = [&](const std::string& id) {
     auto a = WorkerArgv(r, id);
     a.insert(a.end(), {"--credit", "8"});
@@ -480,17 +498,9 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
   const TrainConfig tc = Config(r);
-  LearningProblem problem(sc, tc.aggregation, tc.lookahead);
-  problem.set_disturbance_levels(tc.disturbance_levels);
+  const LearningProblem problem(sc, tc);
   ValueTable table(TableCells(problem, tc.learner.algorithm), tc.table);
-  LegalTableKeeper serial_keeper(problem, tc.learner.algorithm, 5000, 1);
-  ProgressCallback keep;
-  keep.every = 100;
-  keep.fn = [&](const TrainingProgress& p) {
-    serial_keeper.Offer(table, p.iteration);
-    return true;
-  };
-  const TrainingSummary serial = Train(problem, tc.learner, table, keep);
+  const TrainingSummary serial = Train(problem, tc.learner, table, {});
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -498,37 +508,29 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   EXPECT_GT(s["paths_by_worker"].value("w2", 0), 0);
   const auto dist = ConvergenceObjectives(dir / "out");
   ASSERT_EQ(dist.size(), r.iterations);
-  constexpr std::size_t kTail = 20000;
-  const TailStats want = Tail(serial.objective_N2, kTail);
-  const TailStats got = Tail(dist, kTail);
+  const std::size_t after_first_tenth = r.iterations - r.iterations / 10;
+  const TailStats want = Tail(serial.objective_N2, after_first_tenth);
+  const TailStats got = Tail(dist, after_first_tenth);
   const std::string both = fmt::format(
-      "async: {:.0f} % legal, legal median {:.6g} kN^2; serial: {:.0f} % legal, legal median "
+      "async: {:.2f} % legal, legal median {:.6g} kN^2; serial: {:.2f} % legal, legal median "
       "{:.6g} kN^2; mean staleness {}",
       100 * got.legal_fraction, got.legal_median_N2 * 1e-6, 100 * want.legal_fraction,
       want.legal_median_N2 * 1e-6, s["mean_staleness"].dump());
   std::cout << both << "\n";  // the figures, also when the test passes
-  ASSERT_GE(want.legal_fraction, 0.5)
-      << "serial training did not reach legal trips: the budget is too small for a sound "
-         "comparison; "
-      << both;
-  // Async reaches legal trips, and they are as good as serial's. How much of the tail is
-  // legal varies from run to run in both, so the share is not compared.
-  ASSERT_GT(got.legal_fraction, 0.0) << "async training stayed at the penalty level; " << both;
+  EXPECT_EQ(want.legal_fraction, 1.0) << both;
+  EXPECT_EQ(got.legal_fraction, 1.0) << both;
   EXPECT_NEAR(got.legal_median_N2 / want.legal_median_N2, 1.0, 0.02) << both;
-  // The exported policies: legal, and within 2 % of each other.
-  const GreedyCheck serial_final = RunGreedyTrips(problem, table, tc.learner.algorithm, 1);
-  const GreedyCheck& serial_policy =
-      BreaksNoRule(serial_final) || !serial_keeper.has() ? serial_final : serial_keeper.check();
+  // The exported policies: the final tables, legal, and within 2 % of each other.
+  const GreedyCheck serial_policy = RunGreedyTrips(problem, table, tc.learner.algorithm, 1);
   std::ifstream in(dir / "out/summary.json");
   const auto products = nlohmann::json::parse(in);
   const auto& greedy = products["greedy"];
-  std::cout << "exported: " << products["exported_table"].dump() << "\n";
-  ASSERT_TRUE(BreaksNoRule(serial_policy)) << "serial found no legal policy; " << both;
-  EXPECT_EQ(greedy["rule_violations"].get<long>(), 0) << products["exported_table"].dump();
+  EXPECT_EQ(products["exported_table"]["source"], "final");
+  ASSERT_TRUE(BreaksNoRule(serial_policy)) << both;
+  EXPECT_EQ(greedy["rule_violations"].get<long>(), 0);
   EXPECT_EQ(greedy["speed_violation_epochs"].get<int>(), 0);
   EXPECT_NEAR(greedy["objective_mean_kN2"].get<double>() * 1e6 / serial_policy.objective_mean_N2,
-              1.0, 0.02)
-      << products["exported_table"].dump();
+              1.0, 0.02);
 }
 
 }  // namespace
