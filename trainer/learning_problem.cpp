@@ -31,6 +31,11 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
              model_.scenario().trip.decision_step_s),
       aggregation_(aggregation, model_.scenario()),
       lookahead_(model_, lookahead),
+      controller_lookahead_(lookahead.controller_speed_margin_kmh > 0.0 &&
+                                    lookahead.controller_speed_margin_kmh !=
+                                        lookahead.speed_margin_kmh
+                                ? std::make_unique<Lookahead>(model_, lookahead.ForController())
+                                : nullptr),
       horizon_(model_.scenario().epochs()),
       route_m_(model_.scenario().trip.route_length_m),
       w_max_(model_.scenario().trip.disturbance_max_mps2),
@@ -104,6 +109,18 @@ double LearningProblem::LatenessCost_N2(const GroupState& s) const {
 void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                          std::vector<NotchAction>& allowed,
                                          std::vector<Candidate>& out, bool with_lookahead) const {
+  Evaluate(s, rs, epoch, allowed, out, with_lookahead ? &lookahead_ : nullptr);
+}
+
+void LearningProblem::EvaluateControllerCandidates(const GroupState& s, const RuleState& rs,
+                                                   int epoch, std::vector<NotchAction>& allowed,
+                                                   std::vector<Candidate>& out) const {
+  Evaluate(s, rs, epoch, allowed, out, &controller_lookahead());
+}
+
+void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epoch,
+                               std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
+                               const Lookahead* guard) const {
   rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
   if (out.size() < allowed.size()) out.resize(allowed.size());
   const int n = model_.groups();
@@ -140,11 +157,11 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     count = k;
   };
   if (feasible > 0 && feasible < count) keep([](const Candidate& c) { return c.feasible; });
-  if (with_lookahead && feasible > 0 && lookahead_.options().enabled && count > 1) {
+  if (guard != nullptr && feasible > 0 && guard->options().enabled && count > 1) {
     size_t safe = 0;
     for (size_t i = 0; i < count; ++i) {
       Candidate& c = out[i];
-      c.lookahead_safe = c.terminal || lookahead_.Safe(c.post, c.rules);
+      c.lookahead_safe = c.terminal || guard->Safe(c.post, c.rules);
       safe += c.lookahead_safe ? 1 : 0;
     }
     if (safe > 0 && safe < count) {
@@ -152,7 +169,7 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
     } else if (safe == 0) {
       // None is safe: keep the ones that still run fastest.
       std::vector<Lookahead::Verdict> verdicts(count);
-      for (size_t i = 0; i < count; ++i) verdicts[i] = lookahead_.Check(out[i].post, out[i].rules);
+      for (size_t i = 0; i < count; ++i) verdicts[i] = guard->Check(out[i].post, out[i].rules);
       std::vector<char> kept;
       Lookahead::KeepWhenNoneSafe(verdicts, kept);
       size_t k = 0;

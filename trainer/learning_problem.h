@@ -61,6 +61,12 @@ class LearningProblem {
   const BrakeRules& rules() const { return rules_; }
   const Aggregation& aggregation() const { return aggregation_; }
   const Lookahead& lookahead() const { return lookahead_; }
+  // The guard of the online controller (TablePolicy): the training guard with
+  // `lookahead_controller_speed_margin_kmh` when that is set, covering the gap between
+  // the group model the table was learned on and the train it drives.
+  const Lookahead& controller_lookahead() const {
+    return controller_lookahead_ ? *controller_lookahead_ : lookahead_;
+  }
   int horizon_epochs() const { return horizon_; }  // N = T / Δt
   double route_m() const { return route_m_; }
 
@@ -86,6 +92,10 @@ class LearningProblem {
   void EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                           std::vector<NotchAction>& allowed_scratch, std::vector<Candidate>& out,
                           bool with_lookahead = true) const;
+  // The same, filtered by the controller's guard (controller_lookahead()).
+  void EvaluateControllerCandidates(const GroupState& s, const RuleState& rs, int epoch,
+                                    std::vector<NotchAction>& allowed_scratch,
+                                    std::vector<Candidate>& out) const;
   // Whether the look-ahead filter applies to the feasibility-filtered candidates `c`:
   // the guard is on, there is a choice, and the candidates are feasible (it never
   // filters forced violations).
@@ -122,6 +132,10 @@ class LearningProblem {
   BrakeRules rules_;
   Aggregation aggregation_;
   Lookahead lookahead_;
+  std::unique_ptr<Lookahead> controller_lookahead_;  // null: lookahead_
+  void Evaluate(const GroupState& s, const RuleState& rs, int epoch,
+                std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
+                const Lookahead* guard) const;
   int horizon_ = 0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

@@ -25,6 +25,9 @@ void LookaheadOptions::Validate() const {
     fail("lookahead_release_margin_kmh", release_margin_kmh, "must be a finite number >= 0");
   if (!(arrival_speed_margin_kmh >= 0.0 && arrival_speed_margin_kmh <= 50.0))
     fail("lookahead_arrival_speed_margin_kmh", arrival_speed_margin_kmh, "must be in [0, 50]");
+  if (!(controller_speed_margin_kmh >= 0.0 && controller_speed_margin_kmh <= 20.0))
+    fail("lookahead_controller_speed_margin_kmh", controller_speed_margin_kmh,
+         "must be in [0, 20]");
   if (!(arrival_margin_s >= 0.0 && arrival_margin_s <= 600.0))
     fail("lookahead_arrival_margin_s", arrival_margin_s, "must be in [0, 600]");
 }

@@ -50,7 +50,16 @@ struct LookaheadOptions {
   bool arrival = true;
   double arrival_speed_margin_kmh = 2.0;
   double arrival_margin_s = 5.0;
-  void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
+  // The online controller's overspeed margin (0: speed_margin_kmh); see ForController.
+  double controller_speed_margin_kmh = 0.0;
+  void Validate() const;
+  // The options of the controller's guard: controller_speed_margin_kmh, if set, as the
+  // overspeed margin.
+  LookaheadOptions ForController() const {
+    LookaheadOptions o = *this;
+    if (controller_speed_margin_kmh > 0.0) o.speed_margin_kmh = controller_speed_margin_kmh;
+    return o;
+  }  // throws InputError naming the key (problem.lookahead_*)
 
   // Keys of the training file's [problem] table.
   template <class A>
@@ -63,6 +72,7 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_arrival", &arrival));
     a->Visit(MakeNameValue("lookahead_arrival_speed_margin_kmh", &arrival_speed_margin_kmh));
     a->Visit(MakeNameValue("lookahead_arrival_margin_s", &arrival_margin_s));
+    a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
   }
 };
 

@@ -30,7 +30,8 @@ void TablePolicy::Reset() {
 }
 
 NotchAction TablePolicy::Decide(const DecisionContext& ctx) {
-  problem_.EvaluateCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_, candidates_);
+  problem_.EvaluateControllerCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_,
+                                        candidates_);
   const std::uint64_t state_cell =
       algorithm_ == Algorithm::kAdp
           ? 0

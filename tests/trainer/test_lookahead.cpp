@@ -162,6 +162,32 @@ TEST(Lookahead, ArrivalCheckFlagsOnlyStatesThatCannotArriveOnTime) {
   EXPECT_EQ(keep, (std::vector<char>{1, 1, 1, 1}));
 }
 
+TEST(Lookahead, TheControllerGuardHasItsOwnSpeedMargin) {
+  const Scenario sc = Case1();
+  AggregationConfig agg;
+  LookaheadOptions o;
+  const LearningProblem same(sc, agg, o);
+  EXPECT_EQ(&same.controller_lookahead(), &same.lookahead());
+  o.controller_speed_margin_kmh = 1.5;
+  const LearningProblem wider(sc, agg, o);
+  EXPECT_EQ(wider.lookahead().options().speed_margin_kmh, 1.0);
+  EXPECT_EQ(wider.controller_lookahead().options().speed_margin_kmh, 1.5);
+  // A state between the two margins: safe for training, not for the controller.
+  GroupState s;
+  RuleState r;
+  int unsafe_only_for_controller = 0;
+  for (double v = 60.0; v <= 80.0; v += 0.25) {
+    Prepare(wider.model(), v, 0, 500.0, s, r);
+    const bool train_safe = !wider.lookahead().Check(s, r).overspeed;
+    const bool ctl_safe = !wider.controller_lookahead().Check(s, r).overspeed;
+    EXPECT_TRUE(train_safe || !ctl_safe) << v;  // the wider margin is never less careful
+    unsafe_only_for_controller += train_safe && !ctl_safe;
+  }
+  EXPECT_GT(unsafe_only_for_controller, 0);
+  o.controller_speed_margin_kmh = -1.0;
+  EXPECT_THROW(o.Validate(), InputError);
+}
+
 TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
   const Scenario sc = Case1();
   AggregationConfig agg;
