@@ -94,8 +94,22 @@ double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
   auto it = std::upper_bound(breaks_m_.begin(), breaks_m_.end(), to_m);
   const size_t k = it == breaks_m_.begin() ? 0 : static_cast<size_t>(it - breaks_m_.begin()) - 1;
   if (k == 0 || from_m >= breaks_m_[k]) return grade_value_[k] + curve_value_[k];
-  return (integral(grade_cum_, grade_value_, to_m) - integral(grade_cum_, grade_value_, from_m) +
-          integral(curve_cum_, curve_value_, to_m) - integral(curve_cum_, curve_value_, from_m)) /
+  // integral() at both ends, with the stretches found once: k for to_m, and for from_m
+  // the last break at or before it, a few stretches back at most (one search, not five).
+  auto at = [&](const std::vector<double>& cum, const std::vector<double>& value, size_t j,
+                double x) { return cum[j] + value[j] * (x - breaks_m_[j]); };
+  double grade_from, curve_from;
+  if (from_m <= 0.0) {
+    grade_from = grade_value_.front() * from_m;
+    curve_from = curve_value_.front() * from_m;
+  } else {
+    size_t j = k - 1;
+    while (j > 0 && breaks_m_[j] > from_m) --j;
+    grade_from = at(grade_cum_, grade_value_, j, from_m);
+    curve_from = at(curve_cum_, curve_value_, j, from_m);
+  }
+  return (at(grade_cum_, grade_value_, k, to_m) - grade_from +
+          at(curve_cum_, curve_value_, k, to_m) - curve_from) /
          (to_m - from_m);
 }
 
