@@ -5,6 +5,7 @@ the group and the full model, and prints one Markdown row per run.
 
   bench/convergence_study.py --hhadp build/hhadp --out runs/study [--seeds 1,2,3,4,5]
                              [--cases case1,case2] [--workers 0,2] [--iterations 200000]
+                             [--distributed-iterations 100000]
 
 A run already in --out (its summary.json present) is not trained again. Runs one job at
 a time: on a 2-core machine compare nothing that ran concurrently."""
@@ -59,20 +60,22 @@ def main():
     ap.add_argument("--cases", default="case1,case2")
     ap.add_argument("--workers", default="0,2")
     ap.add_argument("--iterations", default="200000")
+    ap.add_argument("--distributed-iterations", default="100000")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     print("| case | workers | seed | paths | penalized after 10 % | max MA / final (last half) "
           "| exported | greedy legal | converged at | group: mean kN² / late / over | "
           "full: mean kN² / late / over / rules / worst margin km/h |")
     print("|---|---:|---:|---:|---:|---:|---|---|---:|---|---|")
-    for case in a.cases.split(","):
-        scenario, config = (os.path.join(ROOT, p) for p in CASES[case])
-        for workers in a.workers.split(","):
+    for workers in a.workers.split(","):
+        for case in a.cases.split(","):
+            scenario, config = (os.path.join(ROOT, p) for p in CASES[case])
             for seed in a.seeds.split(","):
                 d = os.path.join(a.out, f"{case}_w{workers}_s{seed}")
                 if not os.path.exists(os.path.join(d, "summary.json")):
                     run([a.hhadp, "--quiet", "train", "--scenario", scenario, "--config", config,
-                         "--workers", workers, "--seed", seed, "--iterations", a.iterations,
+                         "--workers", workers, "--seed", seed, "--iterations",
+                         a.iterations if workers == "0" else a.distributed_iterations,
                          "--no-plots", "--out", d], d + ".log")
                 with open(os.path.join(d, "summary.json")) as f:
                     s = json.load(f)
