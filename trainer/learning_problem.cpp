@@ -109,18 +109,21 @@ double LearningProblem::LatenessCost_N2(const GroupState& s) const {
 void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                          std::vector<NotchAction>& allowed,
                                          std::vector<Candidate>& out, bool with_lookahead) const {
-  Evaluate(s, rs, epoch, allowed, out, with_lookahead ? &lookahead_ : nullptr);
+  Evaluate(s, rs, epoch, allowed, out, with_lookahead ? &lookahead_ : nullptr, 0.0);
 }
 
 void LearningProblem::EvaluateControllerCandidates(const GroupState& s, const RuleState& rs,
                                                    int epoch, std::vector<NotchAction>& allowed,
                                                    std::vector<Candidate>& out) const {
-  Evaluate(s, rs, epoch, allowed, out, &controller_lookahead());
+  const double extra_kmh =
+      controller_lookahead().options().speed_margin_kmh - lookahead_.options().speed_margin_kmh;
+  Evaluate(s, rs, epoch, allowed, out, &controller_lookahead(),
+           kmh_to_mps(std::max(0.0, extra_kmh)));
 }
 
 void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epoch,
                                std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
-                               const Lookahead* guard) const {
+                               const Lookahead* guard, double extra_margin_mps) const {
   rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
   if (out.size() < allowed.size()) out.resize(allowed.size());
   const int n = model_.groups();
@@ -139,10 +142,12 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
     c.step_cost_N2 = o.cost_N2;
     c.cost_N2 = o.cost_N2;
     const bool overspeed = o.min_speed_margin_mps - gain < 0.0;
+    const bool too_close = o.min_speed_margin_mps - gain < extra_margin_mps;
     const bool late = last_epoch && !c.terminal;
     c.feasible = !overspeed && !late && !o.stalled;
     c.cost_N2 += penalty_N2_ * ((overspeed ? 1 : 0) + (late ? 1 : 0) + (o.stalled ? 1 : 0));
     c.lookahead_safe = true;
+    c.close_to_limit = too_close;
     feasible += c.feasible ? 1 : 0;
   }
   size_t count = allowed.size();
@@ -157,6 +162,11 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
     count = k;
   };
   if (feasible > 0 && feasible < count) keep([](const Candidate& c) { return c.feasible; });
+  if (extra_margin_mps > 0.0 && count > 1 && feasible > 0) {
+    size_t clear = 0;
+    for (size_t i = 0; i < count; ++i) clear += out[i].close_to_limit ? 0 : 1;
+    if (clear > 0 && clear < count) keep([](const Candidate& c) { return !c.close_to_limit; });
+  }
   if (guard != nullptr && feasible > 0 && guard->options().enabled && count > 1) {
     size_t safe = 0;
     for (size_t i = 0; i < count; ++i) {

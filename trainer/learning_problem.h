@@ -42,8 +42,9 @@ struct Candidate {
   double step_cost_N2 = 0.0;  // C_t of MODEL.md §6 (mean over sub-steps of Σ f²/(n−1))
   double cost_N2 = 0.0;       // C_t + penalties
   bool feasible = true;
-  bool terminal = false;       // the predicted lead distance reaches the route: V = 0
-  bool lookahead_safe = true;  // trainer/lookahead.h: no later violation predicted
+  bool terminal = false;        // the predicted lead distance reaches the route: V = 0
+  bool lookahead_safe = true;   // trainer/lookahead.h: no later violation predicted
+  bool close_to_limit = false;  // within the controller's extra margin of a limit
 };
 
 class LearningProblem {
@@ -92,7 +93,9 @@ class LearningProblem {
   void EvaluateCandidates(const GroupState& s, const RuleState& rs, int epoch,
                           std::vector<NotchAction>& allowed_scratch, std::vector<Candidate>& out,
                           bool with_lookahead = true) const;
-  // The same, filtered by the controller's guard (controller_lookahead()).
+  // The same, filtered by the controller's guard (controller_lookahead()); its wider
+  // margin also holds in the one-step feasibility check (a candidate predicted to come
+  // closer to a limit than the extra margin is infeasible when another is not).
   void EvaluateControllerCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                     std::vector<NotchAction>& allowed_scratch,
                                     std::vector<Candidate>& out) const;
@@ -133,9 +136,10 @@ class LearningProblem {
   Aggregation aggregation_;
   Lookahead lookahead_;
   std::unique_ptr<Lookahead> controller_lookahead_;  // null: lookahead_
+  // `extra_margin_mps`: kept below every limit in the one-step feasibility check too.
   void Evaluate(const GroupState& s, const RuleState& rs, int epoch,
                 std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
-                const Lookahead* guard) const;
+                const Lookahead* guard, double extra_margin_mps) const;
   int horizon_ = 0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

@@ -2,6 +2,8 @@
 // σ = 130 s, τ = 60 s, minimum release speed 35 km/h) against the full group model.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "common/error.h"
 #include "common/units.h"
 #include "trainer/learning_problem.h"
@@ -186,6 +188,34 @@ TEST(Lookahead, TheControllerGuardHasItsOwnSpeedMargin) {
   EXPECT_GT(unsafe_only_for_controller, 0);
   o.controller_speed_margin_kmh = -1.0;
   EXPECT_THROW(o.Validate(), InputError);
+}
+
+TEST(Lookahead, TheControllerKeepsItsMarginInTheOneStepCheck) {
+  const Scenario sc = Case1();
+  AggregationConfig agg;
+  LookaheadOptions o;
+  o.controller_speed_margin_kmh = 3.0;
+  const LearningProblem p(sc, agg, o);
+  GroupState s;
+  RuleState r;
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> train, control;
+  int fewer = 0;
+  for (double v = 60.0; v <= 80.0; v += 0.25)
+    for (int notch : {0, 1}) {
+      Prepare(p.model(), v, notch, 500.0, s, r);
+      p.EvaluateCandidates(s, r, 75, allowed, train);
+      p.EvaluateControllerCandidates(s, r, 75, allowed, control);
+      ASSERT_FALSE(control.empty());
+      // A candidate within the extra margin of a limit stays only if all are.
+      const bool any_clear = std::any_of(control.begin(), control.end(),
+                                         [](const Candidate& c) { return !c.close_to_limit; });
+      if (any_clear) {
+        for (const Candidate& c : control) EXPECT_FALSE(c.close_to_limit) << v;
+      }
+      fewer += control.size() < train.size();
+    }
+  EXPECT_GT(fewer, 0);  // the wider margin removes some candidates somewhere
 }
 
 TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
