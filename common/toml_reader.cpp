@@ -2,7 +2,101 @@
 
 namespace hhadp {
 
+namespace {
+
+// toml++ 3.3's whitespace lookup reaches __builtin_unreachable (undefined behaviour) for
+// these code points; same formula as its is_non_ascii_horizontal_whitespace.
+bool WhitespaceLookupMisses(char32_t c) {
+  if (c <= 0xA0 || c >= 0xFEFF || c == 0x3000) return false;
+  const std::uint64_t child = (static_cast<std::uint64_t>(c) - 0xA0) / 0x3FA;
+  if ((1ull << child) & 0x7FFFFFFFFFFFF75Eull) return false;
+  return child != 5 && child != 7;
+}
+
+// The code point of the UTF-8 sequence at s[i] (0 if malformed: toml++ reports those).
+char32_t CodePointAt(const std::string& s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  const int len = c >= 0xF0 ? 4 : c >= 0xE0 ? 3 : c >= 0xC0 ? 2 : 0;
+  if (len == 0 || i + len > s.size()) return 0;
+  char32_t cp = c & (0x3F >> (len - 1));
+  for (int k = 1; k < len; ++k) cp = (cp << 6) | (b(i + k) & 0x3F);
+  return cp;
+}
+
+// toml++ asks whether a character is whitespace wherever it skips whitespace outside
+// strings and comments, and after a backslash in a """ string; for some non-ASCII code
+// points that is undefined behaviour. TOML allows non-ASCII text only inside strings and
+// comments, so it is refused elsewhere before toml++ sees it, and after a """ string's
+// backslash the code points toml++ cannot classify are refused.
+void CheckTomlCharacters(const std::string& text, const std::string& where) {
+  enum class In { kCode, kComment, kBasic, kLiteral, kMlBasic, kMlLiteral } in = In::kCode;
+  std::size_t line = 1, col = 1;
+  const auto fail = [&](const char* what) {
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", where, line, col, what));
+  };
+  const auto at = [&](std::size_t i, const char* token) { return text.compare(i, 3, token) == 0; };
+  const auto is_space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  bool continued = false;  // in a """ string, skipping the whitespace after a backslash
+  const std::size_t n = text.size();
+  for (std::size_t i = at(0, "\xEF\xBB\xBF") ? 3 : 0; i < n; ++i) {
+    const char c = text[i];
+    const bool ascii = static_cast<unsigned char>(c) < 0x80;
+    const std::size_t skip =
+        (c == '"' && at(i, "\"\"\"")) || (c == '\'' && at(i, "\'\'\'")) ? 2 : 0;
+    switch (in) {
+      case In::kCode:
+        if (!ascii) fail("non-ASCII character outside a string or comment");
+        if (c == '#') in = In::kComment;
+        if (c == '"') in = skip ? In::kMlBasic : In::kBasic;
+        if (c == '\'') in = skip ? In::kMlLiteral : In::kLiteral;
+        i += skip, col += skip;
+        break;
+      case In::kComment:
+        if (c == '\n') in = In::kCode;
+        break;
+      case In::kBasic:
+        if (c == '\\' && i + 1 < n && text[i + 1] != '\n')
+          ++i, ++col;
+        else if (c == '"' || c == '\n')
+          in = In::kCode;
+        break;
+      case In::kLiteral:
+        if (c == '\'' || c == '\n') in = In::kCode;
+        break;
+      case In::kMlLiteral:
+        if (c == '\'' && skip) in = In::kCode, i += skip, col += skip;
+        break;
+      case In::kMlBasic:
+        if (continued) {
+          if (is_space(c)) break;
+          continued = false;
+          if (!ascii && WhitespaceLookupMisses(CodePointAt(text, i)))
+            fail("character after a line-ending backslash that this TOML reader cannot handle");
+        }
+        if (c == '\\' && i + 1 < n) {
+          if (is_space(text[i + 1]))
+            continued = true;
+          else if (static_cast<unsigned char>(text[i + 1]) >= 0x80)
+            fail("non-ASCII character after a backslash");
+          else
+            ++i, ++col;
+        } else if (c == '"' && skip) {
+          in = In::kCode, i += skip, col += skip;
+        }
+        break;
+    }
+    if (c == '\n')
+      ++line, col = 1;
+    else if ((static_cast<unsigned char>(c) & 0xC0) != 0x80)
+      ++col;
+  }
+}
+
+}  // namespace
+
 toml::table ParseTomlText(const std::string& text, const std::string& where) {
+  CheckTomlCharacters(text, where);
   try {
     return toml::parse(text, where);
   } catch (const toml::parse_error& e) {

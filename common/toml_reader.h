@@ -11,6 +11,12 @@
 #include <vector>
 
 #include <fmt/format.h>
+// toml++'s debug assertions abort on some malformed text (a table header such as "[[["
+// or "[ =") that its parser reports as a parse error once they are compiled out
+// (NDEBUG). A hostile scenario or run announcement must be an error in every build.
+#ifndef TOML_ASSERT
+#define TOML_ASSERT(expr) static_cast<void>(0)
+#endif
 #include <toml++/toml.h>
 
 #include "common/error.h"

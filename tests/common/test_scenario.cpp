@@ -153,6 +153,28 @@ TEST(Scenario, SyntaxErrorNamesLine) {
   ExpectError("[case\nroute_length_m = 1\n", {"bad.toml:1", "TOML syntax error"});
 }
 
+// Found by FuzzScenario: toml++'s debug assertions aborted on these table headers.
+TEST(Scenario, TableHeadersWithoutAKeyAreInputErrors) {
+  for (const std::string text : {"[[[", "[[[a]]]", "[[ [", "[ =", "[[ #", "[[\n", "[a]\n[.b]"})
+    EXPECT_THROW(ParseScenario(text, "bad.toml"), InputError) << text;
+}
+
+// Found by FuzzScenario: toml++ reached undefined behaviour classifying these characters.
+TEST(Scenario, NonAsciiOutsideStringsIsAnInputError) {
+  for (const std::string text : {"\xcc\xaa", "[case]\nroute_length_m = 1.0\xc3\x9c",
+                                 "[scenario]\ndescription = \"\"\"\\\n  \xc2\xa7\"\"\"",
+                                 "[scenario]\ndescription = \"\"\"\\\xc3\x9c\"\"\""})
+    EXPECT_THROW(ParseScenario(text, "bad.toml"), InputError) << text;
+  // Inside strings and comments non-ASCII text is fine.
+  const std::string base = Base();
+  EXPECT_EQ(ParseScenario("# Zug \xc3\x9c\n[scenario]\nname = \"Zug \xc3\x9c \xc2\xa7\"\n"
+                          "description = \"\"\"\xc2\xa7\n\xc3\x9c\"\"\"\n" +
+                              base,
+                          "ok.toml")
+                .name,
+            "Zug \xc3\x9c \xc2\xa7");
+}
+
 TEST(Scenario, MissingFile) {
   EXPECT_THROW(LoadScenario("/nonexistent/x.toml"), InputError);
 }
