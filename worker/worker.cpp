@@ -124,26 +124,36 @@ double Worker::Now_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+AnnouncedProblem DecodeAnnouncement(const wire::RunAnnouncement& a) {
+  AnnouncedProblem p;
+  p.scenario = ParseScenario(a.scenario_toml, "run announcement");
+  if (p.scenario.hash != a.scenario_hash)
+    throw InputError("run announcement: scenario hash does not match its scenario text");
+  p.config = ParseTrainConfig(a.training_toml, "run announcement", p.scenario);
+  p.problem = std::make_unique<LearningProblem>(p.scenario, p.config);
+  // The table the coordinator owns must be the one this worker's problem addresses.
+  p.cells = TableCells(*p.problem, p.config.learner.algorithm);
+  if (a.table_cells != p.cells)
+    throw InputError(
+        fmt::format("run announcement: table of {} cells, this worker's problem has {}",
+                    a.table_cells, p.cells));
+  if (a.aggregation_json != p.problem->aggregation().Describe(p.scenario).dump())
+    throw InputError("run announcement: aggregation differs from this worker's for the scenario");
+  if (a.mode != "sync" && a.mode != "async")
+    throw InputError(fmt::format("run announcement: mode '{}' is not sync or async", a.mode));
+  return p;
+}
+
 void Worker::Join(const wire::RunAnnouncement& a) {
+  AnnouncedProblem p = DecodeAnnouncement(a);
   auto r = std::make_unique<JoinedRun>();
   r->run_id = a.run_id;
   r->incarnation = a.coordinator_incarnation;
   r->mode = a.mode;
-  r->scenario = ParseScenario(a.scenario_toml, "run announcement");
-  if (r->scenario.hash != a.scenario_hash)
-    throw InputError("run announcement: scenario hash does not match its scenario text");
-  r->config = ParseTrainConfig(a.training_toml, "run announcement", r->scenario);
-  r->problem = std::make_unique<LearningProblem>(r->scenario, r->config);
-  // The table the coordinator owns must be the one this worker's problem addresses.
-  const std::uint64_t cells = TableCells(*r->problem, r->config.learner.algorithm);
-  if (a.table_cells != cells)
-    throw InputError(fmt::format(
-        "run announcement: table of {} cells, this worker's problem has {}", a.table_cells, cells));
-  if (a.aggregation_json != r->problem->aggregation().Describe(r->scenario).dump())
-    throw InputError("run announcement: aggregation differs from this worker's for the scenario");
-  if (a.mode != "sync" && a.mode != "async")
-    throw InputError(fmt::format("run announcement: mode '{}' is not sync or async", a.mode));
-  r->replica = std::make_unique<ValueTable>(cells, r->config.table);
+  r->scenario = std::move(p.scenario);
+  r->config = std::move(p.config);
+  r->problem = std::move(p.problem);
+  r->replica = std::make_unique<ValueTable>(p.cells, r->config.table);
   if (run_) ++sum_.reconnects;
   run_ = std::move(r);
   if (!opt_.quiet)

@@ -13,6 +13,7 @@
 
 #include "common/name_value.h"
 #include "trainer/learner.h"
+#include "trainer/learning_problem.h"
 #include "trainer/table_sync.h"
 #include "trainer/train_config.h"
 #include "transport/transport.h"
@@ -95,6 +96,19 @@ struct WorkerSummary {
     a->Visit(HHADP_NVP(stopped_by_coordinator));
   }
 };
+
+// The problem a run announcement describes, as a worker rebuilds it from the
+// announcement's scenario and training TOML.
+struct AnnouncedProblem {
+  Scenario scenario;
+  TrainConfig config;
+  std::unique_ptr<LearningProblem> problem;
+  std::uint64_t cells = 0;  // addressable cells of the run's table
+};
+// What a worker does on joining a run: parses the scenario and training TOML and checks
+// them against the announced scenario hash, table size, aggregation and mode. Throws
+// InputError on the first mismatch or bad value.
+AnnouncedProblem DecodeAnnouncement(const wire::RunAnnouncement& a);
 
 class Worker {
  public:
