@@ -52,12 +52,21 @@ std::string CheckScenario(const std::string& text) {
   return "";
 }
 
-TEST(FuzzScenario, MutatedScenariosAreScenariosOrInputErrors) {
+void FuzzScenarios(int shard) {
   const std::vector<std::string> corpus = ScenarioCorpus();
   ASSERT_GE(corpus.size(), 6u);
   const testing::Mutator mutator(corpus);
   testing::Fuzz(
-      "scenario", 100000, [&](std::mt19937_64& rng) { return mutator.Make(rng); }, CheckScenario);
+      "scenario", 100000, [&](std::mt19937_64& rng) { return mutator.Make(rng); }, CheckScenario,
+      shard, 2);
+}
+
+// One target in two halves, so that ctest -j2 runs them side by side.
+TEST(FuzzScenario, MutatedScenariosAreScenariosOrInputErrors1of2) {
+  FuzzScenarios(0);
+}
+TEST(FuzzScenario, MutatedScenariosAreScenariosOrInputErrors2of2) {
+  FuzzScenarios(1);
 }
 
 }  // namespace

@@ -58,11 +58,8 @@ wire::RunAnnouncement Announce(const std::string& scenario, const std::string& t
   return a;
 }
 
-TEST(FuzzAnnouncement, MutatedAnnouncementsAreProblemsOrInputErrors) {
-  const std::vector<wire::RunAnnouncement> runs = {
-      Announce("case1.toml", "train/case1.train.toml"),
-      Announce("case2.toml", "train/case2.train.toml"),
-      Announce("small/small.toml", "small/small.train.toml")};
+void FuzzAnnouncements(const char* target, const std::vector<wire::RunAnnouncement>& runs,
+                       std::uint64_t count, int shard, int shards) {
   std::vector<std::string> scenarios, trainings, aggregations;
   for (const auto& a : runs) {
     ASSERT_NO_THROW(DecodeAnnouncement(Decode(Encode(a))));
@@ -110,7 +107,26 @@ TEST(FuzzAnnouncement, MutatedAnnouncementsAreProblemsOrInputErrors) {
     if (a.mode != "sync" && a.mode != "async") return "accepted with mode '" + a.mode + "'";
     return "";
   };
-  testing::Fuzz("announcement", 100000, make, check);
+  testing::Fuzz(target, count, make, check, shard, shards);
+}
+
+// An accepted announcement builds its learning problem, which costs far more than the
+// parsing: the small run takes the bulk of the inputs, in halves that ctest -j2 runs
+// side by side; the shipped cases' runs fewer. The sanitizer CI runs fewer of both
+// (HHADP_FUZZ_INPUTS_ANNOUNCEMENT_SMALL, _CASES in .ci/run).
+TEST(FuzzAnnouncement, MutatedSmallRunsAreProblemsOrInputErrors1of2) {
+  FuzzAnnouncements("announcement_small", {Announce("small/small.toml", "small/small.train.toml")},
+                    100000, 0, 2);
+}
+TEST(FuzzAnnouncement, MutatedSmallRunsAreProblemsOrInputErrors2of2) {
+  FuzzAnnouncements("announcement_small", {Announce("small/small.toml", "small/small.train.toml")},
+                    100000, 1, 2);
+}
+TEST(FuzzAnnouncement, MutatedCaseRunsAreProblemsOrInputErrors) {
+  FuzzAnnouncements("announcement_cases",
+                    {Announce("case1.toml", "train/case1.train.toml"),
+                     Announce("case2.toml", "train/case2.train.toml")},
+                    1000, 0, 1);
 }
 
 }  // namespace

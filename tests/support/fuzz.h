@@ -3,6 +3,7 @@
 // std::mt19937_64 seeded with (seed, i), so any input can be rebuilt alone.
 //   HHADP_FUZZ_SEED=S     seed of the run (default kDefaultFuzzSeed; printed at start)
 //   HHADP_FUZZ_INPUTS=N   inputs per target instead of the target's default
+//   HHADP_FUZZ_INPUTS_<TARGET>=N  the same for one target (e.g. _ANNOUNCEMENT_SMALL)
 //   HHADP_FUZZ_ONLY=I     run input I alone, print it and save it to fuzz_input_<target>.bin
 // A failing input is printed (escaped) and written raw to fuzz_failure_<target>.bin in
 // the working directory; under a sanitizer its seed and index are printed on abort.
@@ -253,15 +254,23 @@ inline void OnSignal(int sig) {
 // Runs `check` on `default_count` inputs (HHADP_FUZZ_INPUTS overrides) from `make`.
 // `check` returns "" when the input was accepted and the value passed its invariants,
 // or what is wrong; throwing InputError is a rejection; any other exception fails.
+// Shard k of n runs the k-th n-th of the inputs, so one target can be spread over
+// several CTest tests that run side by side.
 inline void Fuzz(const char* target, std::uint64_t default_count,
                  const std::function<std::string(std::mt19937_64&)>& make,
-                 const std::function<std::string(const std::string&)>& check) {
+                 const std::function<std::string(const std::string&)>& check, int shard = 0,
+                 int shards = 1) {
   const std::uint64_t seed = FuzzEnv("HHADP_FUZZ_SEED", kDefaultFuzzSeed);
-  std::uint64_t first = 0, count = FuzzEnv("HHADP_FUZZ_INPUTS", default_count);
+  std::string per_target = std::string("HHADP_FUZZ_INPUTS_") + target;
+  for (auto& c : per_target) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  const std::uint64_t total =
+      FuzzEnv(per_target.c_str(), FuzzEnv("HHADP_FUZZ_INPUTS", default_count));
+  std::uint64_t first = total * shard / shards, count = total * (shard + 1) / shards - first;
   const bool only = std::getenv("HHADP_FUZZ_ONLY") != nullptr;
   if (only) first = FuzzEnv("HHADP_FUZZ_ONLY", 0), count = 1;
-  std::printf("fuzz %s: seed %llu, %llu inputs\n", target, static_cast<unsigned long long>(seed),
-              static_cast<unsigned long long>(count));
+  std::printf("fuzz %s: seed %llu, inputs %llu to %llu\n", target,
+              static_cast<unsigned long long>(seed), static_cast<unsigned long long>(first),
+              static_cast<unsigned long long>(first + count - 1));
   std::fflush(stdout);
   fuzz_detail::current_target = target;
   fuzz_detail::current_seed = seed;

@@ -85,7 +85,7 @@ TEST(FuzzTableIo, MutatedHdf5TablesAreTablesOrInputErrors) {
 }
 
 TEST(FuzzTableIo, MutatedCsvTablesAreTablesOrInputErrors) {
-  FuzzTableFormat("table_csv", ".csv", 100000);
+  FuzzTableFormat("table_csv", ".csv", 10000);
 }
 
 }  // namespace

@@ -25,7 +25,7 @@ std::string ReadFile(const std::string& p) {
   return s.str();
 }
 
-TEST(FuzzTrainConfig, MutatedTrainingFilesAreConfigsOrInputErrors) {
+void FuzzTrainingFiles(int shard) {
   const std::vector<std::pair<std::string, std::string>> files = {
       {"case1.toml", "train/case1.train.toml"},
       {"case2.toml", "train/case2.train.toml"},
@@ -59,7 +59,16 @@ TEST(FuzzTrainConfig, MutatedTrainingFilesAreConfigsOrInputErrors) {
     return "";
   };
   testing::Fuzz(
-      "train_config", 100000, [&](std::mt19937_64& rng) { return mutator.Make(rng); }, check);
+      "train_config", 100000, [&](std::mt19937_64& rng) { return mutator.Make(rng); }, check, shard,
+      2);
+}
+
+// One target in two halves, so that ctest -j2 runs them side by side.
+TEST(FuzzTrainConfig, MutatedTrainingFilesAreConfigsOrInputErrors1of2) {
+  FuzzTrainingFiles(0);
+}
+TEST(FuzzTrainConfig, MutatedTrainingFilesAreConfigsOrInputErrors2of2) {
+  FuzzTrainingFiles(1);
 }
 
 }  // namespace
