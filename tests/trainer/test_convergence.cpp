@@ -13,11 +13,14 @@
 namespace hhadp {
 namespace {
 
-const std::string kCase1 = std::string(HHADP_SOURCE_DIR) + "/scenarios/case1.toml";
+// The small instance of the exact-DP tests: a few milliseconds per path even under the
+// sanitizers.
+const std::string kSmall = std::string(HHADP_SOURCE_DIR) + "/scenarios/small/small.toml";
+const std::string kSmallTrain = std::string(HHADP_SOURCE_DIR) + "/scenarios/small/small.train.toml";
 
 struct Trained {
-  Scenario sc = LoadScenario(kCase1);
-  TrainConfig tc = DefaultTrainConfig(sc);
+  Scenario sc = LoadScenario(kSmall);
+  TrainConfig tc = LoadTrainConfig(kSmallTrain, sc);
   LearningProblem problem{sc, tc};
   ValueTable table{TableCells(problem, tc.learner.algorithm), tc.table};
   explicit Trained(std::uint64_t paths) {
@@ -46,7 +49,7 @@ TEST(Convergence, AnUnchangedLegalTableConvergesAfterTheWindow) {
   }
   ASSERT_EQ(m.checks().size(), 3u);
   EXPECT_FALSE(m.checks()[0].passed);
-  ASSERT_TRUE(m.checks()[1].greedy_legal) << "3000 paths of Case 1 give a legal greedy trip";
+  ASSERT_TRUE(m.checks()[1].greedy_legal) << "3000 paths give a legal greedy trip";
   EXPECT_EQ(m.checks()[1].policy_change, 0.0);
   EXPECT_EQ(m.checks()[1].value_change, 0.0);
   EXPECT_TRUE(m.Offer(t.table, 400));
@@ -111,7 +114,7 @@ TEST(Convergence, ValueAndPolicyChangesBreakTheRun) {
   const ConvergenceCheck& b = s.checks()[1];
   EXPECT_EQ(b.passed, b.greedy_legal && b.greedy_objective_N2 == a.greedy_objective_N2 &&
                           b.policy_change <= strict.policy_tolerance);
-  EXPECT_GT(b.value_change, 0.0);  // 1800 more paths moved the values
+  EXPECT_GT(b.value_change, 0.0);  // more paths moved the values
 }
 
 TEST(Convergence, BadOptionsNameTheKey) {
