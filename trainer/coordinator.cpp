@@ -61,6 +61,8 @@ void CoordinatorOptions::Validate() const {
   auto num = [](double v) { return fmt::format("{}", v); };
   if (run_id.empty()) bad("run_id", "\"\"", "must not be empty");
   if (round_paths < 1) bad("round_paths", std::to_string(round_paths), "must be >= 1");
+  if (min_workers < 0 || min_workers > 4096)
+    bad("min_workers", std::to_string(min_workers), "must be in [0, 4096]");
   if (max_lease_paths < 1 || max_lease_paths > 1024)
     bad("max_lease_paths", std::to_string(max_lease_paths), "must be between 1 and 1024");
   if (lease_timeout_ms < 100)
@@ -198,6 +200,12 @@ void Coordinator::HandleRequests() {
 void Coordinator::GrantWanted() {
   // A request that found nothing to give waits here, so the paths of a new sync round
   // go out as soon as the round starts rather than at the workers' next request.
+  if (!enough_workers_) {
+    int joined = 0;
+    for (const auto& [id, w] : workers_) joined += w.joined && !w.lost ? 1 : 0;
+    if (joined < opt_.min_workers) return;
+    enough_workers_ = true;
+  }
   for (auto& [id, w] : workers_) {
     if (!w.joined || w.lost || w.wanted == 0) continue;
     schedule_->Refill(book_, static_cast<std::size_t>(std::max(1, LiveWorkers())));

@@ -56,6 +56,9 @@ struct CoordinatorOptions {
   // > 0: give up (Run() returns, not completed) after this long without a live worker,
   // counted from the start or from the last worker lost. 0: wait for workers forever.
   double no_worker_timeout_s = 0.0;
+  // Grant the first lease only once this many workers have joined (all hosts of a
+  // multi-host run up, so that each gets work); later losses do not stop the run.
+  int min_workers = 0;
   // Test hook: stop (as if killed) after this many applied paths; 0 = never.
   std::uint64_t crash_after_paths = 0;
 
@@ -91,6 +94,8 @@ struct CoordinatorOptions {
     a->Visit(Doc(HHADP_NVP(stop_linger_s), "After the last path: re-send stop this long"));
     a->Visit(Doc(HHADP_NVP(no_worker_timeout_s),
                  "Give up after this long without a live worker (0: wait forever)"));
+    a->Visit(Doc(HHADP_NVP(min_workers),
+                 "Grant the first lease once this many workers have joined (0: at once)"));
     a->Visit(Doc(HHADP_NVP(crash_after_paths),
                  "Test hook: stop as if killed (no final checkpoint) after N applied paths"));
   }
@@ -300,6 +305,7 @@ class Coordinator {
   std::string config_json_;  // recorded in checkpoints
   std::uint64_t incarnation_ = 0;
   double last_rival_log_s_ = -1e9;
+  bool enough_workers_ = false;  // min_workers have joined (once true, stays true)
   std::atomic<bool> stop_{false};
 
   LeaseBook book_;

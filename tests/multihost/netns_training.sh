@@ -194,8 +194,10 @@ for n in w1 w2; do
   pids+=("$!")
 done
 mapfile -t pargs < <(participant_args "$coord_dds" c)
+# --min-workers 2: the first lease waits for both remote workers, so a slow discovery
+# in one namespace cannot leave it without work in a run this short.
 if ! run_waited timeout 70 ip netns exec "$tag-c" "$hhadp" coordinator --dds "$coord_dds" \
-  --domain "$domain_netns" --run-id "$tag-netns" "${pargs[@]}" "${coord_args[@]}" \
+  --domain "$domain_netns" --run-id "$tag-netns" --min-workers 2 "${pargs[@]}" "${coord_args[@]}" \
   --out "$work/netns/out" >"$work/netns-coordinator.log" 2>&1; then
   echo "FAIL: coordinator in $tag-c failed:"; tail -20 "$work/netns-coordinator.log"
   for n in w1 w2; do echo "--- worker $n:"; tail -5 "$work/worker-$n.log"; done
