@@ -293,17 +293,19 @@ int RunSerial(const TrainingRequest& r, const GlobalOptions& g) {
   ConvergenceMonitor monitor(problem, alg, r.config.convergence, r.config.learner.iterations);
   ProgressCallback progress;
   progress.every = std::max<std::uint64_t>(1, r.config.learner.iterations / 2000);
-  progress.fn = [&](const TrainingProgress& p) {
-    const bool go_on = monitor.Offer(table, p.iteration);
+  const auto show_convergence = [&] {
     bar.SetDetail(monitor.Status(), {{"converged", monitor.converged()},
                                      {"converged_at_path", monitor.converged_at_path()}});
+  };
+  progress.fn = [&](const TrainingProgress& p) {
+    const bool go_on = monitor.Offer(table, p.iteration);
+    show_convergence();
     bar.Update(static_cast<long>(p.iteration), p.objective_N2 * 1e-6);
     return go_on;
   };
   const TrainingSummary ts = Train(problem, r.config.learner, table, progress);
   monitor.Offer(table, ts.iterations, true);
-  bar.SetDetail(monitor.Status(), {{"converged", monitor.converged()},
-                                   {"converged_at_path", monitor.converged_at_path()}});
+  show_convergence();
   bar.Finish();
   std::cout << ts.Format();
   const nlohmann::json extra = {{"wall_time_s", ts.wall_time_s},

@@ -122,13 +122,8 @@ class LazyGuard {
   // The candidates kept when none is safe (Lookahead::KeepWhenNoneSafe), computed once.
   const std::vector<char>& Fallback() {
     if (fallback_ready_) return ws_.fallback;
-    const size_t n = ws_.candidates.size();
-    ws_.verdicts.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const Candidate& c = ws_.candidates[i];
-      ws_.verdicts[i] = p_.lookahead().Check(c.post, c.rules);
-    }
-    Lookahead::KeepWhenNoneSafe(ws_.verdicts, ws_.fallback);
+    LearningProblem::KeepWhenNoneSafe(p_.lookahead(), ws_.candidates, ws_.candidates.size(),
+                                      ws_.verdicts, ws_.fallback);
     fallback_ready_ = true;
     return ws_.fallback;
   }

@@ -112,6 +112,14 @@ void LearningProblem::EvaluateCandidates(const GroupState& s, const RuleState& r
   Evaluate(s, rs, epoch, allowed, out, with_lookahead ? &lookahead_ : nullptr, 0.0);
 }
 
+void LearningProblem::KeepWhenNoneSafe(const Lookahead& guard, const std::vector<Candidate>& c,
+                                       size_t count, std::vector<Lookahead::Verdict>& verdicts,
+                                       std::vector<char>& keep) {
+  verdicts.resize(count);
+  for (size_t i = 0; i < count; ++i) verdicts[i] = guard.Check(c[i].post, c[i].rules);
+  Lookahead::KeepWhenNoneSafe(verdicts, keep);
+}
+
 void LearningProblem::EvaluateControllerCandidates(const GroupState& s, const RuleState& rs,
                                                    int epoch, std::vector<NotchAction>& allowed,
                                                    std::vector<Candidate>& out) const {
@@ -178,10 +186,9 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
       keep([](const Candidate& c) { return c.lookahead_safe; });
     } else if (safe == 0) {
       // None is safe: keep the ones that still run fastest.
-      std::vector<Lookahead::Verdict> verdicts(count);
-      for (size_t i = 0; i < count; ++i) verdicts[i] = guard->Check(out[i].post, out[i].rules);
+      std::vector<Lookahead::Verdict> verdicts;
       std::vector<char> kept;
-      Lookahead::KeepWhenNoneSafe(verdicts, kept);
+      KeepWhenNoneSafe(*guard, out, count, verdicts, kept);
       size_t k = 0;
       keep([&](const Candidate&) { return kept[k++] != 0; });
     }

@@ -99,6 +99,11 @@ class LearningProblem {
   void EvaluateControllerCandidates(const GroupState& s, const RuleState& rs, int epoch,
                                     std::vector<NotchAction>& allowed_scratch,
                                     std::vector<Candidate>& out) const;
+  // Lookahead::KeepWhenNoneSafe for the first `count` candidates of `c`, judged by
+  // `guard` (`verdicts`: scratch); keep[i] is 0 or 1.
+  static void KeepWhenNoneSafe(const Lookahead& guard, const std::vector<Candidate>& c,
+                               size_t count, std::vector<Lookahead::Verdict>& verdicts,
+                               std::vector<char>& keep);
   // Whether the look-ahead filter applies to the feasibility-filtered candidates `c`:
   // the guard is on, there is a choice, and the candidates are feasible (it never
   // filters forced violations).

@@ -135,6 +135,13 @@ int main(int argc, char** argv) {
       hb.role = "worker";
       t->publish(hb);
     };
+    // Waits a second, still heartbeating while a lease is held.
+    const auto linger = [&] {
+      for (int i = 0; i < 10; ++i) {
+        if (hold) heartbeat();
+        std::this_thread::sleep_for(100ms);
+      }
+    };
     if (hold) {
       hhadp::wire::WorkRequest req;
       req.run_id = to.run_id;
@@ -164,10 +171,7 @@ int main(int argc, char** argv) {
     }
     // Discovery of our observation writer by the coordinator's reader happens with
     // the rest of the endpoints; give it a moment so the first samples are not lost.
-    for (int i = 0; i < 10; ++i) {
-      if (hold) heartbeat();
-      std::this_thread::sleep_for(100ms);
-    }
+    linger();
 
     // A well-formed batch for the observed lease; each kind below breaks one thing.
     hhadp::wire::ObservationBatch good;
@@ -278,10 +282,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(1ms);
     }
     sent["flood_rounds"] = flooded;
-    for (int i = 0; i < 10; ++i) {  // let reliable delivery finish before leaving
-      if (hold) heartbeat();
-      std::this_thread::sleep_for(100ms);
-    }
+    linger();  // let reliable delivery finish before leaving
     nlohmann::json out = {{"sent", sent},
                           {"worker_id", lease.worker_id},
                           {"lease_id", lease.lease_id},
