@@ -54,6 +54,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
     int runs = 100;
     std::uint64_t seed = 0;
     bool no_plots = false;
+    bool no_disturbance = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -77,6 +78,9 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--progress-log", o->progress_log,
                   "Also write progress as JSON lines here (even with --quiet)");
   sub->add_flag("--no-plots", o->no_plots, "Skip the plots (no gnuplot needed)");
+  sub->add_flag("--no-disturbance", o->no_disturbance,
+                "Drive every run with w = 0: the part of the objective the disturbance does not "
+                "cause (the policies still plan for the scenario's disturbance)");
   AddDryRunFlag(sub, g, "the resolved evaluation (policies checked) as JSON");
   return [o, sub, &g]() -> int {
     const Scenario sc = LoadScenario(o->scenario);
@@ -84,6 +88,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
     eo.runs = o->runs;
     eo.seed = sub->count("--seed") ? o->seed : sc.trip.seed;
     eo.model = ParseEvaluationModel(o->model);
+    eo.no_disturbance = o->no_disturbance;
     const auto specs = SplitPolicySpecs(o->policies);
     const fs::path out(o->out);
     if (g.dry_run) {
@@ -108,6 +113,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
       j["path_ids"] = fmt::format("{}..{}", eo.first_path_id,
                                   eo.first_path_id + static_cast<std::uint64_t>(eo.runs) - 1);
       j["model"] = o->model;
+      j["no_disturbance"] = eo.no_disturbance;
       j["out"] = out.string();
       j["plots"] = !o->no_plots;
       j["progress_log"] = o->progress_log.empty() ? nlohmann::ordered_json(nullptr)

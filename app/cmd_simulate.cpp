@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "app/cli.h"
 #include "common/error.h"
@@ -18,7 +19,6 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
     std::string scenario, schedule, rule, model = "group", out, substeps_out;
     std::uint64_t seed = 0;
     bool seed_set = false;
-    RulePolicyOptions rule_options;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("simulate", "Simulate one trip under a schedule or a rule");
@@ -33,7 +33,7 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
       sub->add_option("--schedule", o->schedule, "Notch schedule CSV (time_s,notch_kPa[_gN]...)")
           ->check(CLI::ExistingFile);
   auto* rule = sub->add_option("--rule", o->rule, "Rule strategy instead of a schedule")
-                   ->check(CLI::IsMember({"lcs", "ics"}));
+                   ->check(CLI::IsMember(EnumNameList<RuleKind>()));
   sched->excludes(rule);
   sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
   sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
@@ -43,11 +43,13 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
   AddDryRunFlag(sub, g, "the resolved scenario (TOML, defaults included)");
   return [o, sub, &g]() -> int {
     if (o->schedule.empty() && o->rule.empty())
-      throw InputError("simulate: give --schedule FILE or --rule lcs|ics");
+      throw InputError(fmt::format("simulate: give --schedule FILE or --rule {}",
+                                   fmt::join(EnumNameList<RuleKind>(), "|")));
     Scenario sc = LoadScenario(o->scenario);
     if (sub->count("--seed")) sc.trip.seed = o->seed;
     if (g.dry_run) {
       if (!o->schedule.empty()) LoadScheduleCsv(o->schedule, sc);  // checked, not run
+      if (!o->rule.empty()) MakeRulePolicy(o->rule, sc);
       std::cout << fmt::format("# hhadp simulate: {}, {} model, seed {}{}{}\n",
                                o->schedule.empty() ? "rule " + o->rule : "schedule " + o->schedule,
                                o->model, sc.trip.seed, o->out.empty() ? "" : ", out " + o->out,
@@ -60,8 +62,7 @@ RunFn SetupSimulate(CLI::App& app, GlobalOptions& g) {
     if (!o->schedule.empty())
       policy = std::make_unique<SchedulePolicy>(LoadScheduleCsv(o->schedule, sc), "schedule");
     else
-      policy = std::make_unique<RulePolicy>(o->rule == "lcs" ? RuleKind::kLcs : RuleKind::kIcs,
-                                            o->rule_options);
+      policy = MakeRulePolicy(o->rule, sc);
     TripOptions topt;
     topt.seed = sc.trip.seed;
     topt.keep_substeps = !o->substeps_out.empty();

@@ -38,12 +38,23 @@ inline double AirBrakeForce_N(const BrakeParams& b, double braked_mass_kg, doubl
          braked_mass_kg * kGravity_mps2;
 }
 
-// Net external force (positive forward) on a mass, Eq (1)/(7) without coupler terms.
+// Dynamic-brake force `tau_s` into a step that starts at `from_N` with command
+// `command_N` (MODEL.md §9): the command clipped to [0, envelope(v)] and reached at
+// most at train.dynamic_brake_rate_N_per_s.
+inline double DynamicBrakeRamp_N(const TrainParams& p, double from_N, double command_N,
+                                 double speed_mps, double tau_s) {
+  const double target = std::clamp(command_N, 0.0, p.dynamic_brake_envelope_N(speed_mps));
+  const double reach = p.dynamic_brake_rate_N_per_s * tau_s;
+  return from_N + std::clamp(target - from_N, -reach, reach);
+}
+
+// Net external force (positive forward) on a mass, Eq (1)/(7) without coupler terms,
+// with `dynamic_brake_N` the locomotives' dynamic brake acting on it.
 inline double ExternalForce_N(const TrainParams& p, const BrakeParams& b, const Track& track,
                               const MassProperties& m, double speed_mps, double tail_m,
-                              double head_m, double developed_coefficient,
-                              double disturbance_mps2) {
-  return -m.rheostatic_N - DavisForce_N(p, m.mass_kg, speed_mps) -
+                              double head_m, double developed_coefficient, double disturbance_mps2,
+                              double dynamic_brake_N) {
+  return -dynamic_brake_N - DavisForce_N(p, m.mass_kg, speed_mps) -
          LineForce_N(track, m.mass_kg, tail_m, head_m) -
          AirBrakeForce_N(b, m.braked_mass_kg, speed_mps, developed_coefficient) +
          m.mass_kg * disturbance_mps2;

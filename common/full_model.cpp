@@ -130,6 +130,7 @@ FullModel::FullModel(const Scenario& scenario, const FullModelOptions& options)
   HHADP_CHECK(options.within_group_coupler_factor > 0.0, "coupler factor must be > 0");
   scheme_ = options.scheme;
   vehicles_per_group_ = 1 + tp.wagons_per_group;
+  controlled_db_ = tp.dynamic_brake == DynamicBrakeMode::kControlled;
   dt_s_ = scenario_.trip.decision_step_s;
   steps_ = std::max(1, static_cast<int>(std::ceil(dt_s_ / scenario_.sim.full_model_step_s - 1e-9)));
   h_s_ = dt_s_ / steps_;
@@ -647,6 +648,7 @@ double FullModel::UniformSpeedLimit_mps(const std::vector<double>& head_m) const
 
 void FullModel::EvaluateForces(const std::vector<double>& head_m,
                                const std::vector<double>& speed_mps, const VecN& w,
+                               const std::array<double, kMaxGroups>& db_N,
                                std::vector<double>& force_N,
                                std::vector<double>& brake_per_level_N) const {
   const auto& tp = scenario_.train;
@@ -655,7 +657,8 @@ void FullModel::EvaluateForces(const std::vector<double>& head_m,
   for (int i = 0; i < vehicles(); ++i) {
     const auto& m = vehicle_[i];
     const double v = speed_mps[i];
-    force_N[i] = -m.rheostatic_N - DavisForce_N(tp, m.mass_kg, v) -
+    const double db = m.rheostatic_N > 0.0 ? db_N[group_of_[i]] : 0.0;  // locomotives only
+    force_N[i] = -db - DavisForce_N(tp, m.mass_kg, v) -
                  LineForceFast_N(i, head_m[i] - m.length_m, head_m[i], stretch) +
                  m.mass_kg * w(group_of_[i]);
     brake_per_level_N[i] =
@@ -669,12 +672,17 @@ FullState FullModel::InitialState() const {
   s.speed_mps.assign(n, kmh_to_mps(scenario_.trip.initial_speed_kmh));
   s.elongation_m.assign(n - 1, 0.0);
   s.brake.assign(brake_channels(), BrakeChannel{});
+  // The train arrives with its dynamic brake at the envelope (the paper's holding).
+  for (int g = 0; g < groups_; ++g)
+    s.dynamic_brake_N[g] = controlled_db_ ? scenario_.train.dynamic_brake_envelope_N(s.speed_mps[0])
+                                          : scenario_.train.rheostatic_brake_max_N;
   if (scenario_.sim.initial_equilibrium && n > 1) {
     // Quasi-static: every vehicle at the train's acceleration; coupler c carries
     // Σ_{j≤c} (F_j − m_j a) (brakes released at t = 0).
     Workspace ws(n, brake_channels());
     Heads(s, ws.head);
-    EvaluateForces(ws.head, s.speed_mps, VecN::Zero(groups_), ws.force, ws.brake_unit);
+    EvaluateForces(ws.head, s.speed_mps, VecN::Zero(groups_), s.dynamic_brake_N, ws.force,
+                   ws.brake_unit);
     double total_force = 0.0;
     for (double f : ws.force) total_force += f;
     const double a = total_force / total_mass_kg();
@@ -736,7 +744,8 @@ void FullModel::AdvanceBrakes(FullState& s, double t_end_s, Workspace& ws) const
 // One trapezoidal (Newmark average-acceleration) step of h, MODEL.md §4:
 //   S Δv = h [F̄ + f*_{i−1} − f*_i],  f*_c = k_c (l_c + h/2 Δv_c) + d_c Δv_c,
 // with F̄ the trapezoid of the external forces (brake: exact mean level).
-void FullModel::InternalStep(FullState& s, const VecN& w, Workspace& ws) const {
+void FullModel::InternalStep(FullState& s, const VecN& w,
+                             const std::array<double, kMaxGroups>& db_N, Workspace& ws) const {
   const int n = vehicles();
   const double h = h_s_;
   const double t_end = s.time_s + h;
@@ -745,7 +754,7 @@ void FullModel::InternalStep(FullState& s, const VecN& w, Workspace& ws) const {
     ws.speed_pred[i] = s.speed_mps[i] + h * ws.accel[i];
     ws.head_pred[i] = ws.head[i] + h * s.speed_mps[i] + 0.5 * h * h * ws.accel[i];
   }
-  EvaluateForces(ws.head_pred, ws.speed_pred, w, ws.force_pred, ws.brake_unit_pred);
+  EvaluateForces(ws.head_pred, ws.speed_pred, w, db_N, ws.force_pred, ws.brake_unit_pred);
   double ahead = 0.0;  // f* of the coupler in front of vehicle i
   for (int i = 0; i < n; ++i) {
     double f_mean = 0.5 * (ws.force[i] + ws.force_pred[i]);
@@ -808,7 +817,8 @@ void FullModel::AdvanceBrakesWithNodes(FullState& s, Workspace& ws) const {
 // transformed stage right-hand side is, per vehicle,
 //   b_i = w1 F1_i + w2 F2_i + ω (φ_{i−1} − φ_i),  φ_c = f_c + hλ k_c (v_c − v_{c+1}),
 // S X = b, and v += h Re X, l_c += h Re(ω Δv_c + hλ (X_c − X_{c+1})).
-void FullModel::InternalStepGauss(FullState& s, const VecN& w, Workspace& ws) const {
+void FullModel::InternalStepGauss(FullState& s, const VecN& w,
+                                  const std::array<double, kMaxGroups>& db_N, Workspace& ws) const {
   const int n = vehicles();
   const double h = h_s_;
   const double t_end = s.time_s + h;
@@ -827,7 +837,7 @@ void FullModel::InternalStepGauss(FullState& s, const VecN& w, Workspace& ws) co
     ws.speed_pred[i] = v + half * a;
     ws.head_pred[i] = ws.head[i] + half * v + 0.5 * half * half * a;
   }
-  EvaluateForces(ws.head_pred, ws.speed_pred, w, ws.force, ws.brake_unit);
+  EvaluateForces(ws.head_pred, ws.speed_pred, w, db_N, ws.force, ws.brake_unit);
   double prev_re = 0.0, prev_im = 0.0;  // ω φ of the coupler in front of vehicle i
   for (int i = 0; i < n; ++i) {
     double f1 = ws.force[i], f2 = ws.force[i];
@@ -941,10 +951,21 @@ StepOutcome FullModel::Step(const FullState& state, const NotchAction& action, c
     next.brake[c].activate_due(t0);
   }
   for (int g = 0; g < groups_; ++g) next.commanded_notch[g] = action.notch[g];
+  next.dynamic_brake_option = controlled_db_ ? action.dynamic_brake_option : 0;
+  // The dynamic brake of each locomotive `tau_s` into the step (MODEL.md §9).
+  std::array<double, kMaxGroups> db{};
+  auto dynamic_brake = [&](double tau_s) {
+    for (int g = 0; g < groups_; ++g)
+      db[g] = controlled_db_ ? DynamicBrakeRamp_N(scenario_.train, state.dynamic_brake_N[g],
+                                                  action.dynamic_brake_N[g],
+                                                  state.speed_mps[locomotive_index(g)], tau_s)
+                             : scenario_.train.rheostatic_brake_max_N;
+  };
+  dynamic_brake(0.0);
 
   Workspace ws(vehicles(), brake_channels());
   Heads(next, ws.head);
-  EvaluateForces(ws.head, next.speed_mps, w, ws.force, ws.brake_unit);
+  EvaluateForces(ws.head, next.speed_mps, w, db, ws.force, ws.brake_unit);
   const bool gauss = scheme_ == FullModelScheme::kGauss4;
   if (gauss) {
     CouplerForcesInto(next, ws);
@@ -958,14 +979,17 @@ StepOutcome FullModel::Step(const FullState& state, const NotchAction& action, c
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
   for (int k = 0; k < steps_; ++k) {
+    if (controlled_db_) dynamic_brake((k + (gauss ? 0.5 : 1.0)) * h_s_);
     if (gauss)
-      InternalStepGauss(next, w, ws);
+      InternalStepGauss(next, w, db, ws);
     else
-      InternalStep(next, w, ws);
+      InternalStep(next, w, db, ws);
     next.time_s = t0 + (k + 1) * h_s_;  // no drift of the epoch grid
     Measure(next, ws, out, trace);
   }
   out.cost_N2 /= steps_;
+  dynamic_brake(dt_s_);
+  next.dynamic_brake_N = db;
   return out;
 }
 
@@ -987,9 +1011,22 @@ GroupState FullModel::GroupView(const FullState& s) const {
   view.time_s = s.time_s;
   view.distance_m = s.distance_m;
   view.speed_mps = GroupSpeeds(s);
-  for (int g = 0; g + 1 < groups_; ++g)
-    view.elongation_m[g] = s.elongation_m[inter_group_coupler(g)];
+  // The group model's coupler g: the one behind group g, or with the equivalent
+  // coupling the stretch between the two group centres (the couplers in series).
+  const bool equivalent = scenario_.train.group_coupling == GroupCoupling::kEquivalent;
+  for (int g = 0; g + 1 < groups_; ++g) {
+    if (!equivalent) {
+      view.elongation_m[g] = s.elongation_m[inter_group_coupler(g)];
+      continue;
+    }
+    const int from = locomotive_index(g) + vehicles_per_group_ / 2;
+    double stretch = 0.0;
+    for (int c = from; c < from + vehicles_per_group_; ++c) stretch += s.elongation_m[c];
+    view.elongation_m[g] = stretch;
+  }
   view.commanded_notch = s.commanded_notch;
+  view.dynamic_brake_N = s.dynamic_brake_N;
+  view.dynamic_brake_option = s.dynamic_brake_option;
   std::array<double, kMaxGroups> braked{}, level{}, target{};
   std::array<int, kMaxGroups> first{};
   first.fill(-1);

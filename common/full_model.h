@@ -36,6 +36,8 @@ struct FullState {
   std::vector<double> elongation_m;  // coupler behind vehicle i (+ = tension)
   std::vector<BrakeChannel> brake;   // per braked vehicle (FullModel::braked_vehicle)
   std::array<std::uint8_t, kMaxGroups> commanded_notch{};  // last notch commanded per group
+  std::array<double, kMaxGroups> dynamic_brake_N{};  // developed, per locomotive (MODEL.md §9)
+  std::uint8_t dynamic_brake_option = 0;             // NotchAction::dynamic_brake_option last
 };
 
 // Internal-step sample for traces.
@@ -115,15 +117,19 @@ class FullModel {
   void Heads(const FullState& s, std::vector<double>& head_m) const;
   // Non-brake external force and brake force per unit level at given heads/speeds.
   void EvaluateForces(const std::vector<double>& head_m, const std::vector<double>& speed_mps,
-                      const VecN& w, std::vector<double>& force_N,
-                      std::vector<double>& brake_per_level_N) const;
+                      const VecN& w, const std::array<double, kMaxGroups>& db_N,
+                      std::vector<double>& force_N, std::vector<double>& brake_per_level_N) const;
   double LineForceFast_N(int i, double tail_m, double head_m, size_t& stretch) const;
   double UniformSpeedLimit_mps(const std::vector<double>& head_m) const;
   double MinLimitFast_mps(double tail_m, double head_m, size_t& section) const;
   void Accelerations(const FullState& s, Workspace& ws) const;
   void AdvanceBrakes(FullState& s, double t_end_s, Workspace& ws) const;
-  void InternalStep(FullState& s, const VecN& w, Workspace& ws) const;
-  void InternalStepGauss(FullState& s, const VecN& w, Workspace& ws) const;
+  // One internal step; `db_N`: the dynamic brake where the scheme evaluates forces
+  // (trapezoidal: the step's end; Gauss: its middle).
+  void InternalStep(FullState& s, const VecN& w, const std::array<double, kMaxGroups>& db_N,
+                    Workspace& ws) const;
+  void InternalStepGauss(FullState& s, const VecN& w, const std::array<double, kMaxGroups>& db_N,
+                         Workspace& ws) const;
   void AdvanceBrakesWithNodes(FullState& s, Workspace& ws) const;
   void CouplerForcesInto(const FullState& s, Workspace& ws) const;
   void Measure(const FullState& s, Workspace& ws, StepOutcome& out,
@@ -137,6 +143,7 @@ class FullModel {
   double dt_s_ = 2.0;
   double h_s_ = 0.05;
   int steps_ = 40;
+  bool controlled_db_ = false;
   std::vector<MassProperties> vehicle_;
   std::vector<double> inv_mass_;
   std::vector<int> group_of_;

@@ -41,9 +41,30 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
                : to_middle_m / bp.pipe_propagation_speed_mps + (g > 0 ? bp.radio_delay_s : 0.0);
   }
 
+  controlled_db_ = tp.dynamic_brake == DynamicBrakeMode::kControlled;
+  all_couplers_ = scenario_.trip.objective == Objective::kAllCouplers;
+  counted_couplers_ = all_couplers_ ? tp.vehicles() - 1 : std::max(1, n_ - 1);
+  // Rows of the quasi-static internal forces (MODEL.md §9): vehicle 1 is the
+  // locomotive; the air brake is shared by braked mass.
+  {
+    const double group_m = tp.group_mass_kg();
+    const double braked = mass_[0].braked_mass_kg;
+    const double loco_braked = bp.locomotive_air_brake ? tp.locomotive_mass_kg : 0.0;
+    for (int j = 1; j <= tp.wagons_per_group; ++j) {
+      const double front_m = tp.locomotive_mass_kg + (j - 1) * tp.wagon_mass_kg;
+      const double front_braked = loco_braked + (j - 1) * tp.wagon_mass_kg;
+      const double r = front_m / group_m;
+      const double b_share = braked > 0.0 ? front_braked / braked : 0.0;
+      internal_rows_.emplace_back(-1.0 + r, -b_share + r, 1.0 - r, r);
+      internal_q_ += internal_rows_.back() * internal_rows_.back().transpose();
+    }
+  }
+
   // Continuous-time linear part, Eq (18): z = [l_1..l_{n-1}, v_1..v_n, s].
-  const double k = tp.coupler_stiffness_N_per_m;
-  const double d = tp.coupler_damping_Ns_per_m;
+  k_ = tp.coupler_stiffness_N_per_m / tp.group_coupler_series();
+  d_ = tp.coupler_damping_Ns_per_m / tp.group_coupler_series();
+  const double k = k_;
+  const double d = d_;
   A_ = MatZZ::Zero(dim_, dim_);
   B_ = MatZN::Zero(dim_, n_);
   const int v0 = n_ - 1;
@@ -111,19 +132,23 @@ GroupState GroupModel::InitialState() const {
   s.time_s = 0.0;
   s.distance_m = 0.0;
   for (int g = 0; g < n_; ++g) s.speed_mps[g] = kmh_to_mps(scenario_.trip.initial_speed_kmh);
+  // The train arrives with its dynamic brake at the envelope (the paper's holding).
+  for (int g = 0; g < n_; ++g)
+    s.dynamic_brake_N[g] = controlled_db_ ? scenario_.train.dynamic_brake_envelope_N(s.speed_mps[g])
+                                          : mass_[g].rheostatic_N;
   if (scenario_.sim.initial_equilibrium && n_ > 1) {
     // Couplers stretched so that every group has the same acceleration (quasi-static).
     VecZ z = Pack(s);
     std::array<double, kMaxGroups> level{};
     VecN u(n_);
-    Inputs(z, level, VecN::Zero(n_), u);
+    Inputs(z, level, s.dynamic_brake_N, VecN::Zero(n_), u);
     double total_m = 0.0;
     for (int g = 0; g < n_; ++g) total_m += mass_[g].mass_kg;
     const double a = u.sum() / total_m;
     double f = 0.0;
     for (int i = 0; i < n_ - 1; ++i) {
       f += u(i) - mass_[i].mass_kg * a;  // force the coupler must carry
-      s.elongation_m[i] = f / scenario_.train.coupler_stiffness_N_per_m;
+      s.elongation_m[i] = f / k_;
     }
   }
   return s;
@@ -157,8 +182,8 @@ double GroupModel::SpeedLimit_mps(const GroupState& s, int g) const {
   return track_.min_speed_limit_mps(tail, head);
 }
 
-void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level, const VecN& w,
-                        VecN& u) const {
+void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level,
+                        const std::array<double, kMaxGroups>& db_N, const VecN& w, VecN& u) const {
   const auto& tp = scenario_.train;
   const auto& bp = scenario_.brake;
   const double lead_head = train_length_m_ + z(dim_ - 1);
@@ -167,28 +192,52 @@ void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& lev
     const auto& m = mass_[g];
     if (g > 0) stretch += z(g - 1);
     const double head = lead_head - m.head_offset_m - stretch;
-    u(g) =
-        ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head, level[g], w(g));
+    u(g) = ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head, level[g],
+                           w(g), db_N[g]);
   }
 }
 
 double GroupModel::CouplerForce_N(const GroupState& s, int i) const {
-  const auto& tp = scenario_.train;
-  return tp.coupler_stiffness_N_per_m * s.elongation_m[i] +
-         tp.coupler_damping_Ns_per_m * (s.speed_mps[i] - s.speed_mps[i + 1]);
+  return k_ * s.elongation_m[i] + d_ * (s.speed_mps[i] - s.speed_mps[i + 1]);
 }
 
-double GroupModel::Cost_N2(const VecZ& z, double& peak_N) const {
-  if (n_ < 2) return 0.0;
-  const double k = scenario_.train.coupler_stiffness_N_per_m;
-  const double d = scenario_.train.coupler_damping_Ns_per_m;
-  double sum = 0.0;
-  for (int i = 0; i < n_ - 1; ++i) {
-    const double f = k * z(i) + d * (z(n_ - 1 + i) - z(n_ + i));
-    sum += f * f;
-    peak_N = std::max(peak_N, std::abs(f));
+double GroupModel::DynamicBrakeAt_N(const GroupState& state, int g, double command_N,
+                                    double tau_s) const {
+  const auto gi = static_cast<size_t>(g);
+  if (!controlled_db_) return mass_[gi].rheostatic_N;
+  return DynamicBrakeRamp_N(scenario_.train, state.dynamic_brake_N[gi], command_N,
+                            state.speed_mps[gi], tau_s);
+}
+
+double GroupModel::InternalCouplerSquares_N2(double db_N, double air_N, double ahead_N,
+                                             double behind_N, double& peak_N) const {
+  const Eigen::Vector4d x(db_N, air_N, ahead_N, behind_N);
+  // T_j is affine in j, so the largest internal force sits at the first or last row.
+  if (!internal_rows_.empty()) {
+    peak_N = std::max(peak_N, std::abs(internal_rows_.front().dot(x)));
+    peak_N = std::max(peak_N, std::abs(internal_rows_.back().dot(x)));
   }
-  return sum / (n_ - 1);
+  return x.dot(internal_q_ * x);
+}
+
+double GroupModel::Cost_N2(const VecZ& z, const std::array<double, kMaxGroups>& level,
+                           const std::array<double, kMaxGroups>& db_N, double& peak_N) const {
+  double sum = 0.0;
+  std::array<double, kMaxGroups> f{};
+  for (int i = 0; i < n_ - 1; ++i) {
+    f[i] = k_ * z(i) + d_ * (z(n_ - 1 + i) - z(n_ + i));
+    sum += f[i] * f[i];
+    peak_N = std::max(peak_N, std::abs(f[i]));
+  }
+  if (all_couplers_) {
+    const auto& bp = scenario_.brake;
+    for (int g = 0; g < n_; ++g) {
+      const double air = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(n_ - 1 + g), level[g]);
+      sum += InternalCouplerSquares_N2(db_N[g], air, g > 0 ? f[g - 1] : 0.0,
+                                       g + 1 < n_ ? f[g] : 0.0, peak_N);
+    }
+  }
+  return sum / counted_couplers_;
 }
 
 GroupForces GroupModel::Forces(const GroupState& s) const {
@@ -197,7 +246,7 @@ GroupForces GroupModel::Forces(const GroupState& s) const {
   for (int g = 0; g < n_; ++g) {
     const auto& m = mass_[g];
     f.air_brake_N[g] = AirBrakeForce_N(bp, m.braked_mass_kg, s.speed_mps[g], s.brake[g].level);
-    f.rheostatic_N[g] = m.rheostatic_N;
+    f.rheostatic_N[g] = controlled_db_ ? s.dynamic_brake_N[g] : m.rheostatic_N;
   }
   for (int i = 0; i < n_ - 1; ++i) f.coupler_N[i] = CouplerForce_N(s, i);
   return f;
@@ -233,6 +282,12 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
       next.commanded_notch[gi] = action.notch[gi];
     }
   }
+  next.dynamic_brake_option = controlled_db_ ? action.dynamic_brake_option : 0;
+  // The dynamic brake ramps from the state's force towards its command (rate limit).
+  auto dynamic_brake = [&](double t_s, std::array<double, kMaxGroups>& db) {
+    for (int g = 0; g < n_; ++g)
+      db[g] = DynamicBrakeAt_N(state, g, action.dynamic_brake_N[g], t_s - t0);
+  };
   const double apply_factor = std::exp(-uniform_.h_s / bp.apply_time_constant_s);
   const double release_factor = std::exp(-uniform_.h_s / bp.release_time_constant_s);
 
@@ -242,6 +297,10 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
   VecZ z_est(dim_);
   VecN u0(n_), u1(n_);
   std::array<double, kMaxGroups> level0{}, level1{};
+  // "max" mode holds F_max whatever the state says (states built outside the model).
+  std::array<double, kMaxGroups> db0{}, db1{};
+  for (int g = 0; g < n_; ++g)
+    db0[g] = db1[g] = controlled_db_ ? state.dynamic_brake_N[g] : mass_[g].rheostatic_N;
   Discretization scratch;
   double cur = t0;
   while (cur < t_end - 1e-9) {
@@ -263,18 +322,22 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
             uniform ? ch.level_after_factor(apply_factor, release_factor)
                     : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
       }
-      Inputs(z, level0, w, u0);
+      if (controlled_db_) {
+        dynamic_brake(cur + p * D.h_s, db0);
+        dynamic_brake(cur + (p + 1) * D.h_s, db1);
+      }
+      Inputs(z, level0, db0, w, u0);
       // Predictor: exact response with the inputs held; corrector: first-order hold
       // with the inputs re-evaluated at the predicted end of the sub-step.
       z_est.noalias() = D.phi * z;
       z_est.noalias() += D.gamma0 * u0;
-      Inputs(z_est, level1, w, u1);
+      Inputs(z_est, level1, db1, w, u1);
       z = z_est;
       z.noalias() += D.gamma1 * (u1 - u0);
       for (int g = 0; g < n_; ++g) next.brake[g].level = level1[g];
 
       double peak = out.peak_coupler_force_N;
-      out.cost_N2 += Cost_N2(z, peak) * (D.h_s / dt_);
+      out.cost_N2 += Cost_N2(z, level1, db1, peak) * (D.h_s / dt_);
       out.peak_coupler_force_N = peak;
       next.time_s = cur + (p + 1) * D.h_s;
       Unpack(z, next);
@@ -293,6 +356,7 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
     cur = seg_end;
   }
   next.time_s = t_end;
+  next.dynamic_brake_N = db1;
   return out;
 }
 

@@ -26,10 +26,22 @@ using VecZ = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDim, 1>;
 using MatZZ = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, kMaxDim>;
 using MatZN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDim, kMaxGroups>;
 
-// One notch index per group (index into BrakeParams::notches_kPa; 0 = release).
+// One decision: a notch index per group (index into BrakeParams::notches_kPa; 0 =
+// release) and, with train.dynamic_brake = "controlled", each locomotive's
+// dynamic-brake command (N, clipped to [0, envelope(v)]; ignored in "max" mode).
 struct NotchAction {
   std::array<std::uint8_t, kMaxGroups> notch{};
+  std::array<double, kMaxGroups> dynamic_brake_N{};
+  // Which of the learner's dynamic-brake choices the commands come from (its table's
+  // categorical axis); 0 for every other policy.
+  std::uint8_t dynamic_brake_option = 0;
   bool operator==(const NotchAction&) const = default;
+  // Same notch for each of the first `groups` groups (the brake rules' view).
+  bool SameNotches(const NotchAction& o, int groups) const {
+    for (int g = 0; g < groups; ++g)
+      if (notch[static_cast<size_t>(g)] != o.notch[static_cast<size_t>(g)]) return false;
+    return true;
+  }
 };
 
 // Physical state of the group model.
@@ -40,6 +52,8 @@ struct GroupState {
   std::array<double, kMaxGroups - 1> elongation_m{};  // coupler behind group i (+ = tension)
   std::array<BrakeChannel, kMaxGroups> brake{};
   std::array<std::uint8_t, kMaxGroups> commanded_notch{};  // last notch commanded per group
+  std::array<double, kMaxGroups> dynamic_brake_N{};  // developed, per locomotive (MODEL.md §9)
+  std::uint8_t dynamic_brake_option = 0;             // NotchAction::dynamic_brake_option last
 };
 
 // What one decision step produced (MODEL.md §6 cost: mean over sub-steps of Σ f²/(n−1)).
@@ -85,6 +99,22 @@ class GroupModel {
   const Track& track() const { return track_; }
   const MassProperties& mass(int g) const { return mass_[static_cast<size_t>(g)]; }
   double brake_delay_s(int g) const { return delay_s_[static_cast<size_t>(g)]; }
+  bool controlled_dynamic_brake() const { return controlled_db_; }
+  bool all_couplers() const { return all_couplers_; }
+  // Couplers C_t counts: n − 1, or every coupler of the train (all_couplers).
+  int counted_couplers() const { return counted_couplers_; }
+  // Effective stiffness and damping of the inter-group couplers (train.group_coupling).
+  double coupler_stiffness_N_per_m() const { return k_; }
+  double coupler_damping_Ns_per_m() const { return d_; }
+  // Dynamic-brake force of group g over a step from `state` under command `command_N`
+  // (clipped to the envelope at the state's speed), `tau_s` into the step: the rate
+  // limit's ramp. "max" mode: F_max.
+  double DynamicBrakeAt_N(const GroupState& state, int g, double command_N, double tau_s) const;
+  // Sum over the couplers inside group g (rigid, quasi-static; MODEL.md §9) of f² and
+  // their largest |f|, for dynamic brake D, air brake B and the inter-group tensions
+  // ahead and behind.
+  double InternalCouplerSquares_N2(double db_N, double air_N, double ahead_N, double behind_N,
+                                   double& peak_N) const;
   double decision_step_s() const { return dt_; }
 
   GroupState InitialState() const;
@@ -123,9 +153,10 @@ class GroupModel {
   VecZ Pack(const GroupState& s) const;
   void Unpack(const VecZ& z, GroupState& s) const;
   // Input forces (N, per group) at a packed state and brake levels.
-  void Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level, const VecN& w,
-              VecN& u) const;
-  double Cost_N2(const VecZ& z, double& peak_N) const;
+  void Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level,
+              const std::array<double, kMaxGroups>& db_N, const VecN& w, VecN& u) const;
+  double Cost_N2(const VecZ& z, const std::array<double, kMaxGroups>& level,
+                 const std::array<double, kMaxGroups>& db_N, double& peak_N) const;
   StepOutcome Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
                         GroupState& next, std::vector<SubstepSample>* trace) const;
 
@@ -139,6 +170,14 @@ class GroupModel {
   std::array<MassProperties, kMaxGroups> mass_{};
   std::array<double, kMaxGroups> delay_s_{};
   std::vector<double> notch_coefficient_;  // β_c per notch index
+  double k_ = 0.0, d_ = 0.0;               // inter-group coupler (train.group_coupling)
+  bool controlled_db_ = false;
+  bool all_couplers_ = false;
+  int counted_couplers_ = 1;
+  // Internal couplers of a rigid group: T_j = a_j · (D, B, T_ahead, T_behind) and the
+  // quadratic form Q = Σ_j a_j a_jᵀ.
+  std::vector<Eigen::Vector4d> internal_rows_;
+  Eigen::Matrix4d internal_q_ = Eigen::Matrix4d::Zero();
   MatZZ A_;
   MatZN B_;
   Discretization uniform_;                     // h = Δt / substeps

@@ -39,9 +39,16 @@ class SchedulePolicy : public Policy {
       : per_epoch_(std::move(per_epoch)), label_(std::move(label)) {}
   std::string name() const override { return label_; }
   NotchAction Decide(const DecisionContext& ctx) override {
-    if (per_epoch_.empty()) return NotchAction{};
-    const size_t i = std::min(per_epoch_.size() - 1, static_cast<size_t>(ctx.epoch));
-    return per_epoch_[i];
+    NotchAction a;
+    if (!per_epoch_.empty())
+      a = per_epoch_[std::min(per_epoch_.size() - 1, static_cast<size_t>(ctx.epoch))];
+    // A schedule has no dynamic-brake column: every locomotive at its envelope.
+    const auto& tp = ctx.model.scenario().train;
+    if (!ctx.model.controlled_dynamic_brake()) return a;
+    for (int g = 0; g < ctx.model.groups(); ++g)
+      a.dynamic_brake_N[static_cast<size_t>(g)] =
+          tp.dynamic_brake_envelope_N(ctx.state.speed_mps[static_cast<size_t>(g)]);
+    return a;
   }
 
  private:

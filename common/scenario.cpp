@@ -25,6 +25,15 @@ double TrainParams::train_length_m() const {
   return locomotives * group_length_m() + (locomotives - 1) * coupler_gap_m;
 }
 
+double TrainParams::dynamic_brake_envelope_N(double speed_mps) const {
+  if (dynamic_brake_power_max_W <= 0.0 || speed_mps <= 0.0) return rheostatic_brake_max_N;
+  return std::min(rheostatic_brake_max_N, dynamic_brake_power_max_W / speed_mps);
+}
+
+double TrainParams::group_coupler_series() const {
+  return group_coupling == GroupCoupling::kEquivalent ? wagons_per_group + 1.0 : 1.0;
+}
+
 double BrakeParams::service_coefficient(double reduction_kPa) const {
   if (reduction_kPa <= 0.0) return 0.0;
   const auto& x = service_reductions_kPa;
@@ -82,6 +91,8 @@ void Scenario::Validate(const std::string& w) const {
   NonNegative(w, "train.davis_c1_Ns_per_m_kg", t.davis_c1_Ns_per_m_kg);
   NonNegative(w, "train.davis_c2_Ns2_per_m2_kg", t.davis_c2_Ns2_per_m2_kg);
   NonNegative(w, "train.rheostatic_brake_max_N", t.rheostatic_brake_max_N);
+  NonNegative(w, "train.dynamic_brake_power_max_W", t.dynamic_brake_power_max_W);
+  Positive(w, "train.dynamic_brake_rate_N_per_s", t.dynamic_brake_rate_N_per_s);
 
   const auto& b = brake;
   if (b.service_reductions_kPa.empty() ||
@@ -145,6 +156,13 @@ void Scenario::Validate(const std::string& w) const {
   NonNegative(w, "case.initial_speed_kmh", trip.initial_speed_kmh);
   NonNegative(w, "case.disturbance_max_mps2", trip.disturbance_max_mps2);
   NonNegative(w, "case.violation_penalty_N2", trip.violation_penalty_N2);
+  Positive(w, "case.disturbance_correlation_time_s", trip.disturbance_correlation_time_s);
+  auto fraction = [&](const char* key, double v) {
+    if (!(v >= 0.0 && v <= 1.0)) Bad(w, key, v, "must be a fraction of F_max in [0, 1]");
+  };
+  fraction("baselines.fence_base_fraction", baselines.fence_base_fraction);
+  fraction("baselines.const_db_fraction", baselines.const_db_fraction);
+  NonNegative(w, "baselines.sync_db_margin_kmh", baselines.sync_db_margin_kmh);
   if (trip.trip_time_s < trip.decision_step_s)
     Bad(w, "case.trip_time_s", trip.trip_time_s, "must be at least one decision step");
 
@@ -220,6 +238,7 @@ std::string ScenarioHash(const Scenario& scenario) {
   // The seed is a run setting, not part of what a learned table depends on.
   Scenario copy = scenario;
   copy.trip.seed = 0;
+  copy.baselines = {};  // settings of the rules, not of the model
   copy.name.clear();
   copy.description.clear();
   const std::string text = ScenarioToToml(copy);

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/enum_names.h"
 #include "common/name_value.h"
 #include "common/track.h"
 #include "common/units.h"
@@ -14,6 +15,25 @@ namespace hhadp {
 
 // Locomotives (one per group) a scenario may have: the group model's state arrays.
 inline constexpr int kMaxGroups = 8;
+
+// MODEL.md §9: the paper holds every locomotive's dynamic brake at its maximum ("max");
+// "controlled" makes each locomotive's level an input of every decision.
+enum class DynamicBrakeMode { kMax, kControlled };
+inline constexpr EnumNameTable<DynamicBrakeMode, 2> kDynamicBrakeModeNames{
+    {{DynamicBrakeMode::kMax, "max"}, {DynamicBrakeMode::kControlled, "controlled"}}};
+constexpr const auto& EnumNames(DynamicBrakeMode) {
+  return kDynamicBrakeModeNames;
+}
+
+// How the group model joins its rigid groups (MODEL.md §9): "paper", one coupler of
+// the scenario's k and d; "equivalent", the couplers between two group centres in
+// series (k/(W+1), d/(W+1)), so that its slow modes match the full train's.
+enum class GroupCoupling { kPaper, kEquivalent };
+inline constexpr EnumNameTable<GroupCoupling, 2> kGroupCouplingNames{
+    {{GroupCoupling::kPaper, "paper"}, {GroupCoupling::kEquivalent, "equivalent"}}};
+constexpr const auto& EnumNames(GroupCoupling) {
+  return kGroupCouplingNames;
+}
 
 // MODEL.md §2 and Table 1 of the paper (with the 100 t loaded wagon, §1).
 struct TrainParams {
@@ -30,7 +50,18 @@ struct TrainParams {
   double davis_c0_N_per_kg = 7.6658e-3;
   double davis_c1_Ns_per_m_kg = 1.08e-4;
   double davis_c2_Ns2_per_m2_kg = 2.06e-5;
-  double rheostatic_brake_max_N = 323e3;  // per locomotive, held at maximum on the descent
+  double rheostatic_brake_max_N = 323e3;  // F_max per locomotive (the paper's Table 1)
+  DynamicBrakeMode dynamic_brake = DynamicBrakeMode::kMax;
+  // envelope(v) = min(F_max, P_max / v); 0 = no power limit (MODEL.md §9).
+  double dynamic_brake_power_max_W = 0.0;
+  // The force follows its command at most this fast (controlled mode).
+  double dynamic_brake_rate_N_per_s = 50e3;
+  GroupCoupling group_coupling = GroupCoupling::kPaper;
+
+  // The dynamic-brake force a locomotive can develop at `speed_mps`.
+  double dynamic_brake_envelope_N(double speed_mps) const;
+  // Couplers the group model's inter-group coupler stands for (1 or W + 1).
+  double group_coupler_series() const;
 
   int groups() const { return locomotives; }
   int vehicles() const { return locomotives * (1 + wagons_per_group); }
@@ -54,6 +85,10 @@ struct TrainParams {
     a->Visit(HHADP_NVP(davis_c1_Ns_per_m_kg));
     a->Visit(HHADP_NVP(davis_c2_Ns2_per_m2_kg));
     a->Visit(HHADP_NVP(rheostatic_brake_max_N));
+    a->Visit(HHADP_NVP(dynamic_brake));
+    a->Visit(HHADP_NVP(dynamic_brake_power_max_W));
+    a->Visit(HHADP_NVP(dynamic_brake_rate_N_per_s));
+    a->Visit(HHADP_NVP(group_coupling));
   }
 };
 
@@ -122,12 +157,34 @@ struct RuleParams {
   }
 };
 
+// C_t (MODEL.md §6, §9): the inter-group couplers (the paper), or all couplers, the
+// group model adding the quasi-static forces inside each rigid group.
+enum class Objective { kInterGroup, kAllCouplers };
+inline constexpr EnumNameTable<Objective, 2> kObjectiveNames{
+    {{Objective::kInterGroup, "inter_group"}, {Objective::kAllCouplers, "all_couplers"}}};
+constexpr const auto& EnumNames(Objective) {
+  return kObjectiveNames;
+}
+
+// Time profile of the disturbance: a new U[0, w_max] draw per group every epoch (the
+// paper), or a correlated signal with the same uniform marginal and correlation time
+// disturbance_correlation_time_s (a Gaussian AR(1) mapped through its CDF).
+enum class DisturbanceProfile { kSteps, kCorrelated };
+inline constexpr EnumNameTable<DisturbanceProfile, 2> kDisturbanceProfileNames{
+    {{DisturbanceProfile::kSteps, "steps"}, {DisturbanceProfile::kCorrelated, "correlated"}}};
+constexpr const auto& EnumNames(DisturbanceProfile) {
+  return kDisturbanceProfileNames;
+}
+
 struct CaseParams {
   double route_length_m = 0.0;
   double initial_speed_kmh = 0.0;
   double trip_time_s = 0.0;
   double decision_step_s = 2.0;
   double disturbance_max_mps2 = 0.0;  // w ~ U[0, w_max] per group per epoch
+  DisturbanceProfile disturbance_profile = DisturbanceProfile::kSteps;
+  double disturbance_correlation_time_s = 20.0;  // correlated profile only
+  Objective objective = Objective::kInterGroup;
   std::uint64_t seed = 1;
   // Penalty cost (N²) per epoch for a forced rule break (speed limit, lateness):
   // only used when no feasible action avoids it (MODEL.md §6).
@@ -140,8 +197,29 @@ struct CaseParams {
     a->Visit(MakeNameValue("trip_time_s", &trip_time_s, true));
     a->Visit(HHADP_NVP(decision_step_s));
     a->Visit(HHADP_NVP(disturbance_max_mps2));
+    a->Visit(HHADP_NVP(disturbance_profile));
+    a->Visit(HHADP_NVP(disturbance_correlation_time_s));
+    a->Visit(HHADP_NVP(objective));
     a->Visit(HHADP_NVP(seed));
     a->Visit(HHADP_NVP(violation_penalty_N2));
+  }
+};
+
+// Settings of the dynamic-brake rules (trainer/rule_policies.h, MODEL.md §9), tuned
+// per scenario (docs/RESULTS.md "Distributed power" has how).
+struct BaselineParams {
+  // lcs_fence: D_i = clip(b + L_i − mean L), b = this fraction of F_max.
+  double fence_base_fraction = 1.0;
+  // lcs_const_db: every locomotive at this fraction of F_max.
+  double const_db_fraction = 1.0;
+  // lcs_sync_db: the lead holds this far under the lowest limit ahead of the train.
+  double sync_db_margin_kmh = 3.0;
+
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(fence_base_fraction));
+    a->Visit(HHADP_NVP(const_db_fraction));
+    a->Visit(HHADP_NVP(sync_db_margin_kmh));
   }
 };
 
@@ -168,6 +246,7 @@ struct Scenario {
   RuleParams rules;
   CaseParams trip;
   SimulationParams sim;
+  BaselineParams baselines;
   TrackTables track;
 
   int epochs() const;  // N = T / Δt
@@ -186,6 +265,7 @@ struct Scenario {
     a->Visit(MakeNameValue("rules", &rules));
     a->Visit(MakeNameValue("case", &trip, true));
     a->Visit(MakeNameValue("simulation", &sim));
+    a->Visit(MakeNameValue("baselines", &baselines));
     a->Section(
         "track",
         [this](auto* t) {

@@ -1,5 +1,6 @@
 #include "common/simulator.h"
 
+#include <cmath>
 #include <fstream>
 
 #include "common/error.h"
@@ -8,11 +9,57 @@
 
 namespace hhadp {
 
+namespace {
+
+// Where one path's correlated signal stands: its latent Gaussian per group at `epoch`.
+struct CorrelatedCursor {
+  std::uint64_t seed = 0, path = 0;
+  int groups = 0;
+  double rho = -1.0;
+  int epoch = -1;
+  std::array<double, kMaxGroups> x{};
+};
+
+double StandardNormal(const RandomStream& stream, int epoch, int g) {
+  const auto e = static_cast<std::uint64_t>(epoch);
+  const double u1 = 1.0 - stream.Uniform(e, 512 + 2 * static_cast<std::uint64_t>(g));
+  const double u2 = stream.Uniform(e, 513 + 2 * static_cast<std::uint64_t>(g));
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+VecN CorrelatedDisturbance(const Scenario& scenario, int groups, std::uint64_t seed,
+                           std::uint64_t path_id, int epoch) {
+  thread_local CorrelatedCursor cur;
+  const double rho =
+      std::exp(-scenario.trip.decision_step_s / scenario.trip.disturbance_correlation_time_s);
+  const RandomStream stream(seed, path_id, Stream::kDisturbance);
+  const bool same = cur.seed == seed && cur.path == path_id && cur.groups == groups &&
+                    cur.rho == rho && cur.epoch >= 0 && cur.epoch <= epoch;
+  if (!same) {
+    cur = CorrelatedCursor{seed, path_id, groups, rho, 0, {}};
+    for (int g = 0; g < groups; ++g) cur.x[g] = StandardNormal(stream, 0, g);
+  }
+  const double innovation = std::sqrt(1.0 - rho * rho);
+  while (cur.epoch < epoch) {
+    ++cur.epoch;
+    for (int g = 0; g < groups; ++g)
+      cur.x[g] = rho * cur.x[g] + innovation * StandardNormal(stream, cur.epoch, g);
+  }
+  VecN w(groups);
+  for (int g = 0; g < groups; ++g)
+    w(g) = scenario.trip.disturbance_max_mps2 * 0.5 * std::erfc(-cur.x[g] / std::sqrt(2.0));
+  return w;
+}
+
+}  // namespace
+
 VecN DrawDisturbance(const Scenario& scenario, int groups, std::uint64_t seed,
                      std::uint64_t path_id, int epoch) {
   VecN w = VecN::Zero(groups);
   const double w_max = scenario.trip.disturbance_max_mps2;
   if (w_max <= 0.0) return w;
+  if (scenario.trip.disturbance_profile == DisturbanceProfile::kCorrelated)
+    return CorrelatedDisturbance(scenario, groups, seed, path_id, epoch);
   const RandomStream stream(seed, path_id, Stream::kDisturbance);
   for (int g = 0; g < groups; ++g)
     w(g) = w_max * stream.Uniform(static_cast<std::uint64_t>(epoch), static_cast<std::uint64_t>(g));

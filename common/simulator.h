@@ -44,6 +44,7 @@ struct TripSummary {
   double objective_N2 = 0.0;   // Σ C_t over the trip (MODEL.md §6)
   double rms_coupler_N = 0.0;  // sqrt(mean over epochs of C_t)
   double peak_coupler_N = 0.0;
+  double dynamic_brake_energy_J = 0.0;  // Σ over locomotives of ∫ D ds (trapezoid per epoch)
   double min_speed_margin_mps = 0.0;
   int speed_violation_epochs = 0;  // epochs with the limit exceeded somewhere
   bool arrived = false;
@@ -67,11 +68,16 @@ struct TripOptions {
   bool keep_substeps = false;
   // Stop at the first rule the policy breaks (illegal schedule) instead of going on.
   bool stop_on_violation = false;
+  // w = 0 throughout (the part of the objective the disturbance does not cause).
+  bool no_disturbance = false;
   // Simulate until arrival or this many multiples of T.
   double time_cap_factor = 1.5;
 };
 
-// Per-group disturbance of an epoch, w ~ U[0, w_max] from the (seed, path) stream.
+// Per-group disturbance of an epoch from the (seed, path) stream, w ~ U[0, w_max]:
+// independent every epoch ("steps"), or case.disturbance_profile = "correlated", a
+// Gaussian AR(1) with ρ = e^{−Δt/τ} mapped through its CDF (uniform marginal).
+// Sequential epochs of one path cost O(1) each (a per-thread cursor).
 VecN DrawDisturbance(const Scenario& scenario, int groups, std::uint64_t seed,
                      std::uint64_t path_id, int epoch);
 

@@ -27,7 +27,7 @@ class FullSim {
           braked += m_.vehicle(m_.braked_vehicle(c)).braked_mass_kg;
       rec.air_brake_N.push_back(
           AirBrakeForce_N(sc.brake, braked, g.speed_mps[k], g.brake[k].level));
-      rec.rheostatic_N.push_back(sc.train.rheostatic_brake_max_N);
+      rec.rheostatic_N.push_back(g.dynamic_brake_N[k]);
     }
     rec.coupler_N = m_.CouplerForces_N(s);
   }

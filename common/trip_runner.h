@@ -59,11 +59,15 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
     }
     previous = a;
     rules.Advance(rs, a, view.time_s);
-    const VecN w = DrawDisturbance(sc, n, opt.seed, opt.path_id, epoch);
+    const VecN w =
+        opt.no_disturbance ? VecN::Zero(n) : DrawDisturbance(sc, n, opt.seed, opt.path_id, epoch);
     const StepOutcome o = sim.Step(state, a, w, next, opt.keep_substeps ? &sum : nullptr);
     const double d0 = view.distance_m;
     const GroupState after = sim.View(next);
     cost_sum += o.cost_N2;
+    for (int g = 0; g < n; ++g)
+      sum.dynamic_brake_energy_J +=
+          0.5 * (view.dynamic_brake_N[g] + after.dynamic_brake_N[g]) * (after.distance_m - d0);
     sum.peak_coupler_N = std::max(sum.peak_coupler_N, o.peak_coupler_force_N);
     sum.min_speed_margin_mps = std::min(sum.min_speed_margin_mps, o.min_speed_margin_mps);
     if (o.min_speed_margin_mps < 0.0) {

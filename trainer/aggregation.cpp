@@ -39,6 +39,19 @@ void AggregationConfig::Validate(const std::string& where) const {
   if (spread_width_kmh > 0 && !(spread_max_kmh > 0))
     throw InputError(
         fmt::format("{}: aggregation.spread_max_kmh = {}: must be > 0", where, spread_max_kmh));
+  if (dynamic_brake_levels.empty() || dynamic_brake_levels.size() > 32)
+    throw InputError(
+        fmt::format("{}: aggregation.dynamic_brake_levels: {} levels: needs between 1 and 32",
+                    where, dynamic_brake_levels.size()));
+  for (size_t i = 0; i < dynamic_brake_levels.size(); ++i) {
+    const double f = dynamic_brake_levels[i];
+    if (!(f >= 0.0 && f <= 1.0) || (i > 0 && !(f > dynamic_brake_levels[i - 1])))
+      throw InputError(fmt::format(
+          "{}: aggregation.dynamic_brake_levels[{}] = {}: levels are fractions of F_max in "
+          "[0, 1], strictly increasing",
+          where, i, f));
+  }
+  nonneg("dynamic_brake_damping_Ns_per_m", dynamic_brake_damping_Ns_per_m);
   if (coupler_width_kN > 0 && !(coupler_max_kN > 0))
     throw InputError(
         fmt::format("{}: aggregation.coupler_max_kN = {}: must be > 0", where, coupler_max_kN));
@@ -50,6 +63,7 @@ std::string Axis::name() const {
     case Feature::kDistance:
     case Feature::kSpeedSpread:
     case Feature::kTimeSlack:
+    case Feature::kDynamicBrake:
       return std::string(ToString(feature));
     case Feature::kCouplerForce:
       return fmt::format("coupler_c{}", index + 1);
@@ -74,6 +88,8 @@ std::string Axis::unit() const {
     case Feature::kRuleTimer:
     case Feature::kTimeSlack:
       return "s";
+    case Feature::kDynamicBrake:
+      return "fraction of F_max";
   }
   return "";
 }
@@ -81,6 +97,7 @@ std::string Axis::unit() const {
 std::vector<double> Axis::edges_export(const Scenario& scenario) const {
   std::vector<double> e;
   if (feature == Feature::kNotch) return scenario.brake.notches_kPa;
+  if (feature == Feature::kDynamicBrake) return levels;
   double scale = 1.0;
   if (feature == Feature::kGroupSpeed || feature == Feature::kSpeedSpread) scale = kKmhPerMps;
   if (feature == Feature::kCouplerForce) scale = 1e-3;
@@ -123,8 +140,10 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   }
   hold_cap_s_ = rp.min_hold_s;
   fill_cap_s_ = rp.air_filled_time_s;
-  k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m;
-  d_Ns_per_m_ = scenario.train.coupler_damping_Ns_per_m;
+  k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m / scenario.train.group_coupler_series();
+  d_Ns_per_m_ = scenario.train.coupler_damping_Ns_per_m / scenario.train.group_coupler_series();
+  if (scenario.train.dynamic_brake == DynamicBrakeMode::kControlled)
+    db_levels_ = config_.dynamic_brake_levels;
   switch (config_.per_group_rules) {
     case PerGroupRules::kAuto:
       per_group_rules_ = !rp.same_notch_all_groups;
@@ -141,7 +160,7 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
       break;
   }
   auto add = [&](Feature f, int index, double lo, double width, std::uint32_t bins, double cap) {
-    axes_.push_back(Axis{f, index, lo, width, bins, cap});
+    axes_.push_back(Axis{f, index, lo, width, bins, cap, {}});
   };
   if (config_.epoch_width > 0) {
     const int epochs = scenario.epochs() + 1;
@@ -176,6 +195,10 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
     for (int g = 0; g < rule_groups; ++g)
       add(Feature::kNotch, g, 0.0, 1.0,
           static_cast<std::uint32_t>(scenario.brake.notches_kPa.size()), 0.0);
+  if (db_levels_.size() > 1) {
+    add(Feature::kDynamicBrake, 0, 0.0, 1.0, static_cast<std::uint32_t>(db_levels_.size()), 0.0);
+    axes_.back().levels = db_levels_;
+  }
   if (config_.timer_width_s > 0) {
     const double cap = std::max(rp.min_hold_s, rp.air_filled_time_s);
     // floor(cap / width) + 1 bins: the last one holds "at the clamp".
@@ -250,6 +273,8 @@ std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleSta
     }
     case Feature::kTimeSlack:
       return uniform(TimeSlack_s(s));
+    case Feature::kDynamicBrake:
+      return std::min<std::uint32_t>(s.dynamic_brake_option, a.bins - 1);
   }
   return 0;
 }
@@ -296,7 +321,7 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
     j["unit"] = a.unit();
     j["bins"] = a.bins;
     j["edges"] = a.edges_export(scenario);
-    j["clamped"] = a.feature != Feature::kNotch;
+    j["clamped"] = a.feature != Feature::kNotch && a.feature != Feature::kDynamicBrake;
     if (a.feature == Feature::kRuleTimer) {
       j["clamp_applied_s"] = scenario.rules.min_hold_s;
       j["clamp_released_s"] = scenario.rules.air_filled_time_s;
@@ -309,6 +334,10 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
   out["order"] = "row-major, last axis fastest";
   out["per_group_rules"] = per_group_rules_;
   if (config_.tie_groups) out["tie_groups"] = true;  // absent: older tables stay loadable
+  if (!db_levels_.empty()) {
+    out["dynamic_brake_levels"] = db_levels_;
+    out["dynamic_brake_damping_Ns_per_m"] = config_.dynamic_brake_damping_Ns_per_m;
+  }
   return out;
 }
 

@@ -34,15 +34,19 @@ enum class Feature : std::uint8_t {
                   // released → time since the last braked epoch, clamped at σ (s)
   kTimeSlack,     // remaining trip time minus the time the rest of the route takes at
                   // the speed limit over the train: (T − t) − Σ ds / v_lim, s
+  kDynamicBrake,  // the learner's dynamic-brake choice in force (categorical; controlled
+                  // dynamic brake only)
 };
-inline constexpr EnumNameTable<Feature, 8> kFeatureNames{{{Feature::kEpoch, "epoch"},
-                                                          {Feature::kDistance, "distance"},
-                                                          {Feature::kGroupSpeed, "speed"},
-                                                          {Feature::kSpeedSpread, "speed_spread"},
-                                                          {Feature::kCouplerForce, "coupler"},
-                                                          {Feature::kNotch, "notch"},
-                                                          {Feature::kRuleTimer, "timer"},
-                                                          {Feature::kTimeSlack, "slack"}}};
+inline constexpr EnumNameTable<Feature, 9> kFeatureNames{
+    {{Feature::kEpoch, "epoch"},
+     {Feature::kDistance, "distance"},
+     {Feature::kGroupSpeed, "speed"},
+     {Feature::kSpeedSpread, "speed_spread"},
+     {Feature::kCouplerForce, "coupler"},
+     {Feature::kNotch, "notch"},
+     {Feature::kRuleTimer, "timer"},
+     {Feature::kTimeSlack, "slack"},
+     {Feature::kDynamicBrake, "dynamic_brake"}}};
 constexpr const auto& EnumNames(Feature) {
   return kFeatureNames;
 }
@@ -82,6 +86,15 @@ struct AggregationConfig {
   // rules.same_notch_all_groups = true, so the groups' rule states stay identical and
   // one notch and one timer axis describe them (docs/LEARNING.md "Tied groups").
   bool tie_groups = false;
+  // With train.dynamic_brake = "controlled": the learner's dynamic-brake choices, as
+  // base levels (fractions of F_max) that each epoch's action pairs with the air notch.
+  // Each locomotive gets the base plus its group's line force minus the train's mean
+  // (the fence of distributed-power practice), plus a damper's share
+  // dynamic_brake_damping_Ns_per_m · (extension rate behind it − the one ahead), within
+  // [0, envelope(v)]. The choice in force is a categorical axis (docs/LEARNING.md
+  // "Distributed power").
+  std::vector<double> dynamic_brake_levels = {0.2, 0.3, 0.4, 0.5, 0.7, 1.0};
+  double dynamic_brake_damping_Ns_per_m = 0.0;
 
   void Validate(const std::string& where) const;  // throws InputError naming the key
 
@@ -104,6 +117,8 @@ struct AggregationConfig {
     a->Visit(HHADP_NVP(slack_max_s));
     a->Visit(HHADP_NVP(per_group_rules));
     a->Visit(HHADP_NVP(tie_groups));
+    a->Visit(HHADP_NVP(dynamic_brake_levels));
+    a->Visit(HHADP_NVP(dynamic_brake_damping_Ns_per_m));
   }
 };
 
@@ -113,9 +128,10 @@ struct Axis {
   double lo = 0.0;     // SI
   double width = 1.0;  // SI
   std::uint32_t bins = 1;
-  double cap = 0.0;          // timers: τ (applied) or σ (released) clamp; unused otherwise
-  std::string name() const;  // e.g. "speed_g1", "coupler_c2", "timer_g1"
-  std::string unit() const;  // export unit: "epoch", "m", "km/h", "kN", "kPa", "s"
+  double cap = 0.0;            // timers: τ (applied) or σ (released) clamp; unused otherwise
+  std::vector<double> levels;  // dynamic brake: the choices' base levels
+  std::string name() const;    // e.g. "speed_g1", "coupler_c2", "timer_g1"
+  std::string unit() const;    // export unit: "epoch", "m", "km/h", "kN", "kPa", "s"
   // Bin edges in the export unit (bins + 1 values); notch axes give the notch values.
   std::vector<double> edges_export(const Scenario& scenario) const;
 };
@@ -139,6 +155,8 @@ class Aggregation {
   const AggregationConfig& config() const { return config_; }
   std::uint64_t size() const { return size_; }  // total cells (product of bins)
   bool per_group_rules() const { return per_group_rules_; }
+  // The learner's dynamic-brake choices (empty unless the dynamic brake is controlled).
+  const std::vector<double>& dynamic_brake_levels() const { return db_levels_; }
   // Self-describing description (axes with names, units, edges) for export and for
   // checking that a loaded table was built with this aggregation.
   nlohmann::json Describe(const Scenario& scenario) const;
@@ -153,6 +171,7 @@ class Aggregation {
   std::vector<std::uint64_t> stride_;
   std::uint64_t size_ = 1;
   bool per_group_rules_ = true;
+  std::vector<double> db_levels_;
   int groups_ = 0;
   double hold_cap_s_ = 0.0;  // τ
   double fill_cap_s_ = 0.0;  // σ

@@ -67,6 +67,7 @@ EvaluationRun ToRun(const std::string& method, int run, const TripSummary& s) {
   r.objective_N2 = s.objective_N2;
   r.rms_coupler_N = s.rms_coupler_N;
   r.peak_coupler_N = s.peak_coupler_N;
+  r.dynamic_brake_energy_J = s.dynamic_brake_energy_J;
   r.min_speed_margin_mps = s.min_speed_margin_mps;
   r.speed_violation_epochs = s.speed_violation_epochs;
   r.arrived = s.arrived;
@@ -128,15 +129,17 @@ std::vector<std::string> PolicyFactory::Usages() const {
 }
 
 void RegisterBuiltinPolicies(PolicyFactory& factory) {
-  auto rule = [](RuleKind kind, const char* name) {
-    return [kind, name](const std::string& arg, const Scenario&) -> std::unique_ptr<Policy> {
-      if (!arg.empty())
-        throw InputError(fmt::format("policy '{}:{}': {} takes no argument", name, arg, name));
-      return std::make_unique<RulePolicy>(kind, RulePolicyOptions{});
-    };
-  };
-  factory.Register("lcs", rule(RuleKind::kLcs, "lcs"), "lcs");
-  factory.Register("ics", rule(RuleKind::kIcs, "ics"), "ics");
+  for (const auto& entry : kRuleKindNames) {
+    const std::string name(entry.name);
+    factory.Register(
+        name,
+        [name](const std::string& arg, const Scenario& sc) -> std::unique_ptr<Policy> {
+          if (!arg.empty())
+            throw InputError(fmt::format("policy '{}:{}': {} takes no argument", name, arg, name));
+          return MakeRulePolicy(name, sc);
+        },
+        name);
+  }
   factory.Register(
       "schedule",
       [](const std::string& file, const Scenario& sc) -> std::unique_ptr<Policy> {
@@ -210,6 +213,7 @@ MethodStatistics Summarize(const std::string& method, const std::string& spec,
     m.max_objective_N2 = std::max(m.max_objective_N2, r.objective_N2);
     sum_rms += r.rms_coupler_N;
     sum_peak += r.peak_coupler_N;
+    m.mean_dynamic_brake_energy_J += r.dynamic_brake_energy_J / static_cast<double>(runs.size());
     m.max_peak_coupler_N = std::max(m.max_peak_coupler_N, r.peak_coupler_N);
     if (r.speed_violation_epochs > 0) ++m.runs_with_speed_violation;
     m.speed_violation_epochs += r.speed_violation_epochs;
@@ -258,6 +262,7 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
       trip.seed = options.seed;
       trip.path_id = options.first_path_id + static_cast<std::uint64_t>(r);
       trip.keep_records = options.keep_first_trajectory && r == 0;
+      trip.no_disturbance = options.no_disturbance;
       TripSummary s = RunEvaluationTrip(options.model, group_model, full.get(), *policies[p], trip);
       s.policy = labels[p];
       runs.push_back(ToRun(labels[p], r, s));
@@ -272,31 +277,34 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
 
 std::string FormatEvaluationMarkdown(const EvaluationResult& res) {
   std::string out = fmt::format(
-      "## Monte Carlo evaluation: {} ({} runs per method, {} model, seed {}, path ids {}..{})\n\n",
+      "## Monte Carlo evaluation: {} ({} runs per method, {} model, seed {}, path ids "
+      "{}..{}){}\n\n",
       res.scenario_name, res.options.runs, EvaluationModelName(res.options.model), res.options.seed,
       res.options.first_path_id,
-      res.options.first_path_id + static_cast<std::uint64_t>(res.options.runs) - 1);
+      res.options.first_path_id + static_cast<std::uint64_t>(res.options.runs) - 1,
+      res.options.no_disturbance ? ", without disturbance" : "");
   out +=
       "| method | mean objective (kN²) | max (kN²) | min (kN²) | vs first | RMS coupler (kN) | "
       "peak coupler (kN) | runs over limit | worst margin (km/h) | arrival mean/max (s) | late "
-      "runs | notch changes |\n";
-  out += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      "runs | notch changes | DB energy (MWh) |\n";
+  out += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   const double base = res.methods.empty() ? 0.0 : res.methods.front().mean_objective_N2;
   for (const auto& m : res.methods) {
     const std::string ratio =
         base > 0.0 ? fmt::format("{:+.1f}%", 100.0 * (m.mean_objective_N2 / base - 1.0)) : "-";
     out += fmt::format(
         "| {} | {:.4g} | {:.4g} | {:.4g} | {} | {:.1f} | {:.1f} | {}/{} | {:.2f} | {:.1f} / {:.1f} "
-        "| {} | {:.1f} |\n",
+        "| {} | {:.1f} | {:.2f} |\n",
         m.method, kN2(m.mean_objective_N2), kN2(m.max_objective_N2), kN2(m.min_objective_N2), ratio,
         N_to_kN(m.mean_rms_coupler_N), N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation,
         m.runs, mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s, m.max_arrival_time_s,
-        m.late_runs, m.mean_notch_changes);
+        m.late_runs, m.mean_notch_changes, m.mean_dynamic_brake_energy_J / 3.6e9);
   }
   out +=
       "\nObjective: Σ C_t over the trip (MODEL.md §6), in kN². Peak coupler: the largest |f| "
       "over all runs. Runs over limit: runs with at least one epoch above a speed limit. "
-      "\"vs first\": mean objective relative to the first method.\n";
+      "\"vs first\": mean objective relative to the first method. DB energy: the "
+      "locomotives' dynamic-brake work per trip (mean).\n";
   return out;
 }
 
@@ -306,30 +314,32 @@ void WriteEvaluationCsv(const std::string& path, const EvaluationResult& res) {
          "std_objective_kN2,mean_rms_coupler_kN,mean_peak_coupler_kN,max_peak_coupler_kN,"
          "runs_with_speed_violation,speed_violation_epochs,min_speed_margin_kmh,"
          "mean_arrival_time_s,max_arrival_time_s,late_runs,mean_notch_changes,rule_violations,"
-         "fallbacks\n";
+         "fallbacks,mean_dynamic_brake_MWh\n";
   for (const auto& m : res.methods)
     out << fmt::format(
         "{},{},{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.4f},{:.4f},{:.4f},{},{},{:.4f},{:.3f},{:.3f},"
-        "{},{:.3f},{},{}\n",
+        "{},{:.3f},{},{},{:.5f}\n",
         m.method, m.spec, EvaluationModelName(res.options.model), m.runs, kN2(m.mean_objective_N2),
         kN2(m.max_objective_N2), kN2(m.min_objective_N2), kN2(m.std_objective_N2),
         N_to_kN(m.mean_rms_coupler_N), N_to_kN(m.mean_peak_coupler_N),
         N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation, m.speed_violation_epochs,
         mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s, m.max_arrival_time_s,
-        m.late_runs, m.mean_notch_changes, m.rule_violations, m.fallbacks);
+        m.late_runs, m.mean_notch_changes, m.rule_violations, m.fallbacks,
+        m.mean_dynamic_brake_energy_J / 3.6e9);
 }
 
 void WriteRunsCsv(const std::string& path, const EvaluationResult& res) {
   std::ofstream out = OpenForWrite(path);
   out << "method,run,seed,path_id,objective_kN2,rms_coupler_kN,peak_coupler_kN,"
          "min_speed_margin_kmh,speed_violation_epochs,arrived,arrival_time_s,notch_changes,"
-         "rule_violations,fallbacks\n";
+         "rule_violations,fallbacks,dynamic_brake_MWh\n";
   for (const auto& r : res.runs)
-    out << fmt::format(
-        "{},{},{},{},{:.6g},{:.4f},{:.4f},{:.4f},{},{},{:.3f},{},{},{}\n", r.method, r.run,
-        res.options.seed, r.path_id, kN2(r.objective_N2), N_to_kN(r.rms_coupler_N),
-        N_to_kN(r.peak_coupler_N), mps_to_kmh(r.min_speed_margin_mps), r.speed_violation_epochs,
-        r.arrived ? 1 : 0, r.arrival_time_s, r.notch_changes, r.rule_violations, r.fallbacks);
+    out << fmt::format("{},{},{},{},{:.6g},{:.4f},{:.4f},{:.4f},{},{},{:.3f},{},{},{},{:.5f}\n",
+                       r.method, r.run, res.options.seed, r.path_id, kN2(r.objective_N2),
+                       N_to_kN(r.rms_coupler_N), N_to_kN(r.peak_coupler_N),
+                       mps_to_kmh(r.min_speed_margin_mps), r.speed_violation_epochs,
+                       r.arrived ? 1 : 0, r.arrival_time_s, r.notch_changes, r.rule_violations,
+                       r.fallbacks, r.dynamic_brake_energy_J / 3.6e9);
 }
 
 }  // namespace hhadp

@@ -72,6 +72,7 @@ struct EvaluationOptions {
   std::uint64_t first_path_id = kEvaluationPathBase;
   EvaluationModel model = EvaluationModel::kGroup;
   bool keep_first_trajectory = true;  // per-epoch records of run 0 of each method
+  bool no_disturbance = false;        // every trip with w = 0 (TripOptions::no_disturbance)
   void Validate() const;              // throws InputError naming the bad field
 };
 
@@ -83,6 +84,7 @@ struct EvaluationRun {
   double objective_N2 = 0.0;
   double rms_coupler_N = 0.0;
   double peak_coupler_N = 0.0;
+  double dynamic_brake_energy_J = 0.0;
   double min_speed_margin_mps = 0.0;
   int speed_violation_epochs = 0;
   bool arrived = false;
@@ -104,6 +106,7 @@ struct MethodStatistics {
   double mean_rms_coupler_N = 0.0;
   double mean_peak_coupler_N = 0.0;
   double max_peak_coupler_N = 0.0;
+  double mean_dynamic_brake_energy_J = 0.0;
   int runs_with_speed_violation = 0;
   long speed_violation_epochs = 0;
   double min_speed_margin_mps = 0.0;  // worst over all runs

@@ -227,7 +227,9 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
   const bool guided = opt.guide != GuideRule::kNone && path_id >= opt.first_path_id &&
                       path_id - opt.first_path_id < opt.guided_paths;
   std::optional<RulePolicy> guide;
-  if (guided) guide.emplace(RuleKind::kLcs, RulePolicyOptions{});
+  if (guided)
+    guide.emplace(model.controlled_dynamic_brake() ? RuleKind::kLcsFence : RuleKind::kLcs,
+                  RulePolicyOptions{});
 
   PathResult r;
   r.path_id = path_id;
@@ -281,12 +283,19 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     if (guide && cand.size() > 1) {
       const DecisionContext ctx{model, problem.rules(), s, rs, t, ws.allowed};
       const NotchAction a = guide->Decide(ctx);
-      for (const size_t i : guard.Kept())
-        if (cand[i].action == a) {
+      // The guide's notches, with the dynamic-brake choice nearest its commands.
+      double nearest = INFINITY;
+      for (const size_t i : guard.Kept()) {
+        if (!cand[i].action.SameNotches(a, model.groups())) continue;
+        double gap = 0.0;
+        for (int g = 0; g < model.groups(); ++g)
+          gap += std::abs(cand[i].action.dynamic_brake_N[g] - a.dynamic_brake_N[g]);
+        if (gap < nearest) {
+          nearest = gap;
           chosen = i;
-          ++r.guided_steps;
-          break;
         }
+      }
+      if (nearest < INFINITY) ++r.guided_steps;
     } else if (cand.size() > 1) {
       // Exploration: with probability η a uniformly random action among the kept
       // candidates (legal, feasible if any is, look-ahead safe if any is).

@@ -47,6 +47,8 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
     action_count_ = notches;
   else
     for (int g = 0; g < n; ++g) action_count_ *= notches;
+  db_options_ = static_cast<int>(aggregation_.dynamic_brake_levels().size());
+  action_count_ *= std::max(1, db_options_);
   const MatZN& map = model_.disturbance_map();
   for (int g = 0; g < n; ++g) {
     double gain = 0.0;
@@ -133,6 +135,7 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
                                std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
                                const Lookahead* guard, double extra_margin_mps) const {
   rules_.Enumerate(rs, s.time_s, s.speed_mps, allowed);
+  ExpandDynamicBrake(s, allowed);
   if (out.size() < allowed.size()) out.resize(allowed.size());
   const int n = model_.groups();
   double gain = 0.0;
@@ -198,7 +201,9 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
 
 double LearningProblem::prior_cost_per_m_N2() const {
   std::call_once(prior_once_, [this] {
-    RulePolicy lcs(RuleKind::kLcs, RulePolicyOptions{});
+    // The paper's LCS, or with a controlled dynamic brake the fence rule.
+    RulePolicy lcs(model_.controlled_dynamic_brake() ? RuleKind::kLcsFence : RuleKind::kLcs,
+                   RulePolicyOptions{});
     TripOptions o;
     o.seed = scenario().trip.seed;
     o.path_id = 0;
@@ -226,10 +231,38 @@ double LearningProblem::PriorValue_N2(const GroupState& post) const {
 
 int LearningProblem::ActionCode(const NotchAction& a) const {
   const int notches = static_cast<int>(scenario().brake.notches_kPa.size());
-  if (scenario().rules.same_notch_all_groups) return a.notch[0];
+  const int db = std::max(1, db_options_);
+  if (scenario().rules.same_notch_all_groups) return a.notch[0] * db + a.dynamic_brake_option;
   int code = 0;
   for (int g = model_.groups(); g-- > 0;) code = code * notches + a.notch[static_cast<size_t>(g)];
-  return code;
+  return code * db + a.dynamic_brake_option;
+}
+
+void LearningProblem::ExpandDynamicBrake(const GroupState& s,
+                                         std::vector<NotchAction>& allowed) const {
+  if (db_options_ == 0) return;
+  const auto& levels = aggregation_.dynamic_brake_levels();
+  const double f_max = scenario().train.rheostatic_brake_max_N;
+  const double damping = aggregation_.config().dynamic_brake_damping_Ns_per_m;
+  // One fence per level; the commands depend on the state only, not on the notch.
+  std::array<NotchAction, 32> fence{};
+  for (int k = 0; k < db_options_; ++k) {
+    FenceCommands(model_, s, levels[static_cast<size_t>(k)] * f_max, damping, fence[k]);
+    fence[k].dynamic_brake_option = static_cast<std::uint8_t>(k);
+  }
+  const size_t base = allowed.size();
+  const auto k_options = static_cast<size_t>(db_options_);
+  allowed.resize(base * k_options);
+  // In place, from the back: entry i moves to i·K .. i·K + K − 1.
+  for (size_t i = base; i-- > 0;) {
+    const NotchAction air = allowed[i];
+    for (size_t k = k_options; k-- > 0;) {
+      NotchAction& a = allowed[i * k_options + k];
+      a = air;
+      a.dynamic_brake_N = fence[k].dynamic_brake_N;
+      a.dynamic_brake_option = fence[k].dynamic_brake_option;
+    }
+  }
 }
 
 std::uint64_t LearningProblem::q_cells() const {

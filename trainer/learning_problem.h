@@ -113,7 +113,8 @@ class LearningProblem {
   // Lateness cost of a path that ends unarrived at `s`.
   double LatenessCost_N2(const GroupState& s) const;
 
-  // Q-learning: joint actions are coded 0 .. action_count()−1.
+  // Q-learning: joint actions (air notches × dynamic-brake choices) are coded
+  // 0 .. action_count()−1.
   int action_count() const { return action_count_; }
   int ActionCode(const NotchAction& a) const;
   std::uint64_t QCell(std::uint64_t state_cell, const NotchAction& a) const {
@@ -145,6 +146,9 @@ class LearningProblem {
   void Evaluate(const GroupState& s, const RuleState& rs, int epoch,
                 std::vector<NotchAction>& allowed, std::vector<Candidate>& out,
                 const Lookahead* guard, double extra_margin_mps) const;
+  // Pairs every legal air action with each dynamic-brake choice (controlled mode).
+  void ExpandDynamicBrake(const GroupState& s, std::vector<NotchAction>& allowed) const;
+  int db_options_ = 0;  // the learner's dynamic-brake choices; 0: "max" mode
   int horizon_ = 0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

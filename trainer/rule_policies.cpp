@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "common/error.h"
 #include "common/units.h"
@@ -26,6 +27,82 @@ RulePolicy::RulePolicy(RuleKind kind, RulePolicyOptions options) : kind_(kind), 
   opt_.Validate();
 }
 
+void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
+                   double damping_Ns_per_m, NotchAction& action) {
+  const int n = model.groups();
+  const auto& tp = model.scenario().train;
+  std::array<double, kMaxGroups> line{};
+  double mean = 0.0;
+  for (int g = 0; g < n; ++g) {
+    double tail, head;
+    model.Span(state, g, tail, head);
+    line[g] = -LineForce_N(model.track(), model.mass(g).mass_kg, tail, head);
+    mean += line[g] / n;
+  }
+  for (int g = 0; g < n; ++g) {
+    double d = base_N + line[g] - mean;
+    if (damping_Ns_per_m > 0.0) {
+      if (g + 1 < n) d += damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
+      if (g > 0) d -= damping_Ns_per_m * (state.speed_mps[g - 1] - state.speed_mps[g]);
+    }
+    action.dynamic_brake_N[g] = std::clamp(d, 0.0, tp.dynamic_brake_envelope_N(state.speed_mps[g]));
+  }
+}
+
+void RulePolicy::DynamicBrake(const DecisionContext& ctx, NotchAction& a) const {
+  const GroupModel& m = ctx.model;
+  const auto& sc = m.scenario();
+  const auto& tp = sc.train;
+  const int n = m.groups();
+  const GroupState& s = ctx.state;
+  if (!m.controlled_dynamic_brake()) return;  // "max": the model holds F_max itself
+  switch (kind_) {
+    case RuleKind::kLcs:
+    case RuleKind::kIcs:
+      for (int g = 0; g < n; ++g)
+        a.dynamic_brake_N[g] = tp.dynamic_brake_envelope_N(s.speed_mps[g]);
+      return;
+    case RuleKind::kLcsConstDb:
+      for (int g = 0; g < n; ++g)
+        a.dynamic_brake_N[g] = std::min(sc.baselines.const_db_fraction * tp.rheostatic_brake_max_N,
+                                        tp.dynamic_brake_envelope_N(s.speed_mps[g]));
+      return;
+    case RuleKind::kLcsFence:
+      FenceCommands(m, s, sc.baselines.fence_base_fraction * tp.rheostatic_brake_max_N, 0.0, a);
+      return;
+    case RuleKind::kLcsSyncDb: {
+      // Released: the envelope (the air rule plans with it). Applied: the level that
+      // holds the lead at the target, corrected in kHoldTime_s:
+      // D = (Σ forces without dynamic brake + M (v − v*) / T) / n.
+      if (a.notch[0] == 0) {
+        for (int g = 0; g < n; ++g)
+          a.dynamic_brake_N[g] = tp.dynamic_brake_envelope_N(s.speed_mps[g]);
+        return;
+      }
+      constexpr double kHoldTime_s = 10.0;
+      constexpr double kAhead_m = 500.0;
+      double tail, head, unused;
+      m.Span(s, n - 1, tail, unused);
+      m.Span(s, 0, unused, head);
+      const double target = m.track().min_speed_limit_mps(tail, head + kAhead_m) -
+                            kmh_to_mps(sc.baselines.sync_db_margin_kmh);
+      double force = 0.0, mass = 0.0;
+      for (int g = 0; g < n; ++g) {
+        double t, h;
+        m.Span(s, g, t, h);
+        const auto& mg = m.mass(g);
+        force += ExternalForce_N(tp, sc.brake, m.track(), mg, s.speed_mps[g], t, h,
+                                 s.brake[g].level, 0.0, 0.0);
+        mass += mg.mass_kg;
+      }
+      const double level = (force + mass * (s.speed_mps[0] - target) / kHoldTime_s) / n;
+      for (int g = 0; g < n; ++g)
+        a.dynamic_brake_N[g] = std::clamp(level, 0.0, tp.dynamic_brake_envelope_N(s.speed_mps[g]));
+      return;
+    }
+  }
+}
+
 double RulePolicy::PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others,
                                   int first, double first_s, int then, double horizon_s) const {
   const GroupModel& m = ctx.model;
@@ -39,7 +116,7 @@ double RulePolicy::PlanMargin_mps(const DecisionContext& ctx, int g, const Notch
   double margin = INFINITY;
   for (double t = 0.0; t < horizon_s - 1e-9; t += dt) {
     const auto k = static_cast<std::uint8_t>(t + 1e-9 < first_s ? first : then);
-    if (kind_ == RuleKind::kLcs)
+    if (kind_ != RuleKind::kIcs)
       for (int j = 0; j < n; ++j) a.notch[static_cast<size_t>(j)] = k;
     else
       a.notch[static_cast<size_t>(g)] = k;
@@ -96,8 +173,12 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
   NotchAction current;
   for (int g = 0; g < n; ++g)
     current.notch[static_cast<size_t>(g)] = ctx.rule_state.group[static_cast<size_t>(g)].notch;
+  // The air rule plans with the dynamic brake this rule gives now; the speed-holding
+  // rule plans with the envelope, which it reaches whenever the speed asks for it.
+  RulePolicy planner(kind_ == RuleKind::kLcsSyncDb ? RuleKind::kLcs : kind_, opt_);
+  planner.DynamicBrake(ctx, current);
   NotchAction a = current;
-  if (kind_ == RuleKind::kLcs) {
+  if (kind_ != RuleKind::kIcs) {
     // The lead decides on its own speed assuming every group copies it.
     const int k = GroupDecision(ctx, 0, current);
     for (int g = 0; g < n; ++g) a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(k);
@@ -105,9 +186,11 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
     for (int g = 0; g < n; ++g)
       a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(GroupDecision(ctx, g, current));
   }
+  DynamicBrake(ctx, a);
   // A copied notch may be illegal for a follower (its own hold or σ): keep the
   // closest legal action, so the strategy never breaks a rule.
-  if (std::find(ctx.allowed.begin(), ctx.allowed.end(), a) != ctx.allowed.end()) return a;
+  for (const auto& cand : ctx.allowed)
+    if (cand.SameNotches(a, n)) return a;
   const NotchAction* best = &ctx.allowed.front();
   int best_diff = 1 << 30;
   for (const auto& cand : ctx.allowed) {
@@ -119,7 +202,22 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
       best = &cand;
     }
   }
-  return *best;
+  NotchAction legal = *best;
+  legal.dynamic_brake_N = a.dynamic_brake_N;
+  return legal;
+}
+
+std::unique_ptr<RulePolicy> MakeRulePolicy(std::string_view name, const Scenario& scenario) {
+  const auto kind = FromString<RuleKind>(name);
+  if (!kind)
+    throw InputError(fmt::format("rule '{}': unknown (one of {})", name,
+                                 fmt::join(EnumNameList<RuleKind>(), ", ")));
+  if (SetsDynamicBrake(*kind) && scenario.train.dynamic_brake != DynamicBrakeMode::kControlled)
+    throw InputError(fmt::format(
+        "rule '{}' sets each locomotive's dynamic brake: scenario '{}' holds it at maximum "
+        "(set train.dynamic_brake = \"controlled\")",
+        name, scenario.name));
+  return std::make_unique<RulePolicy>(*kind, RulePolicyOptions{});
 }
 
 }  // namespace hhadp

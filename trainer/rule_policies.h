@@ -4,8 +4,11 @@
 // speed and its own stretch of track). Both are threshold rules with look-ahead:
 // a release is allowed only if the predicted coasting speed over the air-filled
 // time σ (plus the re-application build-up) stays under the limits ahead.
+#include <memory>
 #include <string>
+#include <string_view>
 
+#include "common/enum_names.h"
 #include "common/policy.h"
 
 namespace hhadp {
@@ -26,13 +29,45 @@ struct RulePolicyOptions {
   void Validate() const;  // throws InputError naming the bad field
 };
 
-enum class RuleKind { kLcs, kIcs };
+// The air rule (LCS or ICS) and, with train.dynamic_brake = "controlled", how the
+// locomotives set their dynamic brake (MODEL.md §9; settings in [baselines]):
+//   lcs, ics      every locomotive at the envelope (the paper);
+//   lcs_sync_db   one level for all: the envelope while the air brake is released;
+//                 while applied, the level that holds the lead at sync_db_margin_kmh
+//                 under the lowest limit over the train and the next 500 m
+//                 (synchronous DP);
+//   lcs_fence     each locomotive offsets its group's line force around a base level;
+//   lcs_const_db  every locomotive at const_db_fraction of F_max.
+enum class RuleKind { kLcs, kIcs, kLcsSyncDb, kLcsFence, kLcsConstDb };
+inline constexpr EnumNameTable<RuleKind, 5> kRuleKindNames{
+    {{RuleKind::kLcs, "lcs"},
+     {RuleKind::kIcs, "ics"},
+     {RuleKind::kLcsSyncDb, "lcs_sync_db"},
+     {RuleKind::kLcsFence, "lcs_fence"},
+     {RuleKind::kLcsConstDb, "lcs_const_db"}}};
+constexpr const auto& EnumNames(RuleKind) {
+  return kRuleKindNames;
+}
+// Whether the rule sets the dynamic brake (and so needs a controlled dynamic brake).
+inline bool SetsDynamicBrake(RuleKind k) {
+  return k == RuleKind::kLcsSyncDb || k == RuleKind::kLcsFence || k == RuleKind::kLcsConstDb;
+}
+
+// Each locomotive's command (N) of the fence around `base_N` (MODEL.md §9), plus the
+// share of a damper `damping_Ns_per_m` across each inter-group coupler: D_i = base +
+// L_i − mean L + c (ė_i − ė_{i−1}) within [0, envelope(v_i)], L the group's line force
+// (forward positive), ė_i the extension rate of the coupler behind group i.
+void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
+                   double damping_Ns_per_m, NotchAction& action);
 
 class RulePolicy : public Policy {
  public:
   RulePolicy(RuleKind kind, RulePolicyOptions options);
-  std::string name() const override { return kind_ == RuleKind::kLcs ? "lcs" : "ics"; }
+  std::string name() const override { return std::string(ToString(kind_)); }
   NotchAction Decide(const DecisionContext& ctx) override;
+  // The dynamic-brake commands the rule gives at a state for the notches of `action`
+  // (every kind; lcs/ics: the envelope); nothing with the dynamic brake at "max".
+  void DynamicBrake(const DecisionContext& ctx, NotchAction& action) const;
 
   // Notch one group's rule asks for, judged on group g's speed and track.
   int GroupDecision(const DecisionContext& ctx, int g, const NotchAction& others) const;
@@ -47,5 +82,10 @@ class RulePolicy : public Policy {
   RuleKind kind_;
   RulePolicyOptions opt_;
 };
+
+// The rule named `name` (kRuleKindNames) with default options. InputError for an
+// unknown name, or for a rule that sets the dynamic brake on a scenario that holds it
+// at maximum (train.dynamic_brake = "max").
+std::unique_ptr<RulePolicy> MakeRulePolicy(std::string_view name, const Scenario& scenario);
 
 }  // namespace hhadp

@@ -137,7 +137,7 @@ TEST(GroupModel, EnergyBalanceOverATrip) {
         double tail, head;
         m.Span(x, g, tail, head);
         p += ExternalForce_N(tp, s.brake, m.track(), m.mass(g), x.speed_mps[g], tail, head,
-                             x.brake[g].level, 0.0) *
+                             x.brake[g].level, 0.0, m.mass(g).rheostatic_N) *
              x.speed_mps[g];
       }
       diss = 0;

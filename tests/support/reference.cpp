@@ -58,8 +58,9 @@ class ChainOde {
       const MassProperties& m = c_.mass[i];
       if (i > 0) head = c_.train_length_m + x[2 * n - 1] - m.head_offset_m - stretch_(l, i);
       const int ch = c_.channel[i];
-      const double u = ExternalForce_N(*c_.train, bp, *c_.track, m, v[i], head - m.length_m, head,
-                                       ch >= 0 ? level_[ch] : 0.0, seg_.w(c_.group[i]));
+      const double u =
+          ExternalForce_N(*c_.train, bp, *c_.track, m, v[i], head - m.length_m, head,
+                          ch >= 0 ? level_[ch] : 0.0, seg_.w(c_.group[i]), m.rheostatic_N);
       double behind_N = 0.0;
       if (i + 1 < n) {
         behind_N = c_.stiffness_N_per_m[i] * l[i] + c_.damping_Ns_per_m[i] * (v[i] - v[i + 1]);
