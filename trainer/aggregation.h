@@ -88,11 +88,11 @@ struct AggregationConfig {
   bool tie_groups = false;
   // With train.dynamic_brake = "controlled": the learner's dynamic-brake choices, as
   // base levels (fractions of F_max) that each epoch's action pairs with the air notch.
-  // Each locomotive gets the base plus its group's line force minus the train's mean
-  // (the fence of distributed-power practice), plus a damper's share
-  // dynamic_brake_damping_Ns_per_m · (extension rate behind it − the one ahead), within
-  // [0, envelope(v)]. The choice in force is a categorical axis (docs/LEARNING.md
-  // "Distributed power").
+  // The total n·base is split among the locomotives as close as the envelopes allow to
+  // the fence (base plus the group's line force minus the train's mean) plus a damper's
+  // share dynamic_brake_damping_Ns_per_m · (extension rate behind it − the one ahead)
+  // (FenceCommands with keep_total). The choice in force is a categorical axis
+  // (docs/LEARNING.md "Distributed power").
   std::vector<double> dynamic_brake_levels = {0.2, 0.3, 0.4, 0.5, 0.7, 1.0};
   double dynamic_brake_damping_Ns_per_m = 0.0;
 

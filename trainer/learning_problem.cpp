@@ -120,6 +120,16 @@ void LearningProblem::KeepWhenNoneSafe(const Lookahead& guard, const std::vector
   verdicts.resize(count);
   for (size_t i = 0; i < count; ++i) verdicts[i] = guard.Check(c[i].post, c[i].rules);
   Lookahead::KeepWhenNoneSafe(verdicts, keep);
+  // An overspeed predicted whatever is done, with a controlled dynamic brake: brake with
+  // the strongest dynamic-brake choice kept (the air notch stays free).
+  int strongest = -1;
+  for (size_t i = 0; i < count; ++i)
+    if (keep[i] && verdicts[i].overspeed)
+      strongest = std::max(strongest, static_cast<int>(c[i].action.dynamic_brake_option));
+  if (strongest <= 0) return;
+  for (size_t i = 0; i < count; ++i)
+    if (keep[i] && verdicts[i].overspeed && c[i].action.dynamic_brake_option != strongest)
+      keep[i] = 0;
 }
 
 void LearningProblem::EvaluateControllerCandidates(const GroupState& s, const RuleState& rs,
@@ -247,7 +257,8 @@ void LearningProblem::ExpandDynamicBrake(const GroupState& s,
   // One fence per level; the commands depend on the state only, not on the notch.
   std::array<NotchAction, 32> fence{};
   for (int k = 0; k < db_options_; ++k) {
-    FenceCommands(model_, s, levels[static_cast<size_t>(k)] * f_max, damping, fence[k]);
+    FenceCommands(model_, s, levels[static_cast<size_t>(k)] * f_max, damping, /*keep_total=*/true,
+                  fence[k]);
     fence[k].dynamic_brake_option = static_cast<std::uint8_t>(k);
   }
   const size_t base = allowed.size();

@@ -100,7 +100,9 @@ class LearningProblem {
                                     std::vector<NotchAction>& allowed_scratch,
                                     std::vector<Candidate>& out) const;
   // Lookahead::KeepWhenNoneSafe for the first `count` candidates of `c`, judged by
-  // `guard` (`verdicts`: scratch); keep[i] is 0 or 1.
+  // `guard` (`verdicts`: scratch); keep[i] is 0 or 1. Of candidates kept although an
+  // overspeed is predicted, only those with the strongest dynamic-brake choice among
+  // them stay (controlled dynamic brake; every choice is 0 otherwise).
   static void KeepWhenNoneSafe(const Lookahead& guard, const std::vector<Candidate>& c,
                                size_t count, std::vector<Lookahead::Verdict>& verdicts,
                                std::vector<char>& keep);

@@ -41,6 +41,8 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
     rheostatic_N_ += model.mass(g).rheostatic_N;
     delay_s_[static_cast<size_t>(g)] = model.brake_delay_s(g);
   }
+  // The fastest running and the release trap may drop a controlled dynamic brake.
+  least_db_N_ = model.controlled_dynamic_brake() ? 0.0 : rheostatic_N_;
   train_length_m_ = sc.train.train_length_m();
   route_m_ = sc.trip.route_length_m;
   w_max_ = sc.trip.disturbance_max_mps2;
@@ -82,14 +84,15 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
 }
 
 double Lookahead::NetForce_N(double speed_mps, double distance_m,
-                             const std::array<double, kMaxGroups>& level, double w_mps2) const {
+                             const std::array<double, kMaxGroups>& level, double w_mps2,
+                             double db_N) const {
   // One point mass: the sums of MODEL.md §3's forces over the groups, the grade and
   // curve terms averaged over the whole train's span (mass spread evenly).
   const Scenario& sc = model_.scenario();
   double braked_level_kg = 0.0;
   for (int g = 0; g < n_; ++g)
     braked_level_kg += model_.mass(g).braked_mass_kg * level[static_cast<size_t>(g)];
-  return -rheostatic_N_ - DavisForce_N(sc.train, mass_kg_, speed_mps) -
+  return -(db_N >= 0.0 ? db_N : rheostatic_N_) - DavisForce_N(sc.train, mass_kg_, speed_mps) -
          mass_kg_ * kGravity_mps2 * SpanLine_N_per_kN(distance_m) * 1e-3 -
          AirBrakeForce_N(sc.brake, braked_level_kg, speed_mps, 1.0) + mass_kg_ * w_mps2;
 }
@@ -150,10 +153,24 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       last_switch = std::max(last_switch, p.switch_s[gi]);
     }
     const double w = opt_.disturbance_fraction * w_max_;
-    const double margin = kmh_to_mps(opt_.speed_margin_kmh);
+    double margin = kmh_to_mps(opt_.speed_margin_kmh);
+    if (opt_.group_spread) {
+      double fastest = 0.0;
+      for (int g = 0; g < n_; ++g)
+        fastest = std::max(fastest, post.speed_mps[static_cast<size_t>(g)]);
+      margin += std::max(0.0, fastest - v0);
+    }
     std::array<double, kMaxGroups> level = level0;
     double v = v0, x = post.distance_m, t = t0;
-    const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s;
+    const auto& tp = model_.scenario().train;
+    const bool ramp = model_.controlled_dynamic_brake();
+    double db = rheostatic_N_;
+    if (ramp) {
+      db = 0.0;
+      for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
+    }
+    const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s +
+                           (opt_.until_clear ? 60.0 : 0.0);
     while (t < horizon && x < route_m_) {
       // Steps of step_s over the first 6, then twice as long (the far plan is coarse anyway).
       const double h = t - t0 < 6.0 * opt_.step_s ? opt_.step_s : 2.0 * opt_.step_s;
@@ -162,7 +179,16 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
         level[gi] =
             LevelAfter(level[gi], t + 0.5 * h >= p.switch_s[gi] ? p.then[gi] : p.first[gi], h);
       }
-      const double f = NetForce_N(v, x, level, w);
+      double f;
+      if (ramp) {
+        // The step's mean dynamic brake on its way to the envelope.
+        const double top = n_ * tp.dynamic_brake_envelope_N(v);
+        const double end = std::min(top, db + n_ * tp.dynamic_brake_rate_N_per_s * h);
+        f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
+        db = end;
+      } else {
+        f = NetForce_N(v, x, level, w);
+      }
       const double v1 = v + h * f / mass_kg_;
       x += 0.5 * h * (v + v1);
       t += h;
@@ -171,7 +197,11 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
         verdict.overspeed = true;
         break;
       }
-      if (t >= last_switch && f < 0.0) break;  // every brake at its deepest and slowing down
+      // Every brake at its deepest and slowing down (and, until_clear, under the limits
+      // of the next 30 s).
+      if (t >= last_switch && f < 0.0 &&
+          (!opt_.until_clear || v <= SpanLimit_mps(x + 30.0 * v) - margin))
+        break;
     }
   }
 
@@ -206,7 +236,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       for (int g = 0; g < n_; ++g) {
         const auto gi = static_cast<size_t>(g);
         if (pending[gi] && t + 1e-9 >= hold_end[gi]) {
-          if (v < need && NetForce_N(v, x, level, 0.0) < 0.0) {
+          if (v < need && NetForce_N(v, x, level, 0.0, least_db_N_) < 0.0) {
             verdict.release_trap = true;
             return verdict;
           }
@@ -222,7 +252,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
         level[gi] =
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
-      const double f = NetForce_N(v, x, level, 0.0);
+      const double f = NetForce_N(v, x, level, 0.0, least_db_N_);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;
@@ -308,7 +338,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       if (t + 0.5 * h >= q.switch_at) q.now = q.next;
       level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
     }
-    const double f = NetForce_N(v, x, level, 0.0);
+    const double f = NetForce_N(v, x, level, 0.0, least_db_N_);
     const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
     const double dx = 0.5 * h * (v + v1);
     if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives

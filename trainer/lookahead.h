@@ -16,13 +16,15 @@
 // and the first-order lags T_apply / T_release:
 //   overspeed check — every group brakes as hard as the rules let it, as soon as they
 //     let it (an applied group holds its notch until τ has passed, then the deepest
-//     notch; a released group applies the deepest notch once σ has passed), with a
+//     notch; a released group applies the deepest notch once σ has passed; a
+//     controlled dynamic brake rises from its state to the envelope at its rate), with a
 //     constant disturbance `disturbance_fraction`·w_max on every group; unsafe if the
 //     speed exceeds the lowest limit over the train's span minus `speed_margin_kmh`
 //     before it turns around;
 //   release-trap check — w = 0, every applied group holds its notch to the end of its
 //     hold and releases then; unsafe if at that moment the speed is below the minimum
-//     release speed plus `release_margin_kmh` while the train decelerates;
+//     release speed plus `release_margin_kmh` while the train decelerates (a
+//     controlled dynamic brake dropped to 0 here and in the arrival check);
 //   arrival check — the fastest legal running from here: every applied group holds its
 //     notch to the end of its hold and releases then (it cannot below the minimum
 //     release speed), no group applies again, w = 0, and the speed never exceeds the
@@ -50,6 +52,14 @@ struct LookaheadOptions {
   bool arrival = true;
   double arrival_speed_margin_kmh = 2.0;
   double arrival_margin_s = 5.0;
+  // Overspeed check: the fastest group's lead over the train's mean speed is kept
+  // throughout (soft group couplings, e.g. train.group_coupling = "equivalent", let the
+  // groups swing ±1 km/h around the mean).
+  bool group_spread = false;
+  // Overspeed check: go on while the train slows down until it is also under the
+  // limits of the next 30 s at its speed (a lower limit ahead), not only until it
+  // decelerates.
+  bool until_clear = false;
   // The online controller's overspeed margin (0: speed_margin_kmh); see ForController.
   double controller_speed_margin_kmh = 0.0;
   void Validate() const;
@@ -72,6 +82,8 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_arrival", &arrival));
     a->Visit(MakeNameValue("lookahead_arrival_speed_margin_kmh", &arrival_speed_margin_kmh));
     a->Visit(MakeNameValue("lookahead_arrival_margin_s", &arrival_margin_s));
+    a->Visit(MakeNameValue("lookahead_group_spread", &group_spread));
+    a->Visit(MakeNameValue("lookahead_until_clear", &until_clear));
     a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
   }
 };
@@ -115,8 +127,10 @@ class Lookahead {
     std::array<double, kMaxGroups> then{};
     std::array<double, kMaxGroups> switch_s{};
   };
+  // `db_N`: the locomotives' dynamic brake in total (default: every one at F_max).
   double NetForce_N(double speed_mps, double distance_m,
-                    const std::array<double, kMaxGroups>& level, double w_mps2) const;
+                    const std::array<double, kMaxGroups>& level, double w_mps2,
+                    double db_N = -1.0) const;
   double LevelAfter(double level, double target, double h_s) const;
   // Every check; with `stop_when_unsafe` the later ones are skipped after a failed one.
   Verdict Run(const GroupState& post, const RuleState& rules, bool stop_when_unsafe) const;
@@ -145,6 +159,7 @@ class Lookahead {
   int n_ = 0;
   double mass_kg_ = 0.0;  // whole train
   double rheostatic_N_ = 0.0;
+  double least_db_N_ = 0.0;  // the arrival and release-trap checks' dynamic brake
   double train_length_m_ = 0.0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

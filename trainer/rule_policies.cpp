@@ -28,7 +28,7 @@ RulePolicy::RulePolicy(RuleKind kind, RulePolicyOptions options) : kind_(kind), 
 }
 
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
-                   double damping_Ns_per_m, NotchAction& action) {
+                   double damping_Ns_per_m, bool keep_total, NotchAction& action) {
   const int n = model.groups();
   const auto& tp = model.scenario().train;
   std::array<double, kMaxGroups> line{};
@@ -39,14 +39,42 @@ void FenceCommands(const GroupModel& model, const GroupState& state, double base
     line[g] = -LineForce_N(model.track(), model.mass(g).mass_kg, tail, head);
     mean += line[g] / n;
   }
+  std::array<double, kMaxGroups> target{}, top{};
+  double top_sum = 0.0;
   for (int g = 0; g < n; ++g) {
     double d = base_N + line[g] - mean;
     if (damping_Ns_per_m > 0.0) {
       if (g + 1 < n) d += damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
       if (g > 0) d -= damping_Ns_per_m * (state.speed_mps[g - 1] - state.speed_mps[g]);
     }
-    action.dynamic_brake_N[g] = std::clamp(d, 0.0, tp.dynamic_brake_envelope_N(state.speed_mps[g]));
+    target[g] = d;
+    top[g] = tp.dynamic_brake_envelope_N(state.speed_mps[g]);
+    top_sum += top[g];
   }
+  auto fill = [&](double shift) {
+    double sum = 0.0;
+    for (int g = 0; g < n; ++g) {
+      action.dynamic_brake_N[g] = std::clamp(target[g] + shift, 0.0, top[g]);
+      sum += action.dynamic_brake_N[g];
+    }
+    return sum;
+  };
+  if (!keep_total) {
+    fill(0.0);
+    return;
+  }
+  // Σ clip(t_i + λ) rises monotonically with λ: bisect for the wanted total.
+  const double want = std::min(n * base_N, top_sum);
+  double lo = -2.0 * tp.rheostatic_brake_max_N - 1.0, hi = 2.0 * tp.rheostatic_brake_max_N + 1.0;
+  for (int g = 0; g < n; ++g) {
+    lo = std::min(lo, -target[g] - 1.0);
+    hi = std::max(hi, top[g] - target[g] + 1.0);
+  }
+  for (int it = 0; it < 60 && hi - lo > 1e-3; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (fill(mid) < want ? lo : hi) = mid;
+  }
+  fill(hi);
 }
 
 void RulePolicy::DynamicBrake(const DecisionContext& ctx, NotchAction& a) const {
@@ -68,7 +96,8 @@ void RulePolicy::DynamicBrake(const DecisionContext& ctx, NotchAction& a) const 
                                         tp.dynamic_brake_envelope_N(s.speed_mps[g]));
       return;
     case RuleKind::kLcsFence:
-      FenceCommands(m, s, sc.baselines.fence_base_fraction * tp.rheostatic_brake_max_N, 0.0, a);
+      FenceCommands(m, s, sc.baselines.fence_base_fraction * tp.rheostatic_brake_max_N, 0.0,
+                    /*keep_total=*/false, a);
       return;
     case RuleKind::kLcsSyncDb: {
       // Released: the envelope (the air rule plans with it). Applied: the level that

@@ -54,11 +54,15 @@ inline bool SetsDynamicBrake(RuleKind k) {
 }
 
 // Each locomotive's command (N) of the fence around `base_N` (MODEL.md §9), plus the
-// share of a damper `damping_Ns_per_m` across each inter-group coupler: D_i = base +
-// L_i − mean L + c (ė_i − ė_{i−1}) within [0, envelope(v_i)], L the group's line force
-// (forward positive), ė_i the extension rate of the coupler behind group i.
+// share of a damper `damping_Ns_per_m` across each inter-group coupler: targets
+// t_i = base + L_i − mean L + c (ė_i − ė_{i−1}), L the group's line force (forward
+// positive), ė_i the extension rate of the coupler behind group i. The rule's fence
+// clips each t_i to [0, envelope(v_i)]; with `keep_total` the commands are instead the
+// box-constrained least-squares fit to the targets whose sum is n·base (or every
+// envelope when that is less): clip(t_i + λ) with one shift λ, so that a base of F_max
+// is every locomotive at its envelope.
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
-                   double damping_Ns_per_m, NotchAction& action);
+                   double damping_Ns_per_m, bool keep_total, NotchAction& action);
 
 class RulePolicy : public Policy {
  public:

@@ -57,9 +57,9 @@ NotchAction TablePolicy::Decide(const DecisionContext& ctx) {
       best = &c;
     }
   }
-  if (best != nullptr &&
-      std::find(ctx.allowed.begin(), ctx.allowed.end(), best->action) != ctx.allowed.end())
-    return best->action;
+  if (best != nullptr)
+    for (const NotchAction& a : ctx.allowed)
+      if (a.SameNotches(best->action, ctx.model.groups())) return best->action;
   ++fallbacks_;
   return fallback_->Decide(ctx);
 }
