@@ -10,7 +10,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
                                        ${PROJECT_SOURCE_DIR}/deploy/dds/cyclone-loopback.xml)
 
 add_library(hhadp_app STATIC
-  cmd_simulate.cpp cmd_steep.cpp cmd_plot.cpp cmd_report.cpp cmd_evaluate.cpp cmd_train.cpp
+  cmd_simulate.cpp cmd_steep.cpp cmd_plot.cpp cmd_report.cpp cmd_evaluate.cpp cmd_tune.cpp cmd_train.cpp
   cmd_export.cpp cmd_drive.cpp cmd_dp.cpp cmd_distributed.cpp training.cpp)
 add_library(hhadp::app ALIAS hhadp_app)
 target_include_directories(hhadp_app PUBLIC ${PROJECT_BINARY_DIR}/generated)

@@ -34,6 +34,7 @@ RunFn SetupSteep(CLI::App& app, GlobalOptions& g);        // cmd_steep.cpp
 RunFn SetupPlot(CLI::App& app, GlobalOptions& g);         // cmd_plot.cpp
 RunFn SetupReport(CLI::App& app, GlobalOptions& g);       // cmd_report.cpp
 RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g);     // cmd_evaluate.cpp
+RunFn SetupTune(CLI::App& app, GlobalOptions& g);         // cmd_tune.cpp
 RunFn SetupTrain(CLI::App& app, GlobalOptions& g);        // cmd_train.cpp
 RunFn SetupExport(CLI::App& app, GlobalOptions& g);       // cmd_export.cpp
 RunFn SetupDrive(CLI::App& app, GlobalOptions& g);        // cmd_drive.cpp

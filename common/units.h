@@ -19,6 +19,12 @@ constexpr double N_to_kN(double force_N) {
 constexpr double kN_to_N(double force_kN) {
   return force_kN * 1e3;
 }
+constexpr double N2_to_kN2(double squared_force_N2) {
+  return squared_force_N2 * 1e-6;
+}
+constexpr double J_to_MWh(double energy_J) {
+  return energy_J / 3.6e9;
+}
 constexpr double kPa_to_Pa(double pressure_kPa) {
   return pressure_kPa * 1e3;
 }

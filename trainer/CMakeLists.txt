@@ -1,5 +1,6 @@
 add_library(hhadp_trainer STATIC
   rule_policies.cpp
+  rule_tuning.cpp
   evaluation.cpp
   aggregation.cpp
   value_table.cpp

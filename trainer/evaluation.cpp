@@ -41,10 +41,6 @@ std::string LabelOf(const std::string& spec) {
   return Sanitize(spec.substr(0, colon)) + "-" + Sanitize(arg.stem().string());
 }
 
-double kN2(double value_N2) {
-  return value_N2 * 1e-6;
-}
-
 // ---- The one place that picks the train model of an evaluation trip. ----
 // The 220-vehicle model (MODEL.md §2) is built once per Evaluate(); policies see its
 // group-level view (RunTripFull).
@@ -267,7 +263,7 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
       s.policy = labels[p];
       runs.push_back(ToRun(labels[p], r, s));
       if (trip.keep_records) result.first_trips.push_back(std::move(s));
-      if (progress) progress->Update(++done, kN2(runs.back().objective_N2));
+      if (progress) progress->Update(++done, N2_to_kN2(runs.back().objective_N2));
     }
     result.methods.push_back(Summarize(labels[p], specs[p], runs, scenario.trip.trip_time_s));
     result.runs.insert(result.runs.end(), runs.begin(), runs.end());
@@ -295,10 +291,11 @@ std::string FormatEvaluationMarkdown(const EvaluationResult& res) {
     out += fmt::format(
         "| {} | {:.4g} | {:.4g} | {:.4g} | {} | {:.1f} | {:.1f} | {}/{} | {:.2f} | {:.1f} / {:.1f} "
         "| {} | {:.1f} | {:.2f} |\n",
-        m.method, kN2(m.mean_objective_N2), kN2(m.max_objective_N2), kN2(m.min_objective_N2), ratio,
-        N_to_kN(m.mean_rms_coupler_N), N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation,
-        m.runs, mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s, m.max_arrival_time_s,
-        m.late_runs, m.mean_notch_changes, m.mean_dynamic_brake_energy_J / 3.6e9);
+        m.method, N2_to_kN2(m.mean_objective_N2), N2_to_kN2(m.max_objective_N2),
+        N2_to_kN2(m.min_objective_N2), ratio, N_to_kN(m.mean_rms_coupler_N),
+        N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation, m.runs,
+        mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s, m.max_arrival_time_s,
+        m.late_runs, m.mean_notch_changes, J_to_MWh(m.mean_dynamic_brake_energy_J));
   }
   out +=
       "\nObjective: Σ C_t over the trip (MODEL.md §6), in kN². Peak coupler: the largest |f| "
@@ -319,13 +316,13 @@ void WriteEvaluationCsv(const std::string& path, const EvaluationResult& res) {
     out << fmt::format(
         "{},{},{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.4f},{:.4f},{:.4f},{},{},{:.4f},{:.3f},{:.3f},"
         "{},{:.3f},{},{},{:.5f}\n",
-        m.method, m.spec, EvaluationModelName(res.options.model), m.runs, kN2(m.mean_objective_N2),
-        kN2(m.max_objective_N2), kN2(m.min_objective_N2), kN2(m.std_objective_N2),
-        N_to_kN(m.mean_rms_coupler_N), N_to_kN(m.mean_peak_coupler_N),
-        N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation, m.speed_violation_epochs,
-        mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s, m.max_arrival_time_s,
-        m.late_runs, m.mean_notch_changes, m.rule_violations, m.fallbacks,
-        m.mean_dynamic_brake_energy_J / 3.6e9);
+        m.method, m.spec, EvaluationModelName(res.options.model), m.runs,
+        N2_to_kN2(m.mean_objective_N2), N2_to_kN2(m.max_objective_N2),
+        N2_to_kN2(m.min_objective_N2), N2_to_kN2(m.std_objective_N2), N_to_kN(m.mean_rms_coupler_N),
+        N_to_kN(m.mean_peak_coupler_N), N_to_kN(m.max_peak_coupler_N), m.runs_with_speed_violation,
+        m.speed_violation_epochs, mps_to_kmh(m.min_speed_margin_mps), m.mean_arrival_time_s,
+        m.max_arrival_time_s, m.late_runs, m.mean_notch_changes, m.rule_violations, m.fallbacks,
+        J_to_MWh(m.mean_dynamic_brake_energy_J));
 }
 
 void WriteRunsCsv(const std::string& path, const EvaluationResult& res) {
@@ -335,11 +332,11 @@ void WriteRunsCsv(const std::string& path, const EvaluationResult& res) {
          "rule_violations,fallbacks,dynamic_brake_MWh\n";
   for (const auto& r : res.runs)
     out << fmt::format("{},{},{},{},{:.6g},{:.4f},{:.4f},{:.4f},{},{},{:.3f},{},{},{},{:.5f}\n",
-                       r.method, r.run, res.options.seed, r.path_id, kN2(r.objective_N2),
+                       r.method, r.run, res.options.seed, r.path_id, N2_to_kN2(r.objective_N2),
                        N_to_kN(r.rms_coupler_N), N_to_kN(r.peak_coupler_N),
                        mps_to_kmh(r.min_speed_margin_mps), r.speed_violation_epochs,
                        r.arrived ? 1 : 0, r.arrival_time_s, r.notch_changes, r.rule_violations,
-                       r.fallbacks, r.dynamic_brake_energy_J / 3.6e9);
+                       r.fallbacks, J_to_MWh(r.dynamic_brake_energy_J));
 }
 
 }  // namespace hhadp
