@@ -1,0 +1,231 @@
+// The distributed-power extensions of both models (MODEL.md §9): the dynamic brake as a
+// rate-limited input within its envelope, the all-coupler objective, the equivalent
+// group coupling and the correlated disturbance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+
+#include "common/error.h"
+#include "common/full_model.h"
+#include "common/group_model.h"
+#include "common/simulator.h"
+#include "scenario_fixtures.h"
+
+namespace hhadp {
+namespace {
+
+Scenario Controlled(Scenario s) {
+  s.train.dynamic_brake = DynamicBrakeMode::kControlled;
+  return s;
+}
+
+NotchAction Commands(double db_N, int notch = 0) {
+  NotchAction a;
+  a.notch.fill(static_cast<std::uint8_t>(notch));
+  a.dynamic_brake_N.fill(db_N);
+  return a;
+}
+
+TEST(DynamicBrake, FollowsItsCommandAtTheRateLimit) {
+  const Scenario s = Controlled(test::Uniform(-12.0, 5000.0, 600.0, 60.0));
+  const GroupModel m(s);
+  GroupState x = m.InitialState(), next;
+  EXPECT_DOUBLE_EQ(x.dynamic_brake_N[0], s.train.rheostatic_brake_max_N);
+  m.Step(x, Commands(0.0), VecN::Zero(m.groups()), next);
+  // 2 s at 50 kN/s: 100 kN below F_max, on every locomotive.
+  for (int g = 0; g < m.groups(); ++g)
+    EXPECT_NEAR(next.dynamic_brake_N[g], s.train.rheostatic_brake_max_N - 100e3, 1e-6);
+  // A command 30 kN away is reached within the step and then held.
+  x = next;
+  m.Step(x, Commands(next.dynamic_brake_N[0] + 30e3), VecN::Zero(m.groups()), next);
+  EXPECT_NEAR(next.dynamic_brake_N[0], x.dynamic_brake_N[0] + 30e3, 1e-6);
+  // Less dynamic brake, a faster train.
+  GroupState held, dropped;
+  m.Step(x, Commands(s.train.rheostatic_brake_max_N), VecN::Zero(m.groups()), held);
+  m.Step(x, Commands(0.0), VecN::Zero(m.groups()), dropped);
+  EXPECT_GT(dropped.speed_mps[0], held.speed_mps[0]);
+}
+
+TEST(DynamicBrake, CommandsAreClippedToThePowerEnvelope) {
+  Scenario s = Controlled(test::Uniform(-12.0, 5000.0, 600.0, 80.0));
+  s.train.dynamic_brake_power_max_W = 5.57e6;
+  const double v = kmh_to_mps(80.0);
+  EXPECT_NEAR(s.train.dynamic_brake_envelope_N(v), 5.57e6 / v, 1e-6);  // ≈ 251 kN
+  EXPECT_DOUBLE_EQ(s.train.dynamic_brake_envelope_N(1.0), s.train.rheostatic_brake_max_N);
+  const GroupModel m(s);
+  GroupState x = m.InitialState(), next;
+  EXPECT_NEAR(x.dynamic_brake_N[0], 5.57e6 / v, 1e-6);
+  for (int k = 0; k < 5; ++k) {
+    m.Step(x, Commands(1e9), VecN::Zero(m.groups()), next);
+    x = next;
+  }
+  EXPECT_LE(x.dynamic_brake_N[0], s.train.dynamic_brake_envelope_N(x.speed_mps[0]) + 100e3 * 0.1);
+  EXPECT_LT(x.dynamic_brake_N[0], s.train.rheostatic_brake_max_N);
+}
+
+TEST(DynamicBrake, MaxModeIgnoresTheCommandsInBothModels) {
+  const Scenario s = test::Uniform(-12.0, 5000.0, 600.0, 60.0);
+  const GroupModel m(s);
+  GroupState a, b;
+  m.Step(m.InitialState(), Commands(0.0, 1), VecN::Zero(m.groups()), a);
+  m.Step(m.InitialState(), Commands(1e9, 1), VecN::Zero(m.groups()), b);
+  EXPECT_EQ(a.speed_mps, b.speed_mps);
+  EXPECT_EQ(a.elongation_m, b.elongation_m);
+  const FullModel f(s);
+  FullState fa, fb;
+  f.Step(f.InitialState(), Commands(0.0, 1), VecN::Zero(m.groups()), fa);
+  f.Step(f.InitialState(), Commands(1e9, 1), VecN::Zero(m.groups()), fb);
+  EXPECT_EQ(fa.speed_mps, fb.speed_mps);
+}
+
+TEST(DynamicBrake, TheFullModelBrakesItsLocomotives) {
+  const Scenario s = Controlled(test::Uniform(-12.0, 5000.0, 600.0, 60.0));
+  const FullModel f(s);
+  FullState held, dropped;
+  f.Step(f.InitialState(), Commands(s.train.rheostatic_brake_max_N), VecN::Zero(4), held);
+  f.Step(f.InitialState(), Commands(0.0), VecN::Zero(4), dropped);
+  EXPECT_NEAR(dropped.dynamic_brake_N[2], s.train.rheostatic_brake_max_N - 100e3, 1e-6);
+  EXPECT_GT(dropped.speed_mps[0], held.speed_mps[0]);
+  // Less compression right behind a locomotive when its brake is lower.
+  const int behind_loco = f.locomotive_index(1);
+  EXPECT_GT(f.CouplerForce_N(dropped, behind_loco), f.CouplerForce_N(held, behind_loco));
+}
+
+TEST(AllCouplers, QuasiStaticInternalForceBehindTheLocomotive) {
+  // MODEL.md §9 check: with D alone, T_1 = −D (1 − m_loco / M_group).
+  Scenario s = Controlled(test::Uniform(-12.0, 5000.0, 600.0, 60.0));
+  s.trip.objective = Objective::kAllCouplers;
+  const GroupModel m(s);
+  const double d = 200e3;
+  double peak = 0.0;
+  m.InternalCouplerSquares_N2(d, 0.0, 0.0, 0.0, peak);
+  const double m_group = s.train.group_mass_kg();
+  EXPECT_NEAR(peak, d * (1.0 - s.train.locomotive_mass_kg / m_group), 1e-6);
+  EXPECT_EQ(m.counted_couplers(), 219);
+}
+
+// Both models' all-coupler objective over a trip whose inputs change slowly against the
+// coupler dynamics: a uniform grade (the group-mean forces are exact), no delays, a
+// 60 s brake build-up and a dynamic brake that ramps at 2 kN/s.
+TEST(AllCouplers, GroupAndFullModelsAgreeWhenInputsAreSlow) {
+  Scenario s = Controlled(test::Uniform(-12.0, 9000.0, 700.0, 60.0));
+  s.trip.objective = Objective::kAllCouplers;
+  s.sim.initial_equilibrium = true;
+  s.brake.ecp = true;
+  s.brake.apply_time_constant_s = 60.0;
+  s.train.dynamic_brake_rate_N_per_s = 2e3;
+  const GroupModel m(s);
+  const FullModel f(s);
+  GroupState g = m.InitialState(), gn;
+  FullState x = f.InitialState(), xn;
+  const NotchAction a = Commands(0.5 * s.train.rheostatic_brake_max_N, 1);
+  double group_sum = 0.0, full_sum = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    group_sum += m.Step(g, a, VecN::Zero(4), gn).cost_N2;
+    full_sum += f.Step(x, a, VecN::Zero(4), xn).cost_N2;
+    g = gn;
+    x = xn;
+  }
+  EXPECT_GT(full_sum, 0.0);
+  EXPECT_NEAR(group_sum / full_sum, 1.0, 0.02) << group_sum << " vs " << full_sum;
+}
+
+// Lowest non-zero angular frequency of a chain of masses joined by springs.
+double LowestMode_radps(const std::vector<double>& mass_kg, const std::vector<double>& k_N_per_m) {
+  const auto n = static_cast<Eigen::Index>(mass_kg.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n);  // M^{-1/2} K M^{-1/2}
+  for (Eigen::Index i = 0; i + 1 < n; ++i) {
+    const double k = k_N_per_m[static_cast<size_t>(i)];
+    const double mi = mass_kg[static_cast<size_t>(i)], mj = mass_kg[static_cast<size_t>(i + 1)];
+    a(i, i) += k / mi;
+    a(i + 1, i + 1) += k / mj;
+    a(i, i + 1) -= k / std::sqrt(mi * mj);
+    a(i + 1, i) -= k / std::sqrt(mi * mj);
+  }
+  const Eigen::VectorXd w2 = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a).eigenvalues();
+  return std::sqrt(w2(1));  // w2(0) ≈ 0: the rigid-body mode
+}
+
+TEST(GroupCoupling, EquivalentCouplingMatchesTheFullTrainsLowestMode) {
+  Scenario s = test::Uniform(-12.0, 5000.0, 600.0, 60.0);
+  const FullModel f(s);
+  std::vector<double> mass, k;
+  for (int i = 0; i < f.vehicles(); ++i) mass.push_back(f.vehicle(i).mass_kg);
+  for (int c = 0; c < f.couplers(); ++c) k.push_back(f.coupler_stiffness_N_per_m(c));
+  const double full = LowestMode_radps(mass, k);
+  auto group_mode = [](const Scenario& sc) {
+    const GroupModel m(sc);
+    return LowestMode_radps(std::vector<double>(4, m.mass(0).mass_kg),
+                            std::vector<double>(3, m.coupler_stiffness_N_per_m()));
+  };
+  const double paper = group_mode(s);
+  s.train.group_coupling = GroupCoupling::kEquivalent;
+  const double equivalent = group_mode(s);
+  EXPECT_NEAR(full, 0.45, 0.03);  // MODEL.md §9: wave speed ≈ 410 m/s over 2,891 m
+  EXPECT_NEAR(equivalent / full, 1.0, 0.05) << equivalent << " vs " << full;
+  EXPECT_GT(paper / full, 5.0) << paper;  // the paper's coupling: 3.2, 6.0 and 7.8 rad/s
+  EXPECT_DOUBLE_EQ(GroupModel(s).coupler_stiffness_N_per_m(),
+                   s.train.coupler_stiffness_N_per_m / 55);
+}
+
+TEST(Disturbance, CorrelatedProfileKeepsTheUniformMarginalAndIsSmooth) {
+  Scenario s = test::Uniform(-12.0, 5000.0, 600.0, 60.0);
+  s.trip.disturbance_max_mps2 = 0.05;
+  auto lag1 = [&](std::uint64_t path, double& mean) {
+    const int n = 20000;
+    std::vector<double> w(n);
+    for (int e = 0; e < n; ++e) w[e] = DrawDisturbance(s, 4, 7, path, e)(1);
+    mean = 0.0;
+    for (double x : w) mean += x / n;
+    double num = 0.0, den = 0.0;
+    for (int e = 0; e + 1 < n; ++e) num += (w[e] - mean) * (w[e + 1] - mean);
+    for (double x : w) den += (x - mean) * (x - mean);
+    for (double x : w) EXPECT_TRUE(x >= 0.0 && x <= 0.05);
+    return num / den;
+  };
+  double mean = 0.0;
+  EXPECT_LT(std::abs(lag1(3, mean)), 0.03);  // steps: independent every epoch
+  EXPECT_NEAR(mean, 0.025, 0.001);
+  s.trip.disturbance_profile = DisturbanceProfile::kCorrelated;
+  s.trip.disturbance_correlation_time_s = 20.0;
+  EXPECT_GT(lag1(3, mean), 0.85);  // ρ = e^{−2/20} ≈ 0.905 of the Gaussian
+  EXPECT_NEAR(mean, 0.025, 0.004);
+  // A pure function of (seed, path, epoch): out-of-order draws agree with sequential ones.
+  const double at_50 = DrawDisturbance(s, 4, 7, 11, 50)(2);
+  DrawDisturbance(s, 4, 7, 12, 3);
+  EXPECT_EQ(DrawDisturbance(s, 4, 7, 11, 50)(2), at_50);
+  for (int e = 0; e <= 50; ++e) DrawDisturbance(s, 4, 7, 11, e);
+  EXPECT_EQ(DrawDisturbance(s, 4, 7, 11, 50)(2), at_50);
+}
+
+TEST(DistributedPowerScenarios, ShippedFilesLoadWithTheirSettings) {
+  for (const char* name : {"scenarios/case1_dp.toml", "scenarios/case2_dp.toml"}) {
+    const Scenario s = LoadScenario(test::SourcePath(name));
+    EXPECT_EQ(s.train.dynamic_brake, DynamicBrakeMode::kControlled) << name;
+    EXPECT_EQ(s.trip.objective, Objective::kAllCouplers) << name;
+    EXPECT_EQ(s.train.group_coupling, GroupCoupling::kEquivalent) << name;
+  }
+  // The paper's files keep the paper's setting.
+  const Scenario c1 = test::Case1();
+  EXPECT_EQ(c1.train.dynamic_brake, DynamicBrakeMode::kMax);
+  EXPECT_EQ(c1.trip.objective, Objective::kInterGroup);
+  EXPECT_EQ(c1.train.group_coupling, GroupCoupling::kPaper);
+}
+
+TEST(DistributedPowerScenarios, BadKeysAreOneLineErrors) {
+  const std::string base =
+      "[case]\nroute_length_m = 5000\ninitial_speed_kmh = 60\n"
+      "trip_time_s = 600\n[[track.grade]]\nfrom_m = 0\nto_m = 9000\n"
+      "grade_permille = -12\n[[track.speed_limit]]\nfrom_m = 0\n"
+      "to_m = 9000\nspeed_limit_kmh = 80\n";
+  EXPECT_THROW(ParseScenario(base + "[train]\ndynamic_brake = \"half\"\n", "t"), InputError);
+  EXPECT_THROW(ParseScenario(base + "[train]\ndynamic_brake_rate_N_per_s = 0\n", "t"), InputError);
+  EXPECT_THROW(ParseScenario(base + "[baselines]\nfence_base_fraction = 1.5\n", "t"), InputError);
+  EXPECT_NO_THROW(ParseScenario(base + "[train]\ngroup_coupling = \"equivalent\"\n", "t"));
+}
+
+}  // namespace
+}  // namespace hhadp
