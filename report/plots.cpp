@@ -211,9 +211,11 @@ void Panel(Script& s, double bottom, double top) {
 }
 
 struct TrajectoryData {
-  std::vector<double> x_km;                // head position or distance travelled
-  std::vector<std::vector<double>> speed;  // per group
-  std::vector<std::vector<double>> notch;  // per group, kPa, in force up to x_km[i]
+  std::vector<double> x_km;                           // head position or distance travelled
+  std::vector<std::vector<double>> speed;             // per group
+  std::vector<std::vector<double>> notch;             // per group, kPa, in force up to x_km[i]
+  std::vector<std::vector<double>> dynamic_brake_kN;  // per locomotive, at x_km[i]
+  bool dynamic_brake_varies = false;                  // not held at one level throughout
   std::vector<double> margin_kmh;
   double objective_kN2 = 0.0;
   PeakCouplerForce peak;
@@ -235,6 +237,13 @@ TrajectoryData ReadTrajectory(const CsvTable& t, const Scenario* sc) {
   if (t.Has("cost_kN2"))
     for (double c : t.Numbers("cost_kN2")) d.objective_kN2 += c;
   d.peak = TripPeakCouplerForce(t);
+  const auto db_cols = t.Indexed("rheostatic_kN_g");
+  if (db_cols.size() == speed_cols.size()) {
+    d.dynamic_brake_kN = Columns(t, db_cols);
+    for (const auto& col : d.dynamic_brake_kN)
+      for (double f : col) d.dynamic_brake_varies |= f != d.dynamic_brake_kN.front().front();
+    for (auto& col : d.dynamic_brake_kN) col.insert(col.begin(), col.front());
+  }
   for (double x : dist) d.x_km.push_back((x + offset_m) * 1e-3);
   // The start of the trip (t = 0): head at the train length, every group at v0 (or,
   // without a scenario, at the first epoch's speed).
@@ -361,6 +370,30 @@ void NotchPanel(Script& s, const TrajectoryData& d, const std::vector<double>& l
   s.Line(plot);
 }
 
+// Each locomotive's developed dynamic brake (MODEL.md §9).
+void DynamicBrakePanel(Script& s, const TrajectoryData& d) {
+  const size_t n = d.dynamic_brake_kN.size();
+  std::vector<std::vector<double>> rows;
+  double hi = 0.0;
+  for (size_t i = 0; i < d.x_km.size(); ++i) {
+    std::vector<double> row = {d.x_km[i]};
+    for (size_t g = 0; g < n; ++g) {
+      row.push_back(d.dynamic_brake_kN[g][i]);
+      hi = std::max(hi, d.dynamic_brake_kN[g][i]);
+    }
+    rows.push_back(row);
+  }
+  s.Block("dynamic_brake", "x_km dynamic_brake_kN_g1..", rows);
+  s.Line("set ylabel 'Dyn. brake (kN)'");
+  s.Line(fmt::format("set yrange [0:{}]", Num(std::ceil((hi * 1.1 + 1.0) / 50.0) * 50.0)));
+  s.Line("unset key; set format x ''");
+  std::string plot = "plot ";
+  for (size_t g = 0; g < n; ++g)
+    plot += fmt::format("$dynamic_brake using 1:{} with steps lw 1.8 lc rgb '{}' notitle, ", g + 2,
+                        SeriesColor(g));
+  s.Line(plot.substr(0, plot.size() - 2));
+}
+
 std::vector<double> Decimated(const std::vector<double>& v, size_t stride) {
   std::vector<double> out;
   for (size_t i = 0; i < v.size(); i += stride) out.push_back(v[i]);
@@ -467,7 +500,9 @@ PlotScript TrajectoryScript(const CsvTable& t, const Scenario* sc, const PlotOpt
   o.Validate();
   const TrajectoryData d = ReadTrajectory(t, sc);
   const std::string stem = StemOr(o, "trajectory");
-  std::string title = DefaultTitle(o, "speed, grade and air-brake notches");
+  const bool db = d.dynamic_brake_varies;
+  std::string title = DefaultTitle(o, db ? "speed, grade, dynamic brake and air-brake notches"
+                                         : "speed, grade and air-brake notches");
   if (d.objective_kN2 > 0.0)
     title += fmt::format("\nobjective {} kN², {}, trip ends at {} s", FormatFigure(d.objective_kN2),
                          PeakCouplerText(d.peak), FormatFigure(t.Numbers("time_s").back()));
@@ -476,13 +511,25 @@ PlotScript TrajectoryScript(const CsvTable& t, const Scenario* sc, const PlotOpt
   const double x0 = d.x_km.front(), x1 = d.x_km.back();
   s.Line(fmt::format("set multiplot title {} font ',13'", Q(title)));
   s.Line(fmt::format("set xrange [{}:{}]", Num(x0), Num(x1)));
-  Panel(s, sc ? 0.50 : 0.40, 0.875);
+  // Panels from the top: speed, grade (with a scenario), dynamic brake (when it is a
+  // control), notches.
+  const double speed_bottom = sc ? (db ? 0.60 : 0.50) : (db ? 0.54 : 0.40);
+  Panel(s, speed_bottom, 0.875);
   SpeedPanel(s, d, sc, x0, x1);
+  double next_top = speed_bottom - 0.02;
   if (sc) {
-    Panel(s, 0.33, 0.48);
+    const double h = db ? 0.11 : 0.15;
+    Panel(s, next_top - h, next_top);
     GradePanel(s, *sc, x0, x1);
+    next_top -= h + 0.02;
   }
-  Panel(s, 0.115, sc ? 0.31 : 0.38);
+  if (db) {
+    const double h = 0.13;
+    Panel(s, next_top - h, next_top);
+    DynamicBrakePanel(s, d);
+    next_top -= h + 0.02;
+  }
+  Panel(s, 0.115, next_top);
   s.Line("set format x '%g'");
   s.Line(sc ? "set xlabel 'Position of the lead locomotive along the line (km)'"
             : "set xlabel 'Distance travelled (km)'");
@@ -527,12 +574,22 @@ PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions
       row.push_back(mn);
       row.push_back(mx);
       for (size_t c : shown) row.push_back(forces[c][i]), sum2 += forces[c][i] * forces[c][i];
+      // Full model: the worst coupler inside each group (largest |f|, with its sign).
+      for (size_t g = 0; full && g < groups; ++g) {
+        double worst = 0.0;
+        for (size_t c = g * per_group; c + 1 < (g + 1) * per_group && c < forces.size(); ++c)
+          if (std::abs(forces[c][i]) > std::abs(worst)) worst = forces[c][i];
+        row.push_back(worst);
+      }
       lo = std::min(lo, mn), hi = std::max(hi, mx);
       rows.push_back(row);
     }
     t_end = std::max(t_end, time.empty() ? 0.0 : time.back());
     const std::string name = fmt::format("c{}", p + 1);
-    s.Block(name, "time_s min_all_kN max_all_kN inter-group couplers_kN (epoch ends)", rows);
+    s.Block(name,
+            "time_s min_all_kN max_all_kN inter-group couplers_kN [worst inside each group_kN] "
+            "(epoch ends)",
+            rows);
     const double rms =
         std::sqrt(sum2 / std::max<double>(1.0, static_cast<double>(rows.size() * shown.size())));
     const std::string peak = PeakCouplerText(TripPeakCouplerForce(t));
@@ -568,6 +625,10 @@ PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions
     for (size_t k = 0; k < shown.size(); ++k)
       plot += fmt::format("${} using 1:{} with lines lw 1.8 lc rgb '{}' title {}, ", name, k + 4,
                           SeriesColor(k), Q(fmt::format("coupler G{}–G{}", k + 1, k + 2)));
+    for (size_t g = 0; full && g < groups; ++g)
+      plot += fmt::format("${} using 1:{} with lines lw 1.2 dt (4,3) lc rgb '{}' title {}, ", name,
+                          shown.size() + 4 + g, SeriesColor(g),
+                          Q(fmt::format("worst inside {}", GroupName(g, groups))));
     plots.push_back(plot.substr(0, plot.size() - 2));
   }
   const double pad = 0.08 * std::max(1.0, hi - lo);
