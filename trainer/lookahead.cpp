@@ -41,7 +41,8 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
     rheostatic_N_ += model.mass(g).rheostatic_N;
     delay_s_[static_cast<size_t>(g)] = model.brake_delay_s(g);
   }
-  // The fastest running and the release trap may drop a controlled dynamic brake.
+  // The release trap may drop a controlled dynamic brake; the fastest running keeps
+  // every locomotive at F_max (its estimate errs late, the safe side).
   least_db_N_ = model.controlled_dynamic_brake() ? 0.0 : rheostatic_N_;
   train_length_m_ = sc.train.train_length_m();
   route_m_ = sc.trip.route_length_m;
@@ -338,7 +339,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       if (t + 0.5 * h >= q.switch_at) q.now = q.next;
       level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
     }
-    const double f = NetForce_N(v, x, level, 0.0, least_db_N_);
+    const double f = NetForce_N(v, x, level, 0.0);
     const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
     const double dx = 0.5 * h * (v + v1);
     if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives

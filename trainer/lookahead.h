@@ -24,7 +24,7 @@
 //   release-trap check — w = 0, every applied group holds its notch to the end of its
 //     hold and releases then; unsafe if at that moment the speed is below the minimum
 //     release speed plus `release_margin_kmh` while the train decelerates (a
-//     controlled dynamic brake dropped to 0 here and in the arrival check);
+//     controlled dynamic brake dropped to 0);
 //   arrival check — the fastest legal running from here: every applied group holds its
 //     notch to the end of its hold and releases then (it cannot below the minimum
 //     release speed), no group applies again, w = 0, and the speed never exceeds the
@@ -159,7 +159,7 @@ class Lookahead {
   int n_ = 0;
   double mass_kg_ = 0.0;  // whole train
   double rheostatic_N_ = 0.0;
-  double least_db_N_ = 0.0;  // the arrival and release-trap checks' dynamic brake
+  double least_db_N_ = 0.0;  // the release-trap check's dynamic brake
   double train_length_m_ = 0.0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;
