@@ -93,6 +93,22 @@ TEST(Plots, TrajectoryScriptWithScenario) {
   EXPECT_TRUE(Contains(s.text, "objective 1800 kN²"));
 }
 
+// The dynamic-brake panel appears when the locomotives' brake varies (a control) and
+// not when it is held at F_max (the paper).
+TEST(Plots, TrajectoryShowsTheDynamicBrakeWhenItIsAControl) {
+  const PlotScript held =
+      TrajectoryScript(ParseCsv(kTrajectory, "traj.csv"), nullptr, PlotOptions{});
+  EXPECT_FALSE(Contains(held.text, "Dyn. brake (kN)"));
+  std::string varied = kTrajectory;
+  const auto at = varied.rfind("323,323,323,323");
+  varied.replace(at, 15, "223,250,300,310");
+  const PlotScript controlled =
+      TrajectoryScript(ParseCsv(varied, "traj.csv"), nullptr, PlotOptions{});
+  EXPECT_TRUE(Contains(controlled.text, "Dyn. brake (kN)"));
+  EXPECT_TRUE(Contains(controlled.text, "$dynamic_brake << EOD"));
+  EXPECT_TRUE(Contains(controlled.text, "223 250 300 310")) << controlled.text;
+}
+
 TEST(Plots, TrajectoryScriptRejectsOtherCsv) {
   EXPECT_THROW(TrajectoryScript(ParseCsv("method,objective_kN2\nlcs,1\n", "runs.csv"), nullptr,
                                 PlotOptions{}),
@@ -108,7 +124,10 @@ TEST(Plots, CouplersFullModelShowsInterGroupCouplersAndEnvelope) {
   const CsvTable group =
       ParseCsv("time_s,speed_kmh_g1,speed_kmh_g2,coupler_kN_c1\n2,60,60,3\n4,60,60,6\n", "g.csv");
   const PlotScript s = CouplersScript({group, full}, PlotOptions{});
-  EXPECT_TRUE(Contains(s.text, "$c2 << EOD\n2 -9 5 3\n4 -1 7 7\n")) << s.text;
+  // time, min and max over all couplers, the inter-group coupler, then the worst coupler
+  // inside each group (largest |f|, signed).
+  EXPECT_TRUE(Contains(s.text, "$c2 << EOD\n2 -9 5 3 -9 5\n4 -1 7 7 2 2\n")) << s.text;
+  EXPECT_TRUE(Contains(s.text, "worst inside G1 (lead)"));
   EXPECT_TRUE(Contains(s.text, "envelope of all couplers"));
   EXPECT_TRUE(Contains(s.text, "group model (2 groups)"));
   EXPECT_TRUE(Contains(s.text, "full model (6 vehicles)"));

@@ -96,6 +96,27 @@ TEST(DynamicBrakeRules, TunedRulesAreLegalOnTheShippedScenarios) {
   }
 }
 
+TEST(DynamicBrakeRules, TuningKeepsTheBestLegalValue) {
+  const Scenario s = Load("case1_dp.toml");
+  EvaluationOptions o;
+  o.runs = 1;
+  o.keep_first_trajectory = false;
+  const TuningResult r = TuneRule(s, RuleKind::kLcsFence, {0.1, 0.35, 1.0}, o);
+  ASSERT_EQ(r.points.size(), 3u);
+  EXPECT_EQ(r.key, "baselines.fence_base_fraction");
+  EXPECT_FALSE(r.points[0].legal);  // 10 % of F_max: the air rule alone arrives late
+  ASSERT_GE(r.best, 0);
+  for (const TuningPoint& p : r.points) {
+    EXPECT_EQ(p.legal, p.stats.late_runs == 0 && p.stats.runs_with_speed_violation == 0 &&
+                           p.stats.rule_violations == 0);
+    if (p.legal) {
+      EXPECT_LE(r.points[r.best].stats.mean_objective_N2, p.stats.mean_objective_N2);
+    }
+  }
+  EXPECT_NE(FormatTuningMarkdown(s, r, o).find("fence_base_fraction = "), std::string::npos);
+  EXPECT_THROW(TuneRule(s, RuleKind::kLcsFence, {1.5}, o), InputError);  // not a fraction
+}
+
 TEST(DynamicBrakeLearner, PairsEveryAirActionWithEachLevel) {
   const Scenario s = Load("case2_dp.toml");
   AggregationConfig agg;
