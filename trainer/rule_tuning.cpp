@@ -9,18 +9,21 @@ namespace hhadp {
 
 namespace {
 
-double* TunedField(Scenario& s, RuleKind rule) {
-  switch (rule) {
-    case RuleKind::kLcsFence:
-      return &s.baselines.fence_base_fraction;
-    case RuleKind::kLcsConstDb:
-      return &s.baselines.const_db_fraction;
-    case RuleKind::kLcsSyncDb:
-      return &s.baselines.sync_db_margin_kmh;
-    case RuleKind::kLcs:
-    case RuleKind::kIcs:
-      break;
-  }
+// The [baselines] setting of each rule that has one: its key and its field.
+struct TunedSetting {
+  RuleKind rule;
+  const char* key;
+  double BaselineParams::*field;
+};
+constexpr TunedSetting kTunedSettings[] = {
+    {RuleKind::kLcsFence, "fence_base_fraction", &BaselineParams::fence_base_fraction},
+    {RuleKind::kLcsConstDb, "const_db_fraction", &BaselineParams::const_db_fraction},
+    {RuleKind::kLcsSyncDb, "sync_db_margin_kmh", &BaselineParams::sync_db_margin_kmh},
+};
+
+const TunedSetting& Setting(RuleKind rule) {
+  for (const auto& t : kTunedSettings)
+    if (t.rule == rule) return t;
   throw InputError(
       fmt::format("rule '{}' has no setting to tune (lcs_fence, lcs_const_db, lcs_sync_db have)",
                   ToString(rule)));
@@ -29,20 +32,7 @@ double* TunedField(Scenario& s, RuleKind rule) {
 }  // namespace
 
 std::string TunedKey(RuleKind rule) {
-  switch (rule) {
-    case RuleKind::kLcsFence:
-      return "baselines.fence_base_fraction";
-    case RuleKind::kLcsConstDb:
-      return "baselines.const_db_fraction";
-    case RuleKind::kLcsSyncDb:
-      return "baselines.sync_db_margin_kmh";
-    case RuleKind::kLcs:
-    case RuleKind::kIcs:
-      break;
-  }
-  Scenario probe;
-  TunedField(probe, rule);  // throws the one-line error
-  return {};
+  return std::string("baselines.") + Setting(rule).key;
 }
 
 std::vector<double> DefaultTuningGrid(RuleKind rule) {
@@ -64,7 +54,7 @@ TuningResult TuneRule(const Scenario& scenario, RuleKind rule, const std::vector
   const std::string name(ToString(rule));
   for (double value : values) {
     Scenario s = scenario;
-    *TunedField(s, rule) = value;
+    s.baselines.*Setting(rule).field = value;
     s.Validate(fmt::format("tune: {} = {}", result.key, value));
     const EvaluationResult r = Evaluate(s, {name}, PolicyFactory::Global(), options);
     TuningPoint p;
