@@ -70,8 +70,8 @@ int Main(int argc, char** argv) {
                  "otherwise); json: every log and progress line is one JSON object on stderr")
       ->check(CLI::IsMember(hhadp::EnumNameList<hhadp::LogFormat>()));
   std::map<CLI::App*, RunFn> runs;
-  for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTune, SetupTrain,
-                     SetupDrive, SetupExport, SetupDp, SetupCoordinator, SetupWorker}) {
+  for (auto setup : {SetupSimulate, SetupSteep, SetupPlot, SetupReport, SetupEvaluate, SetupTune,
+                     SetupTrain, SetupDrive, SetupExport, SetupDp, SetupCoordinator, SetupWorker}) {
     RunFn run = setup(app, global);
     runs[app.get_subcommands({}).back()] = std::move(run);
   }
