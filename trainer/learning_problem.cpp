@@ -49,6 +49,13 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
     for (int g = 0; g < n; ++g) action_count_ *= notches;
   db_options_ = static_cast<int>(aggregation_.dynamic_brake_levels().size());
   action_count_ *= std::max(1, db_options_);
+  if (db_options_ > 0) {
+    // The release-trap check eases the dynamic brake only as far as the lowest choice.
+    const double least = aggregation_.dynamic_brake_levels().front() * n *
+                         model_.scenario().train.rheostatic_brake_max_N;
+    lookahead_.set_least_dynamic_brake_N(least);
+    if (controller_lookahead_) controller_lookahead_->set_least_dynamic_brake_N(least);
+  }
   const MatZN& map = model_.disturbance_map();
   for (int g = 0; g < n; ++g) {
     double gain = 0.0;

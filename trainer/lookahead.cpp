@@ -41,8 +41,8 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
     rheostatic_N_ += model.mass(g).rheostatic_N;
     delay_s_[static_cast<size_t>(g)] = model.brake_delay_s(g);
   }
-  // The release trap may drop a controlled dynamic brake; the fastest running keeps
-  // every locomotive at F_max (its estimate errs late, the safe side).
+  // The release trap may ease a controlled dynamic brake (set_least_dynamic_brake_N);
+  // the fastest running keeps every locomotive at F_max (its estimate errs late).
   least_db_N_ = model.controlled_dynamic_brake() ? 0.0 : rheostatic_N_;
   train_length_m_ = sc.train.train_length_m();
   route_m_ = sc.trip.route_length_m;

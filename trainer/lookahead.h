@@ -24,7 +24,7 @@
 //   release-trap check — w = 0, every applied group holds its notch to the end of its
 //     hold and releases then; unsafe if at that moment the speed is below the minimum
 //     release speed plus `release_margin_kmh` while the train decelerates (a
-//     controlled dynamic brake dropped to 0);
+//     controlled dynamic brake eased to set_least_dynamic_brake_N, default 0);
 //   arrival check — the fastest legal running from here: every applied group holds its
 //     notch to the end of its hold and releases then (it cannot below the minimum
 //     release speed), no group applies again, w = 0, and the speed never exceeds the
@@ -111,6 +111,11 @@ class Lookahead {
     return Run(post, rules, true).safe();
   }
   const LookaheadOptions& options() const { return opt_; }
+  // The least total dynamic brake the policy can command (controlled dynamic brake):
+  // what the release-trap check eases to. Default 0.
+  void set_least_dynamic_brake_N(double total_N) {
+    if (model_.controlled_dynamic_brake()) least_db_N_ = total_N;
+  }
 
   // The candidates a filter keeps when none is safe, from their full verdicts (Check):
   // those only late, if any, and of those the ones with the earliest fastest arrival
