@@ -297,10 +297,11 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
   VecZ z_est(dim_);
   VecN u0(n_), u1(n_);
   std::array<double, kMaxGroups> level0{}, level1{};
-  // "max" mode holds F_max whatever the state says (states built outside the model).
+  // At the step's start: the state's force, or F_max in "max" mode whatever the state
+  // says (states built outside the model).
   std::array<double, kMaxGroups> db0{}, db1{};
-  for (int g = 0; g < n_; ++g)
-    db0[g] = db1[g] = controlled_db_ ? state.dynamic_brake_N[g] : mass_[g].rheostatic_N;
+  dynamic_brake(t0, db0);
+  db1 = db0;
   Discretization scratch;
   double cur = t0;
   while (cur < t_end - 1e-9) {

@@ -17,7 +17,24 @@ struct DecisionContext {
   const RuleState& rule_state;
   int epoch = 0;
   const std::vector<NotchAction>& allowed;  // legal joint actions now (never empty)
+
+  // Whether `a`'s notches are among the legal ones (the rules judge notches only).
+  bool Allows(const NotchAction& a) const {
+    for (const NotchAction& legal : allowed)
+      if (legal.SameNotches(a, model.groups())) return true;
+    return false;
+  }
 };
+
+// Every locomotive's command at its envelope at its group's speed (a controlled dynamic
+// brake held as high as it goes); nothing when the model holds F_max itself ("max").
+inline void EnvelopeCommands(const DecisionContext& ctx, NotchAction& a) {
+  if (!ctx.model.controlled_dynamic_brake()) return;
+  const auto& tp = ctx.model.scenario().train;
+  for (int g = 0; g < ctx.model.groups(); ++g)
+    a.dynamic_brake_N[static_cast<size_t>(g)] =
+        tp.dynamic_brake_envelope_N(ctx.state.speed_mps[static_cast<size_t>(g)]);
+}
 
 class Policy {
  public:
@@ -42,12 +59,7 @@ class SchedulePolicy : public Policy {
     NotchAction a;
     if (!per_epoch_.empty())
       a = per_epoch_[std::min(per_epoch_.size() - 1, static_cast<size_t>(ctx.epoch))];
-    // A schedule has no dynamic-brake column: every locomotive at its envelope.
-    const auto& tp = ctx.model.scenario().train;
-    if (!ctx.model.controlled_dynamic_brake()) return a;
-    for (int g = 0; g < ctx.model.groups(); ++g)
-      a.dynamic_brake_N[static_cast<size_t>(g)] =
-          tp.dynamic_brake_envelope_N(ctx.state.speed_mps[static_cast<size_t>(g)]);
+    EnvelopeCommands(ctx, a);  // a schedule has no dynamic-brake column
     return a;
   }
 

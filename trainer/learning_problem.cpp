@@ -262,10 +262,10 @@ void LearningProblem::ExpandDynamicBrake(const GroupState& s,
   const double f_max = scenario().train.rheostatic_brake_max_N;
   const double damping = aggregation_.config().dynamic_brake_damping_Ns_per_m;
   // One fence per level; the commands depend on the state only, not on the notch.
+  const FenceFrame frame = MakeFenceFrame(model_, s, damping);
   std::array<NotchAction, 32> fence{};
   for (int k = 0; k < db_options_; ++k) {
-    FenceCommands(model_, s, levels[static_cast<size_t>(k)] * f_max, damping, /*keep_total=*/true,
-                  fence[k]);
+    FenceCommands(frame, levels[static_cast<size_t>(k)] * f_max, /*keep_total=*/true, fence[k]);
     fence[k].dynamic_brake_option = static_cast<std::uint8_t>(k);
   }
   const size_t base = allowed.size();

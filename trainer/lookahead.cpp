@@ -93,7 +93,7 @@ double Lookahead::NetForce_N(double speed_mps, double distance_m,
   double braked_level_kg = 0.0;
   for (int g = 0; g < n_; ++g)
     braked_level_kg += model_.mass(g).braked_mass_kg * level[static_cast<size_t>(g)];
-  return -(db_N >= 0.0 ? db_N : rheostatic_N_) - DavisForce_N(sc.train, mass_kg_, speed_mps) -
+  return -db_N - DavisForce_N(sc.train, mass_kg_, speed_mps) -
          mass_kg_ * kGravity_mps2 * SpanLine_N_per_kN(distance_m) * 1e-3 -
          AirBrakeForce_N(sc.brake, braked_level_kg, speed_mps, 1.0) + mass_kg_ * w_mps2;
 }
@@ -188,7 +188,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
         f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
         db = end;
       } else {
-        f = NetForce_N(v, x, level, w);
+        f = NetForce_N(v, x, level, w, rheostatic_N_);
       }
       const double v1 = v + h * f / mass_kg_;
       x += 0.5 * h * (v + v1);
@@ -339,7 +339,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       if (t + 0.5 * h >= q.switch_at) q.now = q.next;
       level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
     }
-    const double f = NetForce_N(v, x, level, 0.0);
+    const double f = NetForce_N(v, x, level, 0.0, rheostatic_N_);
     const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
     const double dx = 0.5 * h * (v + v1);
     if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives

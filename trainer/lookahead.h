@@ -132,10 +132,9 @@ class Lookahead {
     std::array<double, kMaxGroups> then{};
     std::array<double, kMaxGroups> switch_s{};
   };
-  // `db_N`: the locomotives' dynamic brake in total (default: every one at F_max).
+  // `db_N`: the locomotives' dynamic brake in total.
   double NetForce_N(double speed_mps, double distance_m,
-                    const std::array<double, kMaxGroups>& level, double w_mps2,
-                    double db_N = -1.0) const;
+                    const std::array<double, kMaxGroups>& level, double w_mps2, double db_N) const;
   double LevelAfter(double level, double target, double h_s) const;
   // Every check; with `stop_when_unsafe` the later ones are skipped after a failed one.
   Verdict Run(const GroupState& post, const RuleState& rules, bool stop_when_unsafe) const;

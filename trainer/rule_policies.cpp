@@ -27,34 +27,47 @@ RulePolicy::RulePolicy(RuleKind kind, RulePolicyOptions options) : kind_(kind), 
   opt_.Validate();
 }
 
-void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
-                   double damping_Ns_per_m, bool keep_total, NotchAction& action) {
+FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
+                          double damping_Ns_per_m) {
+  FenceFrame f;
   const int n = model.groups();
   const auto& tp = model.scenario().train;
-  std::array<double, kMaxGroups> line{};
-  double mean = 0.0;
+  f.groups = n;
+  f.f_max_N = tp.rheostatic_brake_max_N;
   for (int g = 0; g < n; ++g) {
     double tail, head;
     model.Span(state, g, tail, head);
-    line[g] = -LineForce_N(model.track(), model.mass(g).mass_kg, tail, head);
-    mean += line[g] / n;
+    f.line_N[g] = -LineForce_N(model.track(), model.mass(g).mass_kg, tail, head);
+    f.mean_line_N += f.line_N[g] / n;
   }
-  std::array<double, kMaxGroups> target{}, top{};
-  double top_sum = 0.0;
+  f.damping = damping_Ns_per_m > 0.0;
   for (int g = 0; g < n; ++g) {
-    double d = base_N + line[g] - mean;
-    if (damping_Ns_per_m > 0.0) {
-      if (g + 1 < n) d += damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
-      if (g > 0) d -= damping_Ns_per_m * (state.speed_mps[g - 1] - state.speed_mps[g]);
+    if (f.damping) {
+      if (g + 1 < n)
+        f.behind_N[g] = damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
+      if (g > 0) f.ahead_N[g] = damping_Ns_per_m * (state.speed_mps[g - 1] - state.speed_mps[g]);
+    }
+    f.top_N[g] = tp.dynamic_brake_envelope_N(state.speed_mps[g]);
+    f.top_sum_N += f.top_N[g];
+  }
+  return f;
+}
+
+void FenceCommands(const FenceFrame& f, double base_N, bool keep_total, NotchAction& action) {
+  const int n = f.groups;
+  std::array<double, kMaxGroups> target{};
+  for (int g = 0; g < n; ++g) {
+    double d = base_N + f.line_N[g] - f.mean_line_N;
+    if (f.damping) {
+      if (g + 1 < n) d += f.behind_N[g];
+      if (g > 0) d -= f.ahead_N[g];
     }
     target[g] = d;
-    top[g] = tp.dynamic_brake_envelope_N(state.speed_mps[g]);
-    top_sum += top[g];
   }
   auto fill = [&](double shift) {
     double sum = 0.0;
     for (int g = 0; g < n; ++g) {
-      action.dynamic_brake_N[g] = std::clamp(target[g] + shift, 0.0, top[g]);
+      action.dynamic_brake_N[g] = std::clamp(target[g] + shift, 0.0, f.top_N[g]);
       sum += action.dynamic_brake_N[g];
     }
     return sum;
@@ -64,11 +77,11 @@ void FenceCommands(const GroupModel& model, const GroupState& state, double base
     return;
   }
   // Σ clip(t_i + λ) rises monotonically with λ: bisect for the wanted total.
-  const double want = std::min(n * base_N, top_sum);
-  double lo = -2.0 * tp.rheostatic_brake_max_N - 1.0, hi = 2.0 * tp.rheostatic_brake_max_N + 1.0;
+  const double want = std::min(n * base_N, f.top_sum_N);
+  double lo = -2.0 * f.f_max_N - 1.0, hi = 2.0 * f.f_max_N + 1.0;
   for (int g = 0; g < n; ++g) {
     lo = std::min(lo, -target[g] - 1.0);
-    hi = std::max(hi, top[g] - target[g] + 1.0);
+    hi = std::max(hi, f.top_N[g] - target[g] + 1.0);
   }
   for (int it = 0; it < 60 && hi - lo > 1e-3; ++it) {
     const double mid = 0.5 * (lo + hi);
@@ -77,18 +90,22 @@ void FenceCommands(const GroupModel& model, const GroupState& state, double base
   fill(hi);
 }
 
-void RulePolicy::DynamicBrake(const DecisionContext& ctx, NotchAction& a) const {
+void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
+                   double damping_Ns_per_m, bool keep_total, NotchAction& action) {
+  FenceCommands(MakeFenceFrame(model, state, damping_Ns_per_m), base_N, keep_total, action);
+}
+
+void RulePolicy::DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, NotchAction& a) {
   const GroupModel& m = ctx.model;
   const auto& sc = m.scenario();
   const auto& tp = sc.train;
   const int n = m.groups();
   const GroupState& s = ctx.state;
   if (!m.controlled_dynamic_brake()) return;  // "max": the model holds F_max itself
-  switch (kind_) {
+  switch (kind) {
     case RuleKind::kLcs:
     case RuleKind::kIcs:
-      for (int g = 0; g < n; ++g)
-        a.dynamic_brake_N[g] = tp.dynamic_brake_envelope_N(s.speed_mps[g]);
+      EnvelopeCommands(ctx, a);
       return;
     case RuleKind::kLcsConstDb:
       for (int g = 0; g < n; ++g)
@@ -104,8 +121,7 @@ void RulePolicy::DynamicBrake(const DecisionContext& ctx, NotchAction& a) const 
       // holds the lead at the target, corrected in kHoldTime_s:
       // D = (Σ forces without dynamic brake + M (v − v*) / T) / n.
       if (a.notch[0] == 0) {
-        for (int g = 0; g < n; ++g)
-          a.dynamic_brake_N[g] = tp.dynamic_brake_envelope_N(s.speed_mps[g]);
+        EnvelopeCommands(ctx, a);
         return;
       }
       constexpr double kHoldTime_s = 10.0;
@@ -204,8 +220,7 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
     current.notch[static_cast<size_t>(g)] = ctx.rule_state.group[static_cast<size_t>(g)].notch;
   // The air rule plans with the dynamic brake this rule gives now; the speed-holding
   // rule plans with the envelope, which it reaches whenever the speed asks for it.
-  RulePolicy planner(kind_ == RuleKind::kLcsSyncDb ? RuleKind::kLcs : kind_, opt_);
-  planner.DynamicBrake(ctx, current);
+  DynamicBrakeOf(kind_ == RuleKind::kLcsSyncDb ? RuleKind::kLcs : kind_, ctx, current);
   NotchAction a = current;
   if (kind_ != RuleKind::kIcs) {
     // The lead decides on its own speed assuming every group copies it.
@@ -218,8 +233,7 @@ NotchAction RulePolicy::Decide(const DecisionContext& ctx) {
   DynamicBrake(ctx, a);
   // A copied notch may be illegal for a follower (its own hold or σ): keep the
   // closest legal action, so the strategy never breaks a rule.
-  for (const auto& cand : ctx.allowed)
-    if (cand.SameNotches(a, n)) return a;
+  if (ctx.Allows(a)) return a;
   const NotchAction* best = &ctx.allowed.front();
   int best_diff = 1 << 30;
   for (const auto& cand : ctx.allowed) {

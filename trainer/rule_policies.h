@@ -53,6 +53,22 @@ inline bool SetsDynamicBrake(RuleKind k) {
   return k == RuleKind::kLcsSyncDb || k == RuleKind::kLcsFence || k == RuleKind::kLcsConstDb;
 }
 
+// What the fence of a state depends on: each group's line force L (forward positive) and
+// envelope, and a damper's share across the couplers beside it.
+struct FenceFrame {
+  int groups = 0;
+  double f_max_N = 0.0;
+  double mean_line_N = 0.0;
+  std::array<double, kMaxGroups> line_N{};
+  std::array<double, kMaxGroups> behind_N{};  // c ė_i, the coupler behind group i
+  std::array<double, kMaxGroups> ahead_N{};   // c ė_{i−1}, the coupler ahead of it
+  std::array<double, kMaxGroups> top_N{};     // envelope(v_i)
+  double top_sum_N = 0.0;
+  bool damping = false;
+};
+FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
+                          double damping_Ns_per_m);
+
 // Each locomotive's command (N) of the fence around `base_N` (MODEL.md §9), plus the
 // share of a damper `damping_Ns_per_m` across each inter-group coupler: targets
 // t_i = base + L_i − mean L + c (ė_i − ė_{i−1}), L the group's line force (forward
@@ -60,7 +76,8 @@ inline bool SetsDynamicBrake(RuleKind k) {
 // clips each t_i to [0, envelope(v_i)]; with `keep_total` the commands are instead the
 // box-constrained least-squares fit to the targets whose sum is n·base (or every
 // envelope when that is less): clip(t_i + λ) with one shift λ, so that a base of F_max
-// is every locomotive at its envelope.
+// is every locomotive at its envelope. The frame's form serves many bases at one state.
+void FenceCommands(const FenceFrame& frame, double base_N, bool keep_total, NotchAction& action);
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
                    double damping_Ns_per_m, bool keep_total, NotchAction& action);
 
@@ -71,7 +88,9 @@ class RulePolicy : public Policy {
   NotchAction Decide(const DecisionContext& ctx) override;
   // The dynamic-brake commands the rule gives at a state for the notches of `action`
   // (every kind; lcs/ics: the envelope); nothing with the dynamic brake at "max".
-  void DynamicBrake(const DecisionContext& ctx, NotchAction& action) const;
+  void DynamicBrake(const DecisionContext& ctx, NotchAction& action) const {
+    DynamicBrakeOf(kind_, ctx, action);
+  }
 
   // Notch one group's rule asks for, judged on group g's speed and track.
   int GroupDecision(const DecisionContext& ctx, int g, const NotchAction& others) const;
@@ -83,6 +102,7 @@ class RulePolicy : public Policy {
   // `horizon_s` seconds.
   double PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others, int first,
                         double first_s, int then, double horizon_s) const;
+  static void DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, NotchAction& action);
   RuleKind kind_;
   RulePolicyOptions opt_;
 };

@@ -57,9 +57,7 @@ NotchAction TablePolicy::Decide(const DecisionContext& ctx) {
       best = &c;
     }
   }
-  if (best != nullptr)
-    for (const NotchAction& a : ctx.allowed)
-      if (a.SameNotches(best->action, ctx.model.groups())) return best->action;
+  if (best != nullptr && ctx.Allows(best->action)) return best->action;
   ++fallbacks_;
   return fallback_->Decide(ctx);
 }
