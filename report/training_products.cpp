@@ -37,10 +37,11 @@ void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const 
   pc << "cell,decisions";
   for (const auto& a : axes) pc << "," << a.name() << "_" << a.unit();
   for (int gi = 1; gi <= sc.train.groups(); ++gi) pc << ",notch_kPa_g" << gi;
+  const auto& levels = problem.aggregation().dynamic_brake_levels();
+  if (!levels.empty()) pc << ",dynamic_brake_level";  // fraction of F_max (the choice)
   pc << "\n";
   std::vector<std::vector<double>> edges;
   for (const auto& a : axes) edges.push_back(a.edges_export(sc));
-  const int notches = static_cast<int>(sc.brake.notches_kPa.size());
   for (const auto& [cell, actions] : run.decisions) {
     int best = 0;
     long best_n = -1, total = 0;
@@ -54,12 +55,10 @@ void WritePolicyCsv(const fs::path& path, const LearningProblem& problem, const 
     pc << cell << "," << total;
     const auto bins = problem.aggregation().Decompose(cell);
     for (size_t i = 0; i < axes.size(); ++i) pc << "," << edges[i][bins[i]];
-    int code = best;
-    for (int gi = 0; gi < sc.train.groups(); ++gi) {
-      const int k = sc.rules.same_notch_all_groups ? best : code % notches;
-      code /= notches;
-      pc << "," << sc.brake.notches_kPa[static_cast<size_t>(k)];
-    }
+    const NotchAction a = problem.ActionOfCode(best);
+    for (int gi = 0; gi < sc.train.groups(); ++gi)
+      pc << "," << sc.brake.notches_kPa[a.notch[static_cast<size_t>(gi)]];
+    if (!levels.empty()) pc << "," << levels[a.dynamic_brake_option];
     pc << "\n";
   }
 }

@@ -255,6 +255,20 @@ int LearningProblem::ActionCode(const NotchAction& a) const {
   return code * db + a.dynamic_brake_option;
 }
 
+NotchAction LearningProblem::ActionOfCode(int code) const {
+  const int notches = static_cast<int>(scenario().brake.notches_kPa.size());
+  const int db = std::max(1, db_options_);
+  NotchAction a;
+  a.dynamic_brake_option = static_cast<std::uint8_t>(code % db);
+  code /= db;
+  for (int g = 0; g < model_.groups(); ++g) {
+    const int k = scenario().rules.same_notch_all_groups ? code : code % notches;
+    a.notch[static_cast<size_t>(g)] = static_cast<std::uint8_t>(k);
+    if (!scenario().rules.same_notch_all_groups) code /= notches;
+  }
+  return a;
+}
+
 void LearningProblem::ExpandDynamicBrake(const GroupState& s,
                                          std::vector<NotchAction>& allowed) const {
   if (db_options_ == 0) return;

@@ -119,6 +119,11 @@ class LearningProblem {
   // 0 .. action_count()−1.
   int action_count() const { return action_count_; }
   int ActionCode(const NotchAction& a) const;
+  // The notches and dynamic-brake choice of a code (the inverse of ActionCode; the
+  // choice's commands depend on the state and are not part of the code).
+  NotchAction ActionOfCode(int code) const;
+  // The learner's dynamic-brake choices (0: the dynamic brake is not a control).
+  int dynamic_brake_options() const { return db_options_; }
   std::uint64_t QCell(std::uint64_t state_cell, const NotchAction& a) const {
     return state_cell * static_cast<std::uint64_t>(action_count_) +
            static_cast<std::uint64_t>(ActionCode(a));

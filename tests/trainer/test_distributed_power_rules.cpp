@@ -139,12 +139,20 @@ TEST(DynamicBrakeLearner, PairsEveryAirActionWithEachLevel) {
   for (const Candidate& c : cand) {
     codes.insert(p.ActionCode(c.action));
     cells.insert(c.cell);
+    // The code's inverse gives back the notches and the choice (policy.csv reads it).
+    const NotchAction back = p.ActionOfCode(p.ActionCode(c.action));
+    EXPECT_TRUE(back.SameNotches(c.action, 4));
+    EXPECT_EQ(back.dynamic_brake_option, c.action.dynamic_brake_option);
   }
   EXPECT_EQ(codes.size(), cand.size());
   EXPECT_EQ(cells.size(), cand.size());  // the choice in force is part of the cell
   // The paper's setting: no expansion, no axis.
   const LearningProblem paper(Load("case2.toml"), agg);
   EXPECT_EQ(paper.action_count(), 3);
+  // Per-group notches: every one of the 81 codes decodes to itself.
+  const LearningProblem free(Load("case2.toml"), AggregationConfig{});
+  for (int code = 0; code < free.action_count(); ++code)
+    EXPECT_EQ(free.ActionCode(free.ActionOfCode(code)), code);
 }
 
 }  // namespace
