@@ -85,6 +85,8 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
   for (int g = 0; g < n_; ++g) B_(v0 + g, g) = 1.0 / mass_[g].mass_kg;
 
   uniform_ = Discretize(h_max_);
+  apply_factor_ = std::exp(-uniform_.h_s / bp.apply_time_constant_s);
+  release_factor_ = std::exp(-uniform_.h_s / bp.release_time_constant_s);
   // Segment lengths that brake activations create: commands are issued at epoch
   // starts, so activations fall at (delay mod Δt) inside an epoch.
   std::vector<double> breaks = {0.0, dt_};
@@ -220,26 +222,6 @@ double GroupModel::InternalCouplerSquares_N2(double db_N, double air_N, double a
   return x.dot(internal_q_ * x);
 }
 
-double GroupModel::Cost_N2(const VecZ& z, const std::array<double, kMaxGroups>& level,
-                           const std::array<double, kMaxGroups>& db_N, double& peak_N) const {
-  double sum = 0.0;
-  std::array<double, kMaxGroups> f{};
-  for (int i = 0; i < n_ - 1; ++i) {
-    f[i] = k_ * z(i) + d_ * (z(n_ - 1 + i) - z(n_ + i));
-    sum += f[i] * f[i];
-    peak_N = std::max(peak_N, std::abs(f[i]));
-  }
-  if (all_couplers_) {
-    const auto& bp = scenario_.brake;
-    for (int g = 0; g < n_; ++g) {
-      const double air = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(n_ - 1 + g), level[g]);
-      sum += InternalCouplerSquares_N2(db_N[g], air, g > 0 ? f[g - 1] : 0.0,
-                                       g + 1 < n_ ? f[g] : 0.0, peak_N);
-    }
-  }
-  return sum / counted_couplers_;
-}
-
 GroupForces GroupModel::Forces(const GroupState& s) const {
   GroupForces f;
   const auto& bp = scenario_.brake;
@@ -270,12 +252,59 @@ void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
 
 StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
                                   GroupState& next, std::vector<SubstepSample>* trace) const {
+  // Fixed-size kernels per group count: the products and loops unroll.
+  switch (n_) {
+    case 1:
+      return IntegrateN<1>(state, action, w, next, trace);
+    case 2:
+      return IntegrateN<2>(state, action, w, next, trace);
+    case 3:
+      return IntegrateN<3>(state, action, w, next, trace);
+    case 4:
+      return IntegrateN<4>(state, action, w, next, trace);
+    case 5:
+      return IntegrateN<5>(state, action, w, next, trace);
+    case 6:
+      return IntegrateN<6>(state, action, w, next, trace);
+    case 7:
+      return IntegrateN<7>(state, action, w, next, trace);
+    default:
+      return IntegrateN<8>(state, action, w, next, trace);
+  }
+}
+
+template <int N>
+void GroupModel::InputsN(const Eigen::Matrix<double, 2 * N, 1>& z,
+                         const std::array<double, kMaxGroups>& level,
+                         const std::array<double, kMaxGroups>& db_N, const VecN& w,
+                         Eigen::Matrix<double, N, 1>& u) const {
+  const auto& tp = scenario_.train;
+  const auto& bp = scenario_.brake;
+  const double lead_head = train_length_m_ + z(2 * N - 1);
+  double stretch = 0.0;
+  for (int g = 0; g < N; ++g) {
+    const auto& m = mass_[g];
+    if (g > 0) stretch += z(g - 1);
+    const double head = lead_head - m.head_offset_m - stretch;
+    u(g) = ExternalForce_N(tp, bp, track_, m, z(N - 1 + g), head - m.length_m, head, level[g], w(g),
+                           db_N[g]);
+  }
+}
+
+template <int N>
+StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& action,
+                                   const VecN& w, GroupState& next,
+                                   std::vector<SubstepSample>* trace) const {
+  using Z = Eigen::Matrix<double, 2 * N, 1>;
+  using U = Eigen::Matrix<double, N, 1>;
+  using Phi = Eigen::Map<const Eigen::Matrix<double, 2 * N, 2 * N>>;
+  using Gamma = Eigen::Map<const Eigen::Matrix<double, 2 * N, N>>;
   const auto& bp = scenario_.brake;
   next = state;
   const double t0 = state.time_s;
   const double t_end = t0 + dt_;
   // Commands take effect after each group's delay (MODEL.md §3).
-  for (int g = 0; g < n_; ++g) {
+  for (int g = 0; g < N; ++g) {
     const auto gi = static_cast<size_t>(g);
     if (action.notch[gi] != state.commanded_notch[gi]) {
       next.brake[gi].command(t0, delay_s_[gi], notch_coefficient_[action.notch[gi]]);
@@ -285,17 +314,18 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
   next.dynamic_brake_option = controlled_db_ ? action.dynamic_brake_option : 0;
   // The dynamic brake ramps from the state's force towards its command (rate limit).
   auto dynamic_brake = [&](double t_s, std::array<double, kMaxGroups>& db) {
-    for (int g = 0; g < n_; ++g)
+    for (int g = 0; g < N; ++g)
       db[g] = DynamicBrakeAt_N(state, g, action.dynamic_brake_N[g], t_s - t0);
   };
-  const double apply_factor = std::exp(-uniform_.h_s / bp.apply_time_constant_s);
-  const double release_factor = std::exp(-uniform_.h_s / bp.release_time_constant_s);
 
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
-  VecZ z = Pack(next);
-  VecZ z_est(dim_);
-  VecN u0(n_), u1(n_);
+  Z z;
+  for (int i = 0; i < N - 1; ++i) z(i) = next.elongation_m[i];
+  for (int g = 0; g < N; ++g) z(N - 1 + g) = next.speed_mps[g];
+  z(2 * N - 1) = next.distance_m;
+  Z z_est;
+  U u0, u1;
   std::array<double, kMaxGroups> level0{}, level1{};
   // At the step's start: the state's force, or F_max in "max" mode whatever the state
   // says (states built outside the model).
@@ -306,7 +336,7 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
   double cur = t0;
   while (cur < t_end - 1e-9) {
     double seg_end = t_end;
-    for (int g = 0; g < n_; ++g) {
+    for (int g = 0; g < N; ++g) {
       auto& ch = next.brake[g];
       ch.activate_due(cur);
       seg_end = std::min(seg_end, ch.next_activation_s());
@@ -315,42 +345,69 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
     const int pieces = std::max(1, static_cast<int>(std::ceil(seg / h_max_ - 1e-9)));
     const Discretization& D = DiscretizationFor(seg / pieces, scratch);
     const bool uniform = &D == &uniform_;
+    const Phi phi(D.phi.data());
+    const Gamma gamma0(D.gamma0.data());
+    const Gamma gamma1(D.gamma1.data());
     for (int p = 0; p < pieces; ++p) {
-      for (int g = 0; g < n_; ++g) {
+      for (int g = 0; g < N; ++g) {
         const auto& ch = next.brake[g];
         level0[g] = ch.level;
         level1[g] =
-            uniform ? ch.level_after_factor(apply_factor, release_factor)
+            uniform ? ch.level_after_factor(apply_factor_, release_factor_)
                     : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
       }
       if (controlled_db_) {
         dynamic_brake(cur + p * D.h_s, db0);
         dynamic_brake(cur + (p + 1) * D.h_s, db1);
       }
-      Inputs(z, level0, db0, w, u0);
+      InputsN<N>(z, level0, db0, w, u0);
       // Predictor: exact response with the inputs held; corrector: first-order hold
       // with the inputs re-evaluated at the predicted end of the sub-step.
-      z_est.noalias() = D.phi * z;
-      z_est.noalias() += D.gamma0 * u0;
-      Inputs(z_est, level1, db1, w, u1);
+      z_est.noalias() = phi.lazyProduct(z);
+      z_est.noalias() += gamma0.lazyProduct(u0);
+      InputsN<N>(z_est, level1, db1, w, u1);
       z = z_est;
-      z.noalias() += D.gamma1 * (u1 - u0);
-      for (int g = 0; g < n_; ++g) next.brake[g].level = level1[g];
+      z.noalias() += gamma1.lazyProduct(u1 - u0);
+      for (int g = 0; g < N; ++g) next.brake[g].level = level1[g];
 
+      // Coupler forces, cost and the state at the sub-step's end.
+      std::array<double, kMaxGroups> f{};
+      double sum = 0.0;
       double peak = out.peak_coupler_force_N;
-      out.cost_N2 += Cost_N2(z, level1, db1, peak) * (D.h_s / dt_);
+      for (int i = 0; i < N - 1; ++i) {
+        f[i] = k_ * z(i) + d_ * (z(N - 1 + i) - z(N + i));
+        sum += f[i] * f[i];
+        peak = std::max(peak, std::abs(f[i]));
+        next.elongation_m[i] = z(i);
+      }
+      if (all_couplers_) {
+        for (int g = 0; g < N; ++g) {
+          const double air = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(N - 1 + g), level1[g]);
+          sum += InternalCouplerSquares_N2(db1[g], air, g > 0 ? f[g - 1] : 0.0,
+                                           g + 1 < N ? f[g] : 0.0, peak);
+        }
+      }
+      out.cost_N2 += sum / counted_couplers_ * (D.h_s / dt_);
       out.peak_coupler_force_N = peak;
       next.time_s = cur + (p + 1) * D.h_s;
-      Unpack(z, next);
-      for (int g = 0; g < n_; ++g) {
-        const double v = next.speed_mps[g];
+      next.distance_m = z(2 * N - 1);
+      // Speeds and the speed margin over each group's span.
+      const double lead_head = train_length_m_ + next.distance_m;
+      double stretch = 0.0;
+      for (int g = 0; g < N; ++g) {
+        const double v = z(N - 1 + g);
+        next.speed_mps[g] = v;
+        if (g > 0) stretch += z(g - 1);
+        const double head = lead_head - mass_[g].head_offset_m - stretch;
         out.max_speed_mps = std::max(out.max_speed_mps, v);
-        out.min_speed_margin_mps = std::min(out.min_speed_margin_mps, SpeedLimit_mps(next, g) - v);
+        out.min_speed_margin_mps =
+            std::min(out.min_speed_margin_mps,
+                     track_.min_speed_limit_mps(head - mass_[g].length_m, head) - v);
         if (v <= 0.0) out.stalled = true;
       }
       if (trace) {
         SubstepSample smp{next.time_s, next.distance_m, next.speed_mps, {}};
-        for (int i = 0; i < n_ - 1; ++i) smp.coupler_N[i] = CouplerForce_N(next, i);
+        for (int i = 0; i < N - 1; ++i) smp.coupler_N[i] = f[i];
         trace->push_back(smp);
       }
     }

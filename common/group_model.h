@@ -155,10 +155,17 @@ class GroupModel {
   // Input forces (N, per group) at a packed state and brake levels.
   void Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level,
               const std::array<double, kMaxGroups>& db_N, const VecN& w, VecN& u) const;
-  double Cost_N2(const VecZ& z, const std::array<double, kMaxGroups>& level,
-                 const std::array<double, kMaxGroups>& db_N, double& peak_N) const;
   StepOutcome Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
                         GroupState& next, std::vector<SubstepSample>* trace) const;
+  // The step for N groups with fixed-size vectors (Integrate dispatches on n_).
+  template <int N>
+  StepOutcome IntegrateN(const GroupState& state, const NotchAction& action, const VecN& w,
+                         GroupState& next, std::vector<SubstepSample>* trace) const;
+  template <int N>
+  void InputsN(const Eigen::Matrix<double, 2 * N, 1>& z,
+               const std::array<double, kMaxGroups>& level,
+               const std::array<double, kMaxGroups>& db_N, const VecN& w,
+               Eigen::Matrix<double, N, 1>& u) const;
 
   Scenario scenario_;
   double train_length_m_ = 0.0;  // cached: every force evaluation needs it
@@ -180,9 +187,10 @@ class GroupModel {
   Eigen::Matrix4d internal_q_ = Eigen::Matrix4d::Zero();
   MatZZ A_;
   MatZN B_;
-  Discretization uniform_;                     // h = Δt / substeps
-  std::map<long long, Discretization> cache_;  // by segment length in ns (brake activations)
-  MatZN disturbance_map_;                      // Γ0(Δt) · diag(m)
+  Discretization uniform_;                            // h = Δt / substeps
+  double apply_factor_ = 0.0, release_factor_ = 0.0;  // brake decay over one uniform sub-step
+  std::map<long long, Discretization> cache_;         // by segment length in ns (brake activations)
+  MatZN disturbance_map_;                             // Γ0(Δt) · diag(m)
 };
 
 }  // namespace hhadp

@@ -46,11 +46,6 @@ double BrakeParams::service_coefficient(double reduction_kPa) const {
   return y[k - 1] + s * (y[k] - y[k - 1]);
 }
 
-double BrakeParams::friction_coefficient(double speed_mps) const {
-  const double v_kmh = std::max(0.0, mps_to_kmh(speed_mps));
-  return friction_a * (v_kmh + friction_b_kmh) / (friction_c * v_kmh + friction_d_kmh);
-}
-
 int Scenario::epochs() const {
   return static_cast<int>(std::floor(trip.trip_time_s / trip.decision_step_s + 1e-9));
 }

@@ -2,6 +2,7 @@
 // Scenario: train, brakes, rules, track and case settings (MODEL.md §2–§6).
 // Plain structs with the defaults of MODEL.md; a TOML file overrides any field.
 // Validation lives in Validate()/LoadScenario and throws InputError naming the key.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -116,7 +117,10 @@ struct BrakeParams {
   // β_c for a notch; 0 for release. Linear between table entries.
   double service_coefficient(double reduction_kPa) const;
   // φ_h(v) of MODEL.md §3.
-  double friction_coefficient(double speed_mps) const;
+  double friction_coefficient(double speed_mps) const {
+    const double v_kmh = std::max(0.0, mps_to_kmh(speed_mps));
+    return friction_a * (v_kmh + friction_b_kmh) / (friction_c * v_kmh + friction_d_kmh);
+  }
   int release_notch() const { return 0; }  // notches_kPa[0] is release (validated)
 
   template <class A>

@@ -50,13 +50,46 @@ Track::Track(TrackTables tables) : tables_(std::move(tables)) {
   // Beyond the last break the last stretch continues (rounding at the finish line).
   grade_value_.push_back(grade_value_.empty() ? 0.0 : grade_value_.back());
   curve_value_.push_back(curve_value_.empty() ? 0.0 : curve_value_.back());
+  // Buckets of equal width over [0, length]: each holds the stretch at its start, so a
+  // lookup walks at most the few breaks inside one bucket.
+  const double span_m = std::max(1.0, breaks_m_.back());
+  const size_t buckets = std::clamp<size_t>(4 * breaks_m_.size(), 1, 4096);
+  bucket_per_m_ = static_cast<double>(buckets) / span_m;
+  bucket_stretch_.resize(buckets + 1);
+  size_t k = 0;
+  for (size_t b = 0; b <= buckets; ++b) {
+    const double x = static_cast<double>(b) / bucket_per_m_;
+    while (k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x) ++k;
+    bucket_stretch_[b] = static_cast<std::uint32_t>(k);
+  }
+  // The same for the speed-limit table: the first section that may end after x.
+  const auto& limits = tables_.speed_limit_mps;
+  bucket_limit_.resize(buckets + 1);
+  size_t j = 0;
+  for (size_t b = 0; b <= buckets; ++b) {
+    const double x = static_cast<double>(b) / bucket_per_m_;
+    while (j < limits.size() && limits[j].to_m <= x) ++j;
+    bucket_limit_[b] = static_cast<std::uint32_t>(j);
+  }
+}
+
+size_t Track::bucket(double x_m) const {
+  const double b = x_m * bucket_per_m_;
+  if (!(b > 0.0)) return 0;
+  return std::min(bucket_stretch_.size() - 1, static_cast<size_t>(b));
+}
+
+size_t Track::stretch(double x_m) const {
+  // The last break at or before x (0 before the start), as upper_bound − 1 gives it.
+  size_t k = bucket_stretch_.empty() ? 0 : bucket_stretch_[bucket(x_m)];
+  while (k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x_m) ++k;
+  return k;
 }
 
 double Track::integral(const std::vector<double>& cumulative, const std::vector<double>& value,
                        double x_m) const {
   if (x_m <= 0.0) return value.front() * x_m;  // before the start: first stretch continues
-  auto it = std::upper_bound(breaks_m_.begin(), breaks_m_.end(), x_m);
-  const size_t k = static_cast<size_t>(it - breaks_m_.begin()) - 1;
+  const size_t k = stretch(x_m);
   return cumulative[k] + value[k] * (x_m - breaks_m_[k]);
 }
 
@@ -91,8 +124,7 @@ double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
   if (to_m - from_m < 1e-9)
     return mean_grade_permille(from_m, to_m) + mean_curve_resistance_N_per_kN(from_m, to_m);
   // Stretch k holding to_m; a span inside one stretch (the usual case) needs no integral.
-  auto it = std::upper_bound(breaks_m_.begin(), breaks_m_.end(), to_m);
-  const size_t k = it == breaks_m_.begin() ? 0 : static_cast<size_t>(it - breaks_m_.begin()) - 1;
+  const size_t k = stretch(to_m);
   if (k == 0 || from_m >= breaks_m_[k]) return grade_value_[k] + curve_value_[k];
   // integral() at both ends, with the stretches found once: k for to_m, and for from_m
   // the last break at or before it, a few stretches back at most (one search, not five).
@@ -116,7 +148,9 @@ double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
 double Track::min_speed_limit_mps(double from_m, double to_m) const {
   const auto& table = tables_.speed_limit_mps;
   double lowest = std::numeric_limits<double>::infinity();
-  for (const auto& s : table) {
+  size_t i = bucket_limit_.empty() ? 0 : bucket_limit_[bucket(from_m)];
+  for (; i < table.size(); ++i) {
+    const auto& s = table[i];
     if (s.to_m <= from_m) continue;
     if (s.from_m > to_m) break;
     lowest = std::min(lowest, s.value);

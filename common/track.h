@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -20,7 +21,7 @@ struct TrackTables {
 
 // Piecewise grade, curves and speed limits along the line, with point and span
 // queries (MODEL.md §3, §5). Coordinates are metres from the train's tail at t = 0.
-// Immutable after construction; queries are O(log sections).
+// Immutable after construction; queries are O(1) through a bucket index.
 class Track {
  public:
   Track() = default;
@@ -51,6 +52,8 @@ class Track {
   // Prefix integrals at breaks_m_: I(x) = ∫_0^x q(s) ds for q = grade and 700/R.
   double integral(const std::vector<double>& cumulative, const std::vector<double>& value,
                   double x_m) const;
+  size_t bucket(double x_m) const;   // index into the bucket tables (clamped)
+  size_t stretch(double x_m) const;  // last k with breaks_m_[k] <= x_m (0 before the start)
 
   TrackTables tables_;
   double length_m_ = 0.0;
@@ -59,6 +62,11 @@ class Track {
   std::vector<double> curve_value_;  // 700/R on the same stretches
   std::vector<double> grade_cum_;    // ∫ grade at breaks_m_[k]
   std::vector<double> curve_cum_;    // ∫ 700/R at breaks_m_[k]
+  // O(1) lookups: equal-width buckets of [0, last break], each with the stretch at its
+  // start and the first speed-limit section not ending before it.
+  double bucket_per_m_ = 0.0;
+  std::vector<std::uint32_t> bucket_stretch_;
+  std::vector<std::uint32_t> bucket_limit_;
 };
 
 // Checks a table for a scenario file: sorted, non-overlapping, positive values,

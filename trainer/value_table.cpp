@@ -1,6 +1,7 @@
 #include "trainer/value_table.h"
 
 #include <algorithm>
+#include <bit>
 
 #include <fmt/format.h>
 
@@ -18,10 +19,12 @@ double ValueTable::DenseBytes(std::uint64_t cells, const TableOptions& o) {
   return static_cast<double>(cells) * per;
 }
 
-double ValueTable::HashBytesPerEntry(const TableOptions&) {
-  // Node (key + entry + next pointer + cached hash) plus one bucket pointer.
-  return static_cast<double>(sizeof(std::uint64_t) + sizeof(HashEntry) + 2 * sizeof(void*) +
-                             sizeof(void*));
+double ValueTable::SlotBytes(const TableOptions& o) {
+  return sizeof(std::uint64_t) + DenseBytes(1, o);
+}
+
+namespace {
+constexpr std::size_t kFirstSlots = 1024;
 }
 
 ValueTable::ValueTable(std::uint64_t cells, const TableOptions& options)
@@ -29,8 +32,9 @@ ValueTable::ValueTable(std::uint64_t cells, const TableOptions& options)
   if (!(options.memory_limit_mb > 0))
     throw InputError(
         fmt::format("table.memory_limit_mb = {}: must be > 0", options.memory_limit_mb));
-  const double dense_bytes = DenseBytes(cells, options);
-  const double limit = options.memory_limit_mb * kMiB;
+  dense_bytes_ = DenseBytes(cells, options);
+  limit_bytes_ = options.memory_limit_mb * kMiB;
+  const bool dense_fits = dense_bytes_ <= std::min(limit_bytes_, options.dense_max_mb * kMiB);
   switch (options.storage) {
     case TableStorage::kDense:
       dense_ = true;
@@ -39,62 +43,132 @@ ValueTable::ValueTable(std::uint64_t cells, const TableOptions& options)
       dense_ = false;
       break;
     case TableStorage::kAuto:
-      dense_ = dense_bytes <= std::min(limit, options.dense_max_mb * kMiB);
+      // Dense at once when it is no larger than the sparse table's first allocation.
+      dense_ = dense_fits && dense_bytes_ <= kFirstSlots * SlotBytes(options);
+      may_turn_dense_ = !dense_ && dense_fits;
       break;
   }
   if (dense_) {
-    if (dense_bytes > limit)
+    if (dense_bytes_ > limit_bytes_)
       throw InputError(fmt::format(
           "value table: {} cells need {:.1f} MiB as dense arrays, over the memory limit of {} MiB "
           "(table.memory_limit_mb); use wider aggregation bins, fewer features or storage = "
           "\"hash\"",
-          cells, dense_bytes / kMiB, options.memory_limit_mb));
-    const auto n = static_cast<size_t>(cells);
-    values_.assign(n, 0.0);
-    visits_.assign(n, 0);
-    versions_.assign(n, 0);
-    if (options.bakf) bakf_.assign(n, BakfState{});
+          cells, dense_bytes_ / kMiB, options.memory_limit_mb));
+    Resize(static_cast<std::size_t>(cells));
   } else {
-    hash_capacity_ = static_cast<std::uint64_t>(limit / HashBytesPerEntry(options));
+    std::size_t first = kFirstSlots;  // within the memory limit if it is that small
+    while (first > 16 && static_cast<double>(first) * SlotBytes(options) > limit_bytes_) first /= 2;
+    Rehash(first);
+  }
+}
+
+void ValueTable::Resize(std::size_t n) {
+  values_.assign(n, 0.0);
+  visits_.assign(n, 0);
+  versions_.assign(n, 0);
+  if (options_.bakf) bakf_.assign(n, BakfState{});
+}
+
+void ValueTable::Rehash(std::size_t slots) {
+  std::vector<std::uint64_t> keys = std::move(keys_);
+  std::vector<double> values = std::move(values_);
+  std::vector<std::uint32_t> visits = std::move(visits_);
+  std::vector<std::uint64_t> versions = std::move(versions_);
+  std::vector<BakfState> bakf = std::move(bakf_);
+  keys_.assign(slots, kEmpty);
+  Resize(slots);
+  shift_ = 64 - std::countr_zero(slots);
+  used_ = 0;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    if (keys[i] == kEmpty) continue;
+    const std::size_t j = Insert(keys[i]);
+    values_[j] = values[i];
+    visits_[j] = visits[i];
+    versions_[j] = versions[i];
+    if (options_.bakf) bakf_[j] = bakf[i];
+  }
+}
+
+void ValueTable::MakeDense() {
+  std::vector<std::uint64_t> keys = std::move(keys_);
+  std::vector<double> values = std::move(values_);
+  std::vector<std::uint32_t> visits = std::move(visits_);
+  std::vector<std::uint64_t> versions = std::move(versions_);
+  std::vector<BakfState> bakf = std::move(bakf_);
+  keys_ = {};
+  used_ = 0;
+  dense_ = true;
+  may_turn_dense_ = false;
+  Resize(static_cast<std::size_t>(cells_));
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const std::uint64_t c = keys[i];
+    if (c == kEmpty) continue;
+    values_[c] = values[i];
+    visits_[c] = visits[i];
+    versions_[c] = versions[i];
+    if (options_.bakf) bakf_[c] = bakf[i];
+  }
+}
+
+std::size_t ValueTable::Find(std::uint64_t cell) const {
+  if (dense_) return cell < cells_ ? static_cast<std::size_t>(cell) : kNone;
+  const std::size_t mask = keys_.size() - 1;
+  for (std::size_t i = Probe(cell);; i = (i + 1) & mask) {
+    if (keys_[i] == cell) return i;
+    if (keys_[i] == kEmpty) return kNone;
+  }
+}
+
+std::size_t ValueTable::Insert(std::uint64_t cell) {
+  const std::size_t mask = keys_.size() - 1;
+  for (std::size_t i = Probe(cell);; i = (i + 1) & mask) {
+    if (keys_[i] == cell) return i;
+    if (keys_[i] == kEmpty) {
+      keys_[i] = cell;
+      ++used_;
+      return i;
+    }
   }
 }
 
 double ValueTable::value(std::uint64_t cell) const {
-  if (dense_) return values_[cell];
-  const auto it = hash_.find(cell);
-  return it == hash_.end() ? 0.0 : it->second.value;
+  const std::size_t i = Find(cell);
+  return i == kNone ? 0.0 : values_[i];
 }
 
 std::uint32_t ValueTable::visits(std::uint64_t cell) const {
-  if (dense_) return visits_[cell];
-  const auto it = hash_.find(cell);
-  return it == hash_.end() ? 0u : it->second.visits;
+  const std::size_t i = Find(cell);
+  return i == kNone ? 0u : visits_[i];
 }
 
 ValueTable::Slot ValueTable::Touch(std::uint64_t cell) {
   HHADP_CHECK(cell < cells_, fmt::format("cell {} outside a table of {}", cell, cells_));
-  if (dense_) {
-    versions_[cell] = version_ + 1;
-    return {&values_[cell], &visits_[cell], options_.bakf ? &bakf_[cell] : nullptr};
+  std::size_t i = Find(cell);
+  if (i == kNone) {
+    if (4 * (used_ + 1) > 3 * keys_.size()) {  // full: grow, or turn dense if smaller
+      const double grown = 2.0 * static_cast<double>(keys_.size()) * SlotBytes(options_);
+      if (may_turn_dense_ && grown >= dense_bytes_) {
+        MakeDense();
+      } else {
+        if (grown > limit_bytes_)
+          throw InputError(
+              fmt::format("value table: {} stored cells reach the memory limit of {} MiB "
+                          "(table.memory_limit_mb); use wider aggregation bins or fewer features",
+                          used_, options_.memory_limit_mb));
+        Rehash(2 * keys_.size());
+      }
+    }
+    i = dense_ ? static_cast<std::size_t>(cell) : Insert(cell);
   }
-  auto it = hash_.find(cell);
-  if (it == hash_.end()) {
-    if (hash_.size() >= hash_capacity_)
-      throw InputError(fmt::format(
-          "value table: {} stored cells reach the memory limit of {} MiB (table.memory_limit_mb); "
-          "use wider aggregation bins or fewer features",
-          hash_.size(), options_.memory_limit_mb));
-    it = hash_.emplace(cell, HashEntry{}).first;
-  }
-  it->second.version = version_ + 1;
-  return {&it->second.value, &it->second.visits, options_.bakf ? &it->second.bakf : nullptr};
+  versions_[i] = version_ + 1;
+  return {&values_[i], &visits_[i], options_.bakf ? &bakf_[i] : nullptr};
 }
 
 const BakfState* ValueTable::bakf(std::uint64_t cell) const {
   if (!options_.bakf) return nullptr;
-  if (dense_) return &bakf_[cell];
-  const auto it = hash_.find(cell);
-  return it == hash_.end() ? nullptr : &it->second.bakf;
+  const std::size_t i = Find(cell);
+  return i == kNone ? nullptr : &bakf_[i];
 }
 
 void ValueTable::Set(std::uint64_t cell, double value, std::uint32_t visits) {
@@ -103,49 +177,64 @@ void ValueTable::Set(std::uint64_t cell, double value, std::uint32_t visits) {
   *s.visits = visits;
 }
 
-void ValueTable::ChangedSince(std::uint64_t since, std::vector<CellEntry>& out) const {
+namespace {
+// Entries i of the field arrays that pass `keep`, as CellEntry, ascending by cell.
+template <class CellOf, class Keep>
+void Collect(std::size_t n, CellOf cell_of, Keep keep, const std::vector<double>& values,
+             const std::vector<std::uint32_t>& visits, bool sorted, std::vector<CellEntry>& out) {
   out.clear();
-  if (dense_) {
-    for (std::uint64_t c = 0; c < cells_; ++c)
-      if (versions_[c] > since) out.push_back({c, values_[c], visits_[c]});
-    return;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t c = cell_of(i);
+    if (c != ~std::uint64_t{0} && keep(i)) out.push_back({c, values[i], visits[i]});
   }
-  for (const auto& [c, e] : hash_)
-    if (e.version > since) out.push_back({c, e.value, e.visits});
-  std::sort(out.begin(), out.end(),
-            [](const CellEntry& a, const CellEntry& b) { return a.cell < b.cell; });
+  if (!sorted)
+    std::sort(out.begin(), out.end(),
+              [](const CellEntry& a, const CellEntry& b) { return a.cell < b.cell; });
+}
+}  // namespace
+
+void ValueTable::ChangedSince(std::uint64_t since, std::vector<CellEntry>& out) const {
+  auto keep = [&](std::size_t i) { return versions_[i] > since; };
+  if (dense_)
+    Collect(
+        values_.size(), [](std::size_t i) { return std::uint64_t{i}; }, keep, values_, visits_,
+        true, out);
+  else
+    Collect(
+        keys_.size(), [&](std::size_t i) { return keys_[i]; }, keep, values_, visits_, false, out);
 }
 
 void ValueTable::Visited(std::vector<CellEntry>& out) const {
-  out.clear();
-  if (dense_) {
-    for (std::uint64_t c = 0; c < cells_; ++c)
-      if (visits_[c] > 0) out.push_back({c, values_[c], visits_[c]});
-    return;
-  }
-  for (const auto& [c, e] : hash_)
-    if (e.visits > 0) out.push_back({c, e.value, e.visits});
-  std::sort(out.begin(), out.end(),
-            [](const CellEntry& a, const CellEntry& b) { return a.cell < b.cell; });
+  auto keep = [&](std::size_t i) { return visits_[i] > 0; };
+  if (dense_)
+    Collect(
+        values_.size(), [](std::size_t i) { return std::uint64_t{i}; }, keep, values_, visits_,
+        true, out);
+  else
+    Collect(
+        keys_.size(), [&](std::size_t i) { return keys_[i]; }, keep, values_, visits_, false, out);
 }
 
 std::uint64_t ValueTable::touched() const {
-  if (!dense_) {
-    std::uint64_t n = 0;
-    for (const auto& kv : hash_) n += kv.second.visits > 0 ? 1 : 0;
-    return n;
-  }
-  return static_cast<std::uint64_t>(
-      std::count_if(visits_.begin(), visits_.end(), [](std::uint32_t v) { return v > 0; }));
+  std::uint64_t n = 0;
+  for (std::size_t i = 0; i < visits_.size(); ++i)
+    n += visits_[i] > 0 && (dense_ || keys_[i] != kEmpty) ? 1 : 0;
+  return n;
+}
+
+std::uint64_t ValueTable::stored() const {
+  return dense_ ? cells_ : used_;
 }
 
 std::size_t ValueTable::bytes() const {
-  if (dense_) return static_cast<size_t>(DenseBytes(cells_, options_));
-  return static_cast<size_t>(static_cast<double>(hash_.size()) * HashBytesPerEntry(options_));
+  if (dense_) return static_cast<size_t>(dense_bytes_);
+  return static_cast<size_t>(static_cast<double>(keys_.size()) * SlotBytes(options_));
 }
 
 double ValueTable::bytes_per_entry() const {
-  return dense_ ? DenseBytes(1, options_) : HashBytesPerEntry(options_);
+  if (dense_) return DenseBytes(1, options_);
+  return used_ == 0 ? SlotBytes(options_)
+                    : static_cast<double>(bytes()) / static_cast<double>(used_);
 }
 
 }  // namespace hhadp

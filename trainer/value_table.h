@@ -1,13 +1,13 @@
 #pragma once
 // Lookup-table value function V̄(cell) with visit counts n'(cell) (paper Eq 25,
-// "Exploration"), stored densely when the table is small and in a hash map when it
-// is large and sparse. Every change is stamped with a monotonically increasing
-// version so that remote replicas can be brought up to date with the cells changed
-// since the version they hold (delta sync).
+// "Exploration"), stored as dense arrays over every addressable cell or as a sparse
+// open-addressing table of the visited cells (flat arrays, linear probing), whichever
+// the visited share makes smaller. Every change is stamped with a monotonically
+// increasing version so that remote replicas can be brought up to date with the cells
+// changed since the version they hold (delta sync).
 #include <cstdint>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "common/enum_names.h"
@@ -44,8 +44,11 @@ constexpr const auto& EnumNames(TableStorage) {
 }
 
 struct TableOptions {
+  // kAuto starts sparse and turns dense when the visited cells would need more memory
+  // sparse than the dense arrays do (and those fit dense_max_mb and memory_limit_mb);
+  // kDense and kHash (the sparse table) keep their storage.
   TableStorage storage = TableStorage::kAuto;
-  // kAuto picks dense arrays when they need at most this much memory.
+  // kAuto uses dense arrays only when they need at most this much memory.
   double dense_max_mb = 1024.0;
   // Hard limit on the table's memory: a dense table above it is an InputError
   // before training; a hash table growing past it is an InputError when it happens.
@@ -70,7 +73,7 @@ struct CellEntry {
 class ValueTable : public TableReader {
  public:
   // Mutable access to one cell's fields (stable until the next Touch of a new cell
-  // in a hash table, i.e. use it at once).
+  // in a sparse table, i.e. use it at once).
   struct Slot {
     double* value;
     std::uint32_t* visits;
@@ -98,36 +101,47 @@ class ValueTable : public TableReader {
 
   bool dense() const { return dense_; }
   std::uint64_t touched() const;   // cells with at least one visit
+  std::uint64_t stored() const;    // cells held (dense: every cell; sparse: touched or set)
   std::size_t bytes() const;       // memory in use by the table
-  double bytes_per_entry() const;  // dense: per addressable cell; hash: per stored cell
+  double bytes_per_entry() const;  // dense: per addressable cell; sparse: per stored cell
   // Every visited cell, ascending.
   void Visited(std::vector<CellEntry>& out) const;
   const TableOptions& options() const { return options_; }
 
   // Memory a dense table of `cells` cells needs with these options.
   static double DenseBytes(std::uint64_t cells, const TableOptions& options);
-  static double HashBytesPerEntry(const TableOptions& options);
+  // Memory of one slot of the sparse table (key + the dense fields).
+  static double SlotBytes(const TableOptions& options);
 
  private:
-  struct HashEntry {
-    double value = 0.0;
-    std::uint32_t visits = 0;
-    std::uint64_t version = 0;
-    BakfState bakf;
-  };
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  // Index of `cell`'s field arrays: dense, the cell; sparse, its slot or kNone.
+  static constexpr std::size_t kNone = ~std::size_t{0};
+  std::size_t Find(std::uint64_t cell) const;
+  std::size_t Insert(std::uint64_t cell);   // sparse: the cell's slot, added if absent
+  void Resize(std::size_t dense_or_slots);  // field arrays to this many entries
+  void Rehash(std::size_t slots);
+  void MakeDense();                              // kAuto: sparse -> dense, same contents
+  std::size_t Probe(std::uint64_t cell) const {  // first slot of a cell (Fibonacci hashing)
+    return static_cast<std::size_t>((cell * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
 
   std::uint64_t cells_;
   TableOptions options_;
   bool dense_;
   std::uint64_t version_ = 0;
-  std::uint64_t hash_capacity_ = 0;  // entries allowed by memory_limit_mb
-  // Dense storage.
+  double dense_bytes_ = 0.0;  // what the dense arrays would need
+  double limit_bytes_ = 0.0;  // memory_limit_mb
+  bool may_turn_dense_ = false;
+  // Field arrays, one entry per cell (dense) or per slot (sparse).
   std::vector<double> values_;
   std::vector<std::uint32_t> visits_;
   std::vector<std::uint64_t> versions_;
   std::vector<BakfState> bakf_;
-  // Sparse storage.
-  std::unordered_map<std::uint64_t, HashEntry> hash_;
+  // Sparse: slot keys (kEmpty if free), a power of two of them, at most 3/4 full.
+  std::vector<std::uint64_t> keys_;
+  std::size_t used_ = 0;
+  int shift_ = 64;
 };
 
 }  // namespace hhadp

@@ -1,6 +1,7 @@
 // Aggregation indices and the value table (dense vs hash, versions, limits).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -144,6 +145,58 @@ TEST(ValueTable, DenseAndHashAgree) {
   EXPECT_EQ(d.version(), 20u);
   EXPECT_DOUBLE_EQ(d.bytes_per_entry(), 20.0);
   EXPECT_GT(h.bytes_per_entry(), 20.0);
+}
+
+// kAuto holds visited cells sparse while that is smaller, then the dense arrays,
+// with the same contents and versions.
+TEST(ValueTable, AutoTurnsDenseWhenTheVisitedShareMakesItSmaller) {
+  TableOptions o;  // auto
+  ValueTable t(100'000, o);
+  EXPECT_FALSE(t.dense());
+  for (std::uint64_t c = 0; c < 100; ++c) t.Set(c * 997 % 100'000, static_cast<double>(c), 1);
+  t.BumpVersion();
+  EXPECT_FALSE(t.dense());
+  EXPECT_LT(static_cast<double>(t.bytes()), ValueTable::DenseBytes(100'000, o));
+  for (std::uint64_t c = 0; c < 100'000; c += 2) t.Set(c, 1.0 + static_cast<double>(c), 2);
+  t.BumpVersion();
+  EXPECT_TRUE(t.dense());
+  EXPECT_EQ(static_cast<double>(t.bytes()), ValueTable::DenseBytes(100'000, o));
+  EXPECT_EQ(t.value(99 * 997 % 100'000), 99.0);  // odd: from the sparse phase
+  EXPECT_EQ(t.value(4), 5.0);
+  EXPECT_EQ(t.visits(1), 0u);
+  std::vector<CellEntry> out;
+  t.ChangedSince(1, out);
+  EXPECT_EQ(out.size(), 50'000u);
+  t.ChangedSince(0, out);
+  EXPECT_EQ(out.size(), t.touched());
+}
+
+// A sparse table's memory follows the cells it holds, not the cells it addresses.
+TEST(ValueTable, SparseMemoryFollowsVisitedCells) {
+  TableOptions o;
+  ValueTable t(1'000'000'000ull, o);
+  std::mt19937_64 rng(3);
+  std::vector<std::uint64_t> cells;
+  for (int k = 0; k < 10'000; ++k) cells.push_back(rng() % 1'000'000'000ull);
+  for (const std::uint64_t c : cells) {
+    auto s = t.Touch(c);
+    ++*s.visits;
+    *s.value = static_cast<double>(c);
+  }
+  EXPECT_FALSE(t.dense());
+  EXPECT_LE(t.bytes_per_entry(), 2.0 * 4.0 / 3.0 * ValueTable::SlotBytes(o) + 1e-9);
+  EXPECT_GE(t.bytes_per_entry(), ValueTable::SlotBytes(o));
+  for (const std::uint64_t c : cells) ASSERT_EQ(t.value(c), static_cast<double>(c));
+  std::uint64_t absent = 0;
+  while (std::find(cells.begin(), cells.end(), absent) != cells.end()) ++absent;
+  EXPECT_EQ(t.value(absent), 0.0);
+  EXPECT_EQ(t.visits(absent), 0u);
+  std::vector<CellEntry> all;
+  t.Visited(all);
+  EXPECT_TRUE(std::is_sorted(all.begin(), all.end(), [](const CellEntry& a, const CellEntry& b) {
+    return a.cell < b.cell;
+  }));
+  EXPECT_EQ(all.size(), t.stored());
 }
 
 TEST(ValueTable, ChangedSinceListsOnlyNewerCells) {
