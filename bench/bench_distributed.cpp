@@ -10,11 +10,13 @@
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
 //       coordinator's ingest rate in observations/s.
-//   snapshot [--vendor V] [--cells C] [--paced 1|0] [--window W]
+//   snapshot [--vendor V] [--cells C] [--table-cells T] [--paced 1|0] [--window W]
 //       one snapshot of a table with C visited cells, published as the coordinator
 //       does (PacedSnapshot: windows of W = 256 chunks, the next after the previous is
 //       acknowledged; --paced 0: all chunks at once, unpaced) to a receiver
-//       process: time and MB/s.
+//       process: time and MB/s. With T > 0 the C cells are spread over a ValueTable of
+//       T addressable cells (storage auto), and the snapshot is collected from it as
+//       the coordinator does (ValueTable::Visited, timed and included).
 //
 // All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id
 // and DDS domain 200 + pid % 30.
@@ -27,6 +29,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -40,6 +43,7 @@
 #include "trainer/coordinator.h"
 #include "trainer/learner.h"
 #include "trainer/train_config.h"
+#include "trainer/value_table.h"
 #include "transport/transport.h"
 
 namespace hhadp::bench {
@@ -418,8 +422,21 @@ int Snapshot(const Args& a, const std::string& self) {
   const std::string run = RunId("snap-" + vendor);
   const int domain = Domain();
   auto t = MakeTransport(Loopback(vendor, run, domain, TransportRole::kCoordinator, "coord"));
-  std::vector<CellEntry> entries(cells);
-  for (std::uint64_t c = 0; c < cells; ++c)
+  const auto table_cells = std::stoull(a.get("--table-cells", "0"));
+  std::unique_ptr<ValueTable> table;
+  if (table_cells > 0) {
+    if (table_cells < cells) throw std::runtime_error("--table-cells must be >= --cells");
+    TableOptions o;
+    o.memory_limit_mb = 16384.0;
+    table = std::make_unique<ValueTable>(table_cells, o);
+    const std::uint64_t stride = table_cells / cells;  // one visited cell per stride
+    std::mt19937_64 rng(5);
+    for (std::uint64_t c = 0; c < cells; ++c)
+      table->Set(c * stride + rng() % stride, 1.0e6 + static_cast<double>(c),
+                 static_cast<std::uint32_t>(c % 97 + 1));
+  }
+  std::vector<CellEntry> entries(table ? 0 : cells);
+  for (std::uint64_t c = 0; c < entries.size(); ++c)
     entries[c] = {c, 1.0e6 + static_cast<double>(c), static_cast<std::uint32_t>(c % 97 + 1)};
   Children rx;
   rx.push_back(Spawn({self, "snapshot-receiver", "--vendor", vendor, "--run-id", run, "--domain",
@@ -451,6 +468,11 @@ int Snapshot(const Args& a, const std::string& self) {
   const auto window = static_cast<std::uint32_t>(
       std::stoul(a.get("--window", std::to_string(PacedSnapshot::kDefaultWindowChunks))));
   const auto t0 = Clock::now();
+  double collect_s = 0.0;
+  if (table) {
+    table->Visited(entries);
+    collect_s = Since(t0);
+  }
   std::uint64_t windows = 0, timed_out = 0;
   if (paced) {
     // As the coordinator does: windows of `window` chunks, the next one when the
@@ -472,8 +494,12 @@ int Snapshot(const Args& a, const std::string& self) {
   if (ok)
     fmt::print(
         "snapshot {:8} {} cells, {} chunks, {:.0f} MB payload: published in {:.2f} s, "
-        "received in {:.2f} s ({:.0f} MB/s); {}\n",
+        "received in {:.2f} s ({:.0f} MB/s); {}{}\n",
         vendor, cells, chunks, mb, publish_s, total_s, mb / total_s,
+        table ? fmt::format("table of {} cells ({}, {:.1f} MiB), collected in {:.3f} s; ",
+                            table_cells, table->dense() ? "dense" : "sparse",
+                            static_cast<double>(table->bytes()) / 1048576.0, collect_s)
+              : std::string(),
         paced ? fmt::format("{} windows of {} chunks, {} timed out", windows, window, timed_out)
               : std::string("unpaced"));
   else {
