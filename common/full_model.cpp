@@ -619,7 +619,9 @@ void FullModel::Span(const FullState& s, int i, double& tail_m, double& head_m) 
 // constant grade and curvature takes that stretch's value; one that straddles a
 // break, or lies off the tables, takes the exact span mean. `stretch` walks down the
 // track as the vehicles are visited head to tail.
-double FullModel::LineForceFast_N(int i, double tail_m, double head_m, size_t& stretch) const {
+// Inlined into EvaluateForces: it runs once per vehicle and force evaluation.
+[[gnu::always_inline]] inline double FullModel::LineForceFast_N(int i, double tail_m, double head_m,
+                                                                size_t& stretch) const {
   while (stretch > 0 && head_m < break_m_[stretch]) --stretch;
   const double mass = vehicle_[i].mass_kg;
   if (stretch + 1 < break_m_.size() && tail_m >= break_m_[stretch] &&
