@@ -73,19 +73,6 @@ Track::Track(TrackTables tables) : tables_(std::move(tables)) {
   }
 }
 
-size_t Track::bucket(double x_m) const {
-  const double b = x_m * bucket_per_m_;
-  if (!(b > 0.0)) return 0;
-  return std::min(bucket_stretch_.size() - 1, static_cast<size_t>(b));
-}
-
-size_t Track::stretch(double x_m) const {
-  // The last break at or before x (0 before the start), as upper_bound − 1 gives it.
-  size_t k = bucket_stretch_.empty() ? 0 : bucket_stretch_[bucket(x_m)];
-  while (k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x_m) ++k;
-  return k;
-}
-
 double Track::integral(const std::vector<double>& cumulative, const std::vector<double>& value,
                        double x_m) const {
   if (x_m <= 0.0) return value.front() * x_m;  // before the start: first stretch continues
@@ -120,7 +107,7 @@ double Track::mean_curve_resistance_N_per_kN(double from_m, double to_m) const {
          (to_m - from_m);
 }
 
-double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
+double Track::MeanLineResistanceSlow_N_per_kN(double from_m, double to_m) const {
   if (to_m - from_m < 1e-9)
     return mean_grade_permille(from_m, to_m) + mean_curve_resistance_N_per_kN(from_m, to_m);
   // Stretch k holding to_m; a span inside one stretch (the usual case) needs no integral.
@@ -145,7 +132,7 @@ double Track::mean_line_resistance_N_per_kN(double from_m, double to_m) const {
          (to_m - from_m);
 }
 
-double Track::min_speed_limit_mps(double from_m, double to_m) const {
+double Track::MinSpeedLimitSlow_mps(double from_m, double to_m) const {
   const auto& table = tables_.speed_limit_mps;
   double lowest = std::numeric_limits<double>::infinity();
   size_t i = bucket_limit_.empty() ? 0 : bucket_limit_[bucket(from_m)];

@@ -1,4 +1,5 @@
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -41,9 +42,24 @@ class Track {
   double mean_curve_resistance_N_per_kN(double from_m, double to_m) const;
   // Mean grade plus mean curve resistance over [from_m, to_m] (‰ ≡ N/kN): the sum of the
   // two above in one lookup (the hot path of every force evaluation).
-  double mean_line_resistance_N_per_kN(double from_m, double to_m) const;
+  double mean_line_resistance_N_per_kN(double from_m, double to_m) const {
+    if (to_m - from_m >= 1e-9) {  // inline: a span inside one stretch
+      const size_t k = stretch(to_m);
+      if (k == 0 || from_m >= breaks_m_[k]) return grade_value_[k] + curve_value_[k];
+    }
+    return MeanLineResistanceSlow_N_per_kN(from_m, to_m);
+  }
   // Lowest speed limit anywhere in [from_m, to_m].
-  double min_speed_limit_mps(double from_m, double to_m) const;
+  double min_speed_limit_mps(double from_m, double to_m) const {
+    const auto& table = tables_.speed_limit_mps;
+    if (!bucket_limit_.empty()) {  // inline: a span inside one section
+      size_t j = bucket_limit_[bucket(from_m)];
+      while (j < table.size() && table[j].to_m <= from_m) ++j;
+      if (j < table.size() && to_m < table[j].to_m && table[j].from_m <= to_m)
+        return table[j].value;
+    }
+    return MinSpeedLimitSlow_mps(from_m, to_m);
+  }
 
   // Track positions where the grade or curvature changes (sorted, unique, with 0 and length).
   const std::vector<double>& profile_breaks_m() const { return breaks_m_; }
@@ -52,8 +68,20 @@ class Track {
   // Prefix integrals at breaks_m_: I(x) = ∫_0^x q(s) ds for q = grade and 700/R.
   double integral(const std::vector<double>& cumulative, const std::vector<double>& value,
                   double x_m) const;
-  size_t bucket(double x_m) const;   // index into the bucket tables (clamped)
-  size_t stretch(double x_m) const;  // last k with breaks_m_[k] <= x_m (0 before the start)
+  double MeanLineResistanceSlow_N_per_kN(double from_m, double to_m) const;
+  double MinSpeedLimitSlow_mps(double from_m, double to_m) const;
+  // Index into the bucket tables (clamped).
+  size_t bucket(double x_m) const {
+    const double b = x_m * bucket_per_m_;
+    if (!(b > 0.0)) return 0;
+    return std::min(bucket_stretch_.size() - 1, static_cast<size_t>(b));
+  }
+  // The last k with breaks_m_[k] <= x_m (0 before the start), as upper_bound − 1 gives it.
+  size_t stretch(double x_m) const {
+    size_t k = bucket_stretch_.empty() ? 0 : bucket_stretch_[bucket(x_m)];
+    while (k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x_m) ++k;
+    return k;
+  }
 
   TrackTables tables_;
   double length_m_ = 0.0;
