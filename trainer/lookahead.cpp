@@ -40,6 +40,7 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
     mass_kg_ += model.mass(g).mass_kg;
     rheostatic_N_ += model.mass(g).rheostatic_N;
     delay_s_[static_cast<size_t>(g)] = model.brake_delay_s(g);
+    braked_kg_[static_cast<size_t>(g)] = model.mass(g).braked_mass_kg;
   }
   // The release trap may ease a controlled dynamic brake (set_least_dynamic_brake_N);
   // the fastest running keeps every locomotive at F_max (its estimate errs late).
@@ -84,21 +85,22 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
   }
 }
 
-double Lookahead::NetForce_N(double speed_mps, double distance_m,
-                             const std::array<double, kMaxGroups>& level, double w_mps2,
-                             double db_N) const {
+// The three below run in every step of every look-ahead run: kept inline there.
+[[gnu::always_inline]] inline double Lookahead::NetForce_N(
+    double speed_mps, double distance_m, const std::array<double, kMaxGroups>& level, double w_mps2,
+    double db_N) const {
   // One point mass: the sums of MODEL.md §3's forces over the groups, the grade and
   // curve terms averaged over the whole train's span (mass spread evenly).
   const Scenario& sc = model_.scenario();
   double braked_level_kg = 0.0;
   for (int g = 0; g < n_; ++g)
-    braked_level_kg += model_.mass(g).braked_mass_kg * level[static_cast<size_t>(g)];
+    braked_level_kg += braked_kg_[static_cast<size_t>(g)] * level[static_cast<size_t>(g)];
   return -db_N - DavisForce_N(sc.train, mass_kg_, speed_mps) -
          mass_kg_ * kGravity_mps2 * SpanLine_N_per_kN(distance_m) * 1e-3 -
          AirBrakeForce_N(sc.brake, braked_level_kg, speed_mps, 1.0) + mass_kg_ * w_mps2;
 }
 
-double Lookahead::SpanLine_N_per_kN(double x) const {
+[[gnu::always_inline]] inline double Lookahead::SpanLine_N_per_kN(double x) const {
   const double u =
       std::clamp(x / kSpanStep_m, 0.0, static_cast<double>(span_line_N_per_kN_.size() - 1));
   const auto k = std::min(static_cast<std::size_t>(u), span_line_N_per_kN_.size() - 2);
@@ -106,7 +108,7 @@ double Lookahead::SpanLine_N_per_kN(double x) const {
   return (1 - a) * span_line_N_per_kN_[k] + a * span_line_N_per_kN_[k + 1];
 }
 
-double Lookahead::SpanLimit_mps(double x) const {
+[[gnu::always_inline]] inline double Lookahead::SpanLimit_mps(double x) const {
   const double u =
       std::clamp(x / kSpanStep_m, 0.0, static_cast<double>(span_limit_mps_.size() - 1));
   return span_limit_mps_[static_cast<std::size_t>(u)];

@@ -182,11 +182,12 @@ class Lookahead {
   std::vector<double> ttg_;
   double ttg_dx_m_ = 50.0, ttg_dv_mps_ = 0.5;
   std::size_t ttg_nx_ = 0, ttg_nv_ = 0;
-  double decay_apply_ = 0.0;                  // e^{−step/T_apply}
-  double decay_release_ = 0.0;                // e^{−step/T_release}
-  double deepest_ = 0.0;                      // β of the deepest notch
-  std::vector<double> beta_;                  // β per notch index
-  std::array<double, kMaxGroups> delay_s_{};  // per group
+  double decay_apply_ = 0.0;                    // e^{−step/T_apply}
+  double decay_release_ = 0.0;                  // e^{−step/T_release}
+  double deepest_ = 0.0;                        // β of the deepest notch
+  std::vector<double> beta_;                    // β per notch index
+  std::array<double, kMaxGroups> delay_s_{};    // per group
+  std::array<double, kMaxGroups> braked_kg_{};  // air-braked mass per group
 };
 
 }  // namespace hhadp
