@@ -10,13 +10,15 @@
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
 //       coordinator's ingest rate in observations/s.
-//   snapshot [--vendor V] [--cells C] [--table-cells T] [--paced 1|0] [--window W]
+//   snapshot [--vendor V] [--cells C] [--table-cells T] [--storage S] [--paced 1|0]
+//            [--window W]
 //       one snapshot of a table with C visited cells, published as the coordinator
 //       does (PacedSnapshot: windows of W = 256 chunks, the next after the previous is
 //       acknowledged; --paced 0: all chunks at once, unpaced) to a receiver
 //       process: time and MB/s. With T > 0 the C cells are spread over a ValueTable of
-//       T addressable cells (storage auto), and the snapshot is collected from it as
-//       the coordinator does (ValueTable::Visited, timed and included).
+//       T addressable cells (--storage auto|dense|hash, default auto), and the snapshot
+//       is collected from it as the coordinator does (ValueTable::Visited, timed and
+//       included).
 //
 // All runs use the loopback profiles of deploy/dds (Fast DDS UDP only), a fresh run id
 // and DDS domain 200 + pid % 30.
@@ -428,6 +430,10 @@ int Snapshot(const Args& a, const std::string& self) {
     if (table_cells < cells) throw std::runtime_error("--table-cells must be >= --cells");
     TableOptions o;
     o.memory_limit_mb = 16384.0;
+    o.dense_max_mb = 16384.0;
+    const auto storage = FromString<TableStorage>(a.get("--storage", "auto"));
+    if (!storage) throw std::runtime_error("--storage must be auto, dense or hash");
+    o.storage = *storage;
     table = std::make_unique<ValueTable>(table_cells, o);
     const std::uint64_t stride = table_cells / cells;  // one visited cell per stride
     std::mt19937_64 rng(5);
