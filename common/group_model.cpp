@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -252,25 +253,12 @@ void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
 
 StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
                                   GroupState& next, std::vector<SubstepSample>* trace) const {
-  // Fixed-size kernels per group count: the products and loops unroll.
-  switch (n_) {
-    case 1:
-      return IntegrateN<1>(state, action, w, next, trace);
-    case 2:
-      return IntegrateN<2>(state, action, w, next, trace);
-    case 3:
-      return IntegrateN<3>(state, action, w, next, trace);
-    case 4:
-      return IntegrateN<4>(state, action, w, next, trace);
-    case 5:
-      return IntegrateN<5>(state, action, w, next, trace);
-    case 6:
-      return IntegrateN<6>(state, action, w, next, trace);
-    case 7:
-      return IntegrateN<7>(state, action, w, next, trace);
-    default:
-      return IntegrateN<8>(state, action, w, next, trace);
-  }
+  // Fixed-size kernels per group count (1..kMaxGroups): the products and loops unroll.
+  constexpr auto kernels = []<std::size_t... I>(std::index_sequence<I...>) {
+    return std::array{&GroupModel::IntegrateN<static_cast<int>(I) + 1>...};
+  };
+  static constexpr auto kKernels = kernels(std::make_index_sequence<kMaxGroups>{});
+  return (this->*kKernels[static_cast<std::size_t>(n_ - 1)])(state, action, w, next, trace);
 }
 
 template <int N>

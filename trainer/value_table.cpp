@@ -177,42 +177,24 @@ void ValueTable::Set(std::uint64_t cell, double value, std::uint32_t visits) {
   *s.visits = visits;
 }
 
-namespace {
-// Entries i of the field arrays that pass `keep`, as CellEntry, ascending by cell.
-template <class CellOf, class Keep>
-void Collect(std::size_t n, CellOf cell_of, Keep keep, const std::vector<double>& values,
-             const std::vector<std::uint32_t>& visits, bool sorted, std::vector<CellEntry>& out) {
+template <class Keep>
+void ValueTable::CollectIf(Keep keep, std::vector<CellEntry>& out) const {
   out.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint64_t c = cell_of(i);
-    if (c != ~std::uint64_t{0} && keep(i)) out.push_back({c, values[i], visits[i]});
+  for (std::size_t i = 0; i < values_.size(); ++i) {
+    const std::uint64_t c = dense_ ? std::uint64_t{i} : keys_[i];
+    if (c != kEmpty && keep(i)) out.push_back({c, values_[i], visits_[i]});
   }
-  if (!sorted)
+  if (!dense_)  // slots are in hash order
     std::sort(out.begin(), out.end(),
-              [](const CellEntry& a, const CellEntry& b) { return a.cell < b.cell; });
+              [](const CellEntry& x, const CellEntry& y) { return x.cell < y.cell; });
 }
-}  // namespace
 
 void ValueTable::ChangedSince(std::uint64_t since, std::vector<CellEntry>& out) const {
-  auto keep = [&](std::size_t i) { return versions_[i] > since; };
-  if (dense_)
-    Collect(
-        values_.size(), [](std::size_t i) { return std::uint64_t{i}; }, keep, values_, visits_,
-        true, out);
-  else
-    Collect(
-        keys_.size(), [&](std::size_t i) { return keys_[i]; }, keep, values_, visits_, false, out);
+  CollectIf([&](std::size_t i) { return versions_[i] > since; }, out);
 }
 
 void ValueTable::Visited(std::vector<CellEntry>& out) const {
-  auto keep = [&](std::size_t i) { return visits_[i] > 0; };
-  if (dense_)
-    Collect(
-        values_.size(), [](std::size_t i) { return std::uint64_t{i}; }, keep, values_, visits_,
-        true, out);
-  else
-    Collect(
-        keys_.size(), [&](std::size_t i) { return keys_[i]; }, keep, values_, visits_, false, out);
+  CollectIf([&](std::size_t i) { return visits_[i] > 0; }, out);
 }
 
 std::uint64_t ValueTable::touched() const {

@@ -121,7 +121,10 @@ class ValueTable : public TableReader {
   std::size_t Insert(std::uint64_t cell);   // sparse: the cell's slot, added if absent
   void Resize(std::size_t dense_or_slots);  // field arrays to this many entries
   void Rehash(std::size_t slots);
-  void MakeDense();                              // kAuto: sparse -> dense, same contents
+  void MakeDense();  // kAuto: sparse -> dense, same contents
+  // The cells whose field index passes keep(i), ascending by cell.
+  template <class Keep>
+  void CollectIf(Keep keep, std::vector<CellEntry>& out) const;
   std::size_t Probe(std::uint64_t cell) const {  // first slot of a cell (Fibonacci hashing)
     return static_cast<std::size_t>((cell * 0x9E3779B97F4A7C15ull) >> shift_);
   }
