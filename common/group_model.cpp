@@ -157,11 +157,17 @@ GroupState GroupModel::InitialState() const {
   return s;
 }
 
+template <class Z>
+void GroupModel::PackTo(const GroupState& s, Z& z) const {
+  const int n = static_cast<int>(z.size()) / 2;
+  for (int i = 0; i < n - 1; ++i) z(i) = s.elongation_m[i];
+  for (int g = 0; g < n; ++g) z(n - 1 + g) = s.speed_mps[g];
+  z(2 * n - 1) = s.distance_m;
+}
+
 VecZ GroupModel::Pack(const GroupState& s) const {
   VecZ z(dim_);
-  for (int i = 0; i < n_ - 1; ++i) z(i) = s.elongation_m[i];
-  for (int g = 0; g < n_; ++g) z(n_ - 1 + g) = s.speed_mps[g];
-  z(dim_ - 1) = s.distance_m;
+  PackTo(s, z);
   return z;
 }
 
@@ -185,18 +191,20 @@ double GroupModel::SpeedLimit_mps(const GroupState& s, int g) const {
   return track_.min_speed_limit_mps(tail, head);
 }
 
-void GroupModel::Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level,
-                        const std::array<double, kMaxGroups>& db_N, const VecN& w, VecN& u) const {
+template <class Z, class U>
+void GroupModel::Inputs(const Z& z, const std::array<double, kMaxGroups>& level,
+                        const std::array<double, kMaxGroups>& db_N, const VecN& w, U& u) const {
   const auto& tp = scenario_.train;
   const auto& bp = scenario_.brake;
-  const double lead_head = train_length_m_ + z(dim_ - 1);
+  const int n = static_cast<int>(u.size());
+  const double lead_head = train_length_m_ + z(2 * n - 1);
   double stretch = 0.0;
-  for (int g = 0; g < n_; ++g) {
+  for (int g = 0; g < n; ++g) {
     const auto& m = mass_[g];
     if (g > 0) stretch += z(g - 1);
     const double head = lead_head - m.head_offset_m - stretch;
-    u(g) = ExternalForce_N(tp, bp, track_, m, z(n_ - 1 + g), head - m.length_m, head, level[g],
-                           w(g), db_N[g]);
+    u(g) = ExternalForce_N(tp, bp, track_, m, z(n - 1 + g), head - m.length_m, head, level[g], w(g),
+                           db_N[g]);
   }
 }
 
@@ -262,24 +270,6 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
 }
 
 template <int N>
-void GroupModel::InputsN(const Eigen::Matrix<double, 2 * N, 1>& z,
-                         const std::array<double, kMaxGroups>& level,
-                         const std::array<double, kMaxGroups>& db_N, const VecN& w,
-                         Eigen::Matrix<double, N, 1>& u) const {
-  const auto& tp = scenario_.train;
-  const auto& bp = scenario_.brake;
-  const double lead_head = train_length_m_ + z(2 * N - 1);
-  double stretch = 0.0;
-  for (int g = 0; g < N; ++g) {
-    const auto& m = mass_[g];
-    if (g > 0) stretch += z(g - 1);
-    const double head = lead_head - m.head_offset_m - stretch;
-    u(g) = ExternalForce_N(tp, bp, track_, m, z(N - 1 + g), head - m.length_m, head, level[g], w(g),
-                           db_N[g]);
-  }
-}
-
-template <int N>
 StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& action,
                                    const VecN& w, GroupState& next,
                                    std::vector<SubstepSample>* trace) const {
@@ -309,9 +299,7 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
   Z z;
-  for (int i = 0; i < N - 1; ++i) z(i) = next.elongation_m[i];
-  for (int g = 0; g < N; ++g) z(N - 1 + g) = next.speed_mps[g];
-  z(2 * N - 1) = next.distance_m;
+  PackTo(next, z);
   Z z_est;
   U u0, u1;
   std::array<double, kMaxGroups> level0{}, level1{};
@@ -348,12 +336,12 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
         dynamic_brake(cur + p * D.h_s, db0);
         dynamic_brake(cur + (p + 1) * D.h_s, db1);
       }
-      InputsN<N>(z, level0, db0, w, u0);
+      Inputs(z, level0, db0, w, u0);
       // Predictor: exact response with the inputs held; corrector: first-order hold
       // with the inputs re-evaluated at the predicted end of the sub-step.
       z_est.noalias() = phi.lazyProduct(z);
       z_est.noalias() += gamma0.lazyProduct(u0);
-      InputsN<N>(z_est, level1, db1, w, u1);
+      Inputs(z_est, level1, db1, w, u1);
       z = z_est;
       z.noalias() += gamma1.lazyProduct(u1 - u0);
       for (int g = 0; g < N; ++g) next.brake[g].level = level1[g];

@@ -150,22 +150,22 @@ class GroupModel {
   Discretization Discretize(double h_s) const;
   const Discretization& DiscretizationFor(double h_s, Discretization& scratch) const;
 
+  // z = [elongations, speeds, distance] for the first z.size()/2 groups (dynamic or
+  // fixed-size vectors).
+  template <class Z>
+  void PackTo(const GroupState& s, Z& z) const;
   VecZ Pack(const GroupState& s) const;
   void Unpack(const VecZ& z, GroupState& s) const;
-  // Input forces (N, per group) at a packed state and brake levels.
-  void Inputs(const VecZ& z, const std::array<double, kMaxGroups>& level,
-              const std::array<double, kMaxGroups>& db_N, const VecN& w, VecN& u) const;
+  // Input forces (N, per group, u.size() groups) at a packed state and brake levels.
+  template <class Z, class U>
+  void Inputs(const Z& z, const std::array<double, kMaxGroups>& level,
+              const std::array<double, kMaxGroups>& db_N, const VecN& w, U& u) const;
   StepOutcome Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
                         GroupState& next, std::vector<SubstepSample>* trace) const;
   // The step for N groups with fixed-size vectors (Integrate dispatches on n_).
   template <int N>
   StepOutcome IntegrateN(const GroupState& state, const NotchAction& action, const VecN& w,
                          GroupState& next, std::vector<SubstepSample>* trace) const;
-  template <int N>
-  void InputsN(const Eigen::Matrix<double, 2 * N, 1>& z,
-               const std::array<double, kMaxGroups>& level,
-               const std::array<double, kMaxGroups>& db_N, const VecN& w,
-               Eigen::Matrix<double, N, 1>& u) const;
 
   Scenario scenario_;
   double train_length_m_ = 0.0;  // cached: every force evaluation needs it
