@@ -42,11 +42,8 @@ FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
   }
   f.damping = damping_Ns_per_m > 0.0;
   for (int g = 0; g < n; ++g) {
-    if (f.damping) {
-      if (g + 1 < n)
-        f.behind_N[g] = damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
-      if (g > 0) f.ahead_N[g] = damping_Ns_per_m * (state.speed_mps[g - 1] - state.speed_mps[g]);
-    }
+    if (f.damping && g + 1 < n)
+      f.damper_N[g] = damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
     f.top_N[g] = tp.dynamic_brake_envelope_N(state.speed_mps[g]);
     f.top_sum_N += f.top_N[g];
   }
@@ -59,8 +56,8 @@ void FenceCommands(const FenceFrame& f, double base_N, bool keep_total, NotchAct
   for (int g = 0; g < n; ++g) {
     double d = base_N + f.line_N[g] - f.mean_line_N;
     if (f.damping) {
-      if (g + 1 < n) d += f.behind_N[g];
-      if (g > 0) d -= f.ahead_N[g];
+      if (g + 1 < n) d += f.damper_N[g];  // the coupler behind group g
+      if (g > 0) d -= f.damper_N[g - 1];  // the coupler ahead of it
     }
     target[g] = d;
   }

@@ -60,8 +60,7 @@ struct FenceFrame {
   double f_max_N = 0.0;
   double mean_line_N = 0.0;
   std::array<double, kMaxGroups> line_N{};
-  std::array<double, kMaxGroups> behind_N{};  // c ė_i, the coupler behind group i
-  std::array<double, kMaxGroups> ahead_N{};   // c ė_{i−1}, the coupler ahead of it
+  std::array<double, kMaxGroups> damper_N{};  // c ė_i, coupler i (behind group i)
   std::array<double, kMaxGroups> top_N{};     // envelope(v_i)
   double top_sum_N = 0.0;
   bool damping = false;
