@@ -55,22 +55,21 @@ Track::Track(TrackTables tables) : tables_(std::move(tables)) {
   const double span_m = std::max(1.0, breaks_m_.back());
   const size_t buckets = std::clamp<size_t>(4 * breaks_m_.size(), 1, 4096);
   bucket_per_m_ = static_cast<double>(buckets) / span_m;
-  bucket_stretch_.resize(buckets + 1);
-  size_t k = 0;
-  for (size_t b = 0; b <= buckets; ++b) {
-    const double x = static_cast<double>(b) / bucket_per_m_;
-    while (k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x) ++k;
-    bucket_stretch_[b] = static_cast<std::uint32_t>(k);
-  }
-  // The same for the speed-limit table: the first section that may end after x.
+  // index[b]: the first i from which `passed(i, x)` is false at the bucket's start x.
+  auto fill = [&](std::vector<std::uint32_t>& index, auto passed) {
+    index.resize(buckets + 1);
+    size_t i = 0;
+    for (size_t b = 0; b <= buckets; ++b) {
+      const double x = static_cast<double>(b) / bucket_per_m_;
+      while (passed(i, x)) ++i;
+      index[b] = static_cast<std::uint32_t>(i);
+    }
+  };
+  // The stretch holding x, and the first speed-limit section that may end after x.
+  fill(bucket_stretch_,
+       [&](size_t k, double x) { return k + 1 < breaks_m_.size() && breaks_m_[k + 1] <= x; });
   const auto& limits = tables_.speed_limit_mps;
-  bucket_limit_.resize(buckets + 1);
-  size_t j = 0;
-  for (size_t b = 0; b <= buckets; ++b) {
-    const double x = static_cast<double>(b) / bucket_per_m_;
-    while (j < limits.size() && limits[j].to_m <= x) ++j;
-    bucket_limit_[b] = static_cast<std::uint32_t>(j);
-  }
+  fill(bucket_limit_, [&](size_t j, double x) { return j < limits.size() && limits[j].to_m <= x; });
 }
 
 double Track::integral(const std::vector<double>& cumulative, const std::vector<double>& value,
