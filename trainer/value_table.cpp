@@ -59,7 +59,7 @@ ValueTable::ValueTable(std::uint64_t cells, const TableOptions& options)
   } else {
     std::size_t first = kFirstSlots;  // within the memory limit if it is that small
     while (first > 16 && static_cast<double>(first) * SlotBytes(options) > limit_bytes_) first /= 2;
-    Rehash(first);
+    Relocate(/*to_dense=*/false, first);
   }
 }
 
@@ -70,44 +70,30 @@ void ValueTable::Resize(std::size_t n) {
   if (options_.bakf) bakf_.assign(n, BakfState{});
 }
 
-void ValueTable::Rehash(std::size_t slots) {
+void ValueTable::Relocate(bool to_dense, std::size_t slots) {
   std::vector<std::uint64_t> keys = std::move(keys_);
   std::vector<double> values = std::move(values_);
   std::vector<std::uint32_t> visits = std::move(visits_);
   std::vector<std::uint64_t> versions = std::move(versions_);
   std::vector<BakfState> bakf = std::move(bakf_);
-  keys_.assign(slots, kEmpty);
-  Resize(slots);
-  shift_ = 64 - std::countr_zero(slots);
   used_ = 0;
+  dense_ = to_dense;
+  if (to_dense) {
+    keys_ = {};
+    may_turn_dense_ = false;
+    Resize(static_cast<std::size_t>(cells_));
+  } else {
+    keys_.assign(slots, kEmpty);
+    Resize(slots);
+    shift_ = 64 - std::countr_zero(slots);
+  }
   for (std::size_t i = 0; i < keys.size(); ++i) {
     if (keys[i] == kEmpty) continue;
-    const std::size_t j = Insert(keys[i]);
+    const std::size_t j = dense_ ? static_cast<std::size_t>(keys[i]) : Insert(keys[i]);
     values_[j] = values[i];
     visits_[j] = visits[i];
     versions_[j] = versions[i];
     if (options_.bakf) bakf_[j] = bakf[i];
-  }
-}
-
-void ValueTable::MakeDense() {
-  std::vector<std::uint64_t> keys = std::move(keys_);
-  std::vector<double> values = std::move(values_);
-  std::vector<std::uint32_t> visits = std::move(visits_);
-  std::vector<std::uint64_t> versions = std::move(versions_);
-  std::vector<BakfState> bakf = std::move(bakf_);
-  keys_ = {};
-  used_ = 0;
-  dense_ = true;
-  may_turn_dense_ = false;
-  Resize(static_cast<std::size_t>(cells_));
-  for (std::size_t i = 0; i < keys.size(); ++i) {
-    const std::uint64_t c = keys[i];
-    if (c == kEmpty) continue;
-    values_[c] = values[i];
-    visits_[c] = visits[i];
-    versions_[c] = versions[i];
-    if (options_.bakf) bakf_[c] = bakf[i];
   }
 }
 
@@ -149,14 +135,14 @@ ValueTable::Slot ValueTable::Touch(std::uint64_t cell) {
     if (4 * (used_ + 1) > 3 * keys_.size()) {  // full: grow, or turn dense if smaller
       const double grown = 2.0 * static_cast<double>(keys_.size()) * SlotBytes(options_);
       if (may_turn_dense_ && grown >= dense_bytes_) {
-        MakeDense();
+        Relocate(/*to_dense=*/true);
       } else {
         if (grown > limit_bytes_)
           throw InputError(
               fmt::format("value table: {} stored cells reach the memory limit of {} MiB "
                           "(table.memory_limit_mb); use wider aggregation bins or fewer features",
                           used_, options_.memory_limit_mb));
-        Rehash(2 * keys_.size());
+        Relocate(/*to_dense=*/false, 2 * keys_.size());
       }
     }
     i = dense_ ? static_cast<std::size_t>(cell) : Insert(cell);
@@ -198,10 +184,9 @@ void ValueTable::Visited(std::vector<CellEntry>& out) const {
 }
 
 std::uint64_t ValueTable::touched() const {
-  std::uint64_t n = 0;
-  for (std::size_t i = 0; i < visits_.size(); ++i)
-    n += visits_[i] > 0 && (dense_ || keys_[i] != kEmpty) ? 1 : 0;
-  return n;
+  // Free slots hold no visits: the same count for both storages.
+  return static_cast<std::uint64_t>(
+      std::count_if(visits_.begin(), visits_.end(), [](std::uint32_t v) { return v > 0; }));
 }
 
 std::uint64_t ValueTable::stored() const {

@@ -120,8 +120,9 @@ class ValueTable : public TableReader {
   std::size_t Find(std::uint64_t cell) const;
   std::size_t Insert(std::uint64_t cell);   // sparse: the cell's slot, added if absent
   void Resize(std::size_t dense_or_slots);  // field arrays to this many entries
-  void Rehash(std::size_t slots);
-  void MakeDense();  // kAuto: sparse -> dense, same contents
+  // Moves every stored cell into fresh field arrays: `slots` sparse slots (a power of
+  // two), or dense arrays over every cell (kAuto turning dense).
+  void Relocate(bool to_dense, std::size_t slots = 0);
   // The cells whose field index passes keep(i), ascending by cell.
   template <class Keep>
   void CollectIf(Keep keep, std::vector<CellEntry>& out) const;
