@@ -168,9 +168,10 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   TempDir dir("stop");
   RunSpec r;
   // Long enough that w2 alone cannot finish during the three 3 s stops below, with a
-  // margin: a late result must reach the coordinator before the last path is applied
-  // (w2 alone gets through ~1500 paths in 4 s).
-  r.iterations = 9000;
+  // margin: a late result must reach the coordinator before the last path is applied.
+  // One worker applies up to ≈ 1500 Case 1 paths/s, so the stops (≥ 10 s in all) can
+  // take ≈ 15,000 paths; 9000 were too few once the group step got faster.
+  r.iterations = 30000;
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
