@@ -313,6 +313,9 @@ int RunSerial(const TrainingRequest& r, const GlobalOptions& g) {
                                 {"epochs_per_s", ts.epochs_per_s},
                                 {"explored_steps", ts.explored_steps},
                                 {"forced_violations", ts.forced_violations},
+                                {"decision_memo_lookups", ts.memo_lookups},
+                                {"decision_memo_hits", ts.memo_hits},
+                                {"decision_memo_bytes", ts.memo_bytes},
                                 {"execution", "serial"},
                                 {"workers", 0}};
   WriteProducts(r, problem, table, ts.objective_N2, ts.iterations, extra, &monitor);

@@ -7,6 +7,7 @@ add_library(hhadp_trainer STATIC
   learning_problem.cpp
   lookahead.cpp
   learner.cpp
+  decision_memo.cpp
   exact_dp.cpp
   lease_book.cpp
   coordinator.cpp

@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/random.h"
+#include "trainer/decision_memo.h"
 #include "trainer/exact_dp.h"
 #include "trainer/rule_policies.h"
 
@@ -33,6 +34,8 @@ void LearnerOptions::Validate() const {
     fail("guided_paths", static_cast<double>(guided_paths), "needs learner.guide (e.g. \"lcs\")");
   if (moving_average_window < 1)
     fail("moving_average_window", moving_average_window, "must be >= 1");
+  if (decision_memo_mb > 65536)
+    fail("decision_memo_mb", static_cast<double>(decision_memo_mb), "must be in [0, 65536]");
 }
 
 double Stepsize(const LearnerOptions& o, std::uint32_t n, BakfState* bakf, double error) {
@@ -99,6 +102,9 @@ struct Workspace {
   std::vector<size_t> kept;       // indices the look-ahead filter keeps
   std::vector<Lookahead::Verdict> verdicts;  // full verdicts when no candidate is safe
   std::vector<char> fallback;                // candidates kept when none is safe
+  // This decision's actions and candidates: the two above, or a memo entry's.
+  const std::vector<NotchAction>* actions = &allowed;
+  const std::vector<Candidate>* cand = &candidates;
   Workspace() {
     allowed.reserve(81);
     candidates.reserve(81);
@@ -106,6 +112,8 @@ struct Workspace {
     safe.reserve(81);
     kept.reserve(81);
   }
+  Workspace(const Workspace&) = delete;  // the views point into this one
+  Workspace& operator=(const Workspace&) = delete;
 };
 
 // The rule look-ahead filter of LearningProblem::EvaluateCandidates, applied lazily:
@@ -115,15 +123,32 @@ struct Workspace {
 // the same v̂ as filtering first; exploration and the guide need the whole kept set.
 class LazyGuard {
  public:
-  LazyGuard(const LearningProblem& p, Workspace& ws)
-      : p_(p), ws_(ws), applies_(p.LookaheadApplies(ws.candidates)) {
-    ws_.safe.assign(ws_.candidates.size(), -1);
+  // With a memo entry, the verdicts it already holds are taken from it.
+  LazyGuard(const LearningProblem& p, Workspace& ws, const DecisionMemo::Entry* memo)
+      : p_(p), ws_(ws), applies_(p.LookaheadApplies(*ws.cand)) {
+    if (memo != nullptr) {
+      ws_.safe = memo->safe;
+      if (memo->fallback_ready) {
+        ws_.fallback = memo->fallback;
+        fallback_ready_ = true;
+      }
+    } else {
+      ws_.safe.assign(ws_.cand->size(), -1);
+    }
+  }
+  // Keeps the verdicts asked so far in the memo entry.
+  void SaveTo(DecisionMemo::Entry& memo) const {
+    memo.safe = ws_.safe;
+    if (fallback_ready_ && !memo.fallback_ready) {
+      memo.fallback = ws_.fallback;
+      memo.fallback_ready = true;
+    }
   }
   // The candidates kept when none is safe (Lookahead::KeepWhenNoneSafe), computed once.
   const std::vector<char>& Fallback() {
     if (fallback_ready_) return ws_.fallback;
-    LearningProblem::KeepWhenNoneSafe(p_.lookahead(), ws_.candidates, ws_.candidates.size(),
-                                      ws_.verdicts, ws_.fallback);
+    LearningProblem::KeepWhenNoneSafe(p_.lookahead(), *ws_.cand, ws_.cand->size(), ws_.verdicts,
+                                      ws_.fallback);
     fallback_ready_ = true;
     return ws_.fallback;
   }
@@ -131,7 +156,7 @@ class LazyGuard {
     if (!applies_) return true;
     signed char& v = ws_.safe[i];
     if (v < 0) {
-      const Candidate& c = ws_.candidates[i];
+      const Candidate& c = (*ws_.cand)[i];
       v = c.terminal || p_.lookahead().Safe(c.post, c.rules) ? 1 : 0;
     }
     return v == 1;
@@ -170,18 +195,18 @@ class LazyGuard {
     return first_min([&](size_t i) { return keep[i] != 0; });
   }
   bool AnySafe() {
-    for (size_t i = 0; i < ws_.candidates.size(); ++i)
+    for (size_t i = 0; i < ws_.cand->size(); ++i)
       if (Safe(i)) return true;
     return false;
   }
   const std::vector<size_t>& Kept() {
     auto& k = ws_.kept;
     k.clear();
-    for (size_t i = 0; i < ws_.candidates.size(); ++i)
+    for (size_t i = 0; i < ws_.cand->size(); ++i)
       if (Safe(i)) k.push_back(i);
     if (k.empty()) {
       const std::vector<char>& keep = Fallback();
-      for (size_t i = 0; i < ws_.candidates.size(); ++i)
+      for (size_t i = 0; i < ws_.cand->size(); ++i)
         if (keep[i]) k.push_back(i);
     }
     return k;
@@ -217,7 +242,9 @@ std::uint64_t GreedyVisitsCell(Algorithm alg, const LearningProblem& p, const Ca
 }  // namespace
 
 PathResult SimulatePath(const LearningProblem& problem, const TableReader& table,
-                        std::uint64_t path_id, const LearnerOptions& opt, bool keep_actions) {
+                        std::uint64_t path_id, const LearnerOptions& opt, bool keep_actions,
+                        DecisionMemo* memo) {
+  HHADP_CHECK(memo == nullptr || &memo->problem() == &problem, "decision memo of another problem");
   const Algorithm alg = opt.algorithm;
   const GroupModel& model = problem.model();
   const int horizon = problem.horizon_epochs();
@@ -259,8 +286,17 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
       observe(late);
       break;
     }
-    problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates, /*with_lookahead=*/false);
-    const auto& cand = ws.candidates;
+    DecisionMemo::Entry* memo_entry = memo != nullptr ? memo->Find(s, rs, t) : nullptr;
+    if (memo_entry != nullptr) {
+      ws.actions = &memo_entry->allowed;
+      ws.cand = &memo_entry->candidates;
+    } else {
+      problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates, /*with_lookahead=*/false);
+      if (memo != nullptr) memo_entry = memo->Insert(ws.allowed, ws.candidates);
+      ws.actions = &ws.allowed;
+      ws.cand = &ws.candidates;
+    }
+    const auto& cand = *ws.cand;
     const std::uint64_t state_cell =
         alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
     ws.score.resize(cand.size());
@@ -272,7 +308,7 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
         ws.visited[i] = cand[i].terminal ||
                         table.visits(GreedyVisitsCell(alg, problem, cand[i], state_cell)) > 0;
     }
-    LazyGuard guard(problem, ws);
+    LazyGuard guard(problem, ws, memo_entry);
     // Eq (24): the greedy action; first minimum in enumeration order.
     const size_t best = guard.Greedy(opt.visited_first);
     const double best_score = ws.score[best];
@@ -281,7 +317,7 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     if (t == 0) r.initial_value_N2 = best_score;
     size_t chosen = best;
     if (guide && cand.size() > 1) {
-      const DecisionContext ctx{model, problem.rules(), s, rs, t, ws.allowed};
+      const DecisionContext ctx{model, problem.rules(), s, rs, t, *ws.actions};
       const NotchAction a = guide->Decide(ctx);
       // The guide's notches, with the dynamic-brake choice nearest its commands.
       double nearest = INFINITY;
@@ -313,6 +349,7 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
         }
       }
     }
+    if (memo_entry != nullptr) guard.SaveTo(*memo_entry);
     const Candidate& c = cand[chosen];
     if (!c.feasible) ++r.forced_violations;
     r.objective_N2 += c.step_cost_N2;
@@ -384,6 +421,12 @@ std::string TrainingSummary::Format() const {
   out += fmt::format("table                  {} storage, {:.1f} MiB, {:.1f} bytes per entry\n",
                      dense ? "dense" : "hash", static_cast<double>(table_bytes) / (1024.0 * 1024.0),
                      bytes_per_entry);
+  if (memo_lookups > 0)
+    out += fmt::format(
+        "decision memo          {} of {} decisions reused ({:.1f} %), {:.1f} MiB{}\n", memo_hits,
+        memo_lookups, 100.0 * static_cast<double>(memo_hits) / static_cast<double>(memo_lookups),
+        static_cast<double>(memo_bytes) / (1024.0 * 1024.0),
+        memo_active ? "" : ", off (states did not recur)");
   return out;
 }
 
@@ -405,8 +448,9 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
   std::uint64_t touched = 0;
   double touched_at_s = -1e9;
   const auto w = static_cast<size_t>(opt.moving_average_window);
+  DecisionMemo memo(problem, opt.decision_memo_mb << 20);
   for (std::uint64_t it = 0; it < opt.iterations; ++it) {
-    const PathResult r = SimulatePath(problem, table, opt.first_path_id + it, opt);
+    const PathResult r = SimulatePath(problem, table, opt.first_path_id + it, opt, false, &memo);
     ApplyObservations(table, r, opt);
     epochs += static_cast<std::uint64_t>(r.epochs);
     sum.explored_steps += static_cast<std::uint64_t>(r.explored_steps);
@@ -440,6 +484,11 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
   sum.dense = table.dense();
   sum.version = table.version();
   sum.initial_value_N2 = InitialValue(problem, table, opt);
+  const DecisionMemo::Stats m = memo.stats();
+  sum.memo_lookups = m.lookups;
+  sum.memo_hits = m.hits;
+  sum.memo_bytes = m.bytes;
+  sum.memo_active = m.active;
   return sum;
 }
 

@@ -6,6 +6,7 @@
 //   ApplyObservations — the stepsize updates of that pass, in its order.
 // Train() is the serial loop of the two: applying after every path is exactly
 // Algorithm 1 (every decision of iteration n uses V̄^{n−1}).
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -17,6 +18,8 @@
 #include "trainer/value_table.h"
 
 namespace hhadp {
+
+class DecisionMemo;
 
 enum class Algorithm { kAdp, kQLearning };
 enum class StepsizeRule {
@@ -101,7 +104,10 @@ struct LearnerOptions {
   // initial value, only compete when no candidate has been visited.
   bool visited_first = false;
   int moving_average_window = 1000;  // of the convergence curve
-  void Validate() const;             // throws InputError naming the field
+  // Memory for the decision memo of each training loop (trainer/decision_memo.h): an
+  // exact cache of the work at states that sample paths revisit. 0: off.
+  std::uint64_t decision_memo_mb = 256;
+  void Validate() const;  // throws InputError naming the field
 
   template <class A>
   void Serialize(A* a) {
@@ -122,6 +128,7 @@ struct LearnerOptions {
     a->Visit(HHADP_NVP(guided_paths));
     a->Visit(HHADP_NVP(visited_first));
     a->Visit(HHADP_NVP(moving_average_window));
+    a->Visit(HHADP_NVP(decision_memo_mb));
   }
 };
 
@@ -154,9 +161,11 @@ double Stepsize(const LearnerOptions& options, std::uint32_t visits, BakfState* 
 // Exploration probability at a state whose greedy cell has `greedy_visits` visits.
 double ExplorationRate(const LearnerOptions& options, std::uint32_t greedy_visits);
 
+// With `memo` (built for `problem`), decisions at states it holds reuse their
+// candidates and look-ahead verdicts; the result is the same with or without it.
 PathResult SimulatePath(const LearningProblem& problem, const TableReader& snapshot,
                         std::uint64_t path_id, const LearnerOptions& options,
-                        bool keep_actions = false);
+                        bool keep_actions = false, DecisionMemo* memo = nullptr);
 // Applies a path's observations in order: visits += 1, V̄ ← (1 − α) V̄ + α v̂ (Algorithm
 // 1 step 11); a cell seen twice in one path is updated twice. Bumps the version once.
 void ApplyObservations(ValueTable& table, const PathResult& result, const LearnerOptions& options);
@@ -196,6 +205,12 @@ struct TrainingSummary {
   bool dense = true;
   std::uint64_t version = 0;
   double initial_value_N2 = 0.0;  // InitialValue() after training
+  // The decision memo (trainer/decision_memo.h): lookups, those it answered, its memory
+  // at the end, and whether it stayed on.
+  std::uint64_t memo_lookups = 0;
+  std::uint64_t memo_hits = 0;
+  std::size_t memo_bytes = 0;
+  bool memo_active = false;
   std::string Format() const;
 };
 

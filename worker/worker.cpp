@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "common/progress.h"
 #include "common/scenario.h"
+#include "trainer/decision_memo.h"
 #include "trainer/learning_problem.h"
 #include "trainer/table_sync.h"
 
@@ -95,6 +96,7 @@ struct Worker::JoinedRun {
   Scenario scenario;
   TrainConfig config;
   std::unique_ptr<LearningProblem> problem;
+  std::unique_ptr<DecisionMemo> memo;  // of `problem` (declared after it: destroyed first)
   std::unique_ptr<ValueTable> replica;
   // Coordinator table version the replica was last synced to (delta or snapshot). Local
   // applications (WorkerOptions::local_apply) do not change it.
@@ -160,6 +162,7 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   r->scenario = std::move(p.scenario);
   r->config = std::move(p.config);
   r->problem = std::move(p.problem);
+  r->memo = std::make_unique<DecisionMemo>(*r->problem, r->config.learner.decision_memo_mb << 20);
   r->replica = std::make_unique<ValueTable>(p.cells, r->config.table);
   if (run_) ++sum_.reconnects;
   run_ = std::move(r);
@@ -377,7 +380,8 @@ bool Worker::SimulateOne() {
     return false;
   }
   const double cpu0 = ThreadCpu_s();
-  const PathResult res = SimulatePath(*r.problem, *r.replica, path, r.config.learner);
+  const PathResult res =
+      SimulatePath(*r.problem, *r.replica, path, r.config.learner, false, r.memo.get());
   sum_.simulate_cpu_s += ThreadCpu_s() - cpu0;
   if (!r.results.paths.empty() && r.results.lease_id != lease.lease_id) FlushResults(true);
   r.results.lease_id = lease.lease_id;
