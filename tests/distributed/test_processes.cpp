@@ -175,7 +175,14 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
-  Proc coord(CoordinatorArgv(r, dir / "out", {"--checkpoint-every-paths", "8"}),
+  // Without the decision memo, whose reuse of Case 1's repeating paths makes a path far
+  // shorter than the stops below can land in (the memo changes no result).
+  {
+    std::ofstream cfg(dir / "learner.toml");
+    cfg << "[learner]\ndecision_memo_mb = 0\n";
+  }
+  Proc coord(CoordinatorArgv(r, dir / "out",
+                             {"--checkpoint-every-paths", "8", "--config", dir / "learner.toml"}),
              dir / "coordinator.log");
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
