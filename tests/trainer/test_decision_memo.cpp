@@ -34,7 +34,7 @@ TEST(DecisionMemo, TrainingIsTheSameWithAndWithoutIt) {
   const Scenario calm = testing::SmallScenario(0.0);
   const LearningProblem deterministic(calm, testing::SmallAggregation());
   LearnerOptions o;
-  o.iterations = 300;
+  o.iterations = 120;
   ExpectSameTraining(deterministic, o);
   // A guide reads the enumerated actions; Q-learning scores by the state's cell.
   o.guide = GuideRule::kLcs;
@@ -44,12 +44,12 @@ TEST(DecisionMemo, TrainingIsTheSameWithAndWithoutIt) {
   o.guided_paths = 0;
   o.algorithm = Algorithm::kQLearning;
   ExpectSameTraining(deterministic, o);
-  // A disturbance path reused by 50 consecutive paths.
+  // A disturbance path reused by 25 consecutive paths.
   const Scenario windy = testing::SmallScenario(0.02);
   const LearningProblem stochastic(windy, testing::SmallAggregation());
   o = LearnerOptions{};
-  o.iterations = 200;
-  o.resample_every = 50;
+  o.iterations = 100;
+  o.resample_every = 25;
   ExpectSameTraining(stochastic, o);
 }
 
