@@ -69,6 +69,16 @@ std::vector<std::string> WorkerArgv(const RunSpec& r, const std::string& id,
   return a;
 }
 
+// A training file that turns the decision memo off. Its reuse of Case 1's repeating
+// paths makes them far shorter, and the tests that stop a worker mid-path or start one
+// while a run goes on need them as long as the simulation makes them (the memo changes
+// no result).
+std::string WithoutMemo(const TempDir& dir) {
+  const std::string path = dir / "without_memo.toml";
+  std::ofstream(path) << "[learner]\ndecision_memo_mb = 0\n";
+  return path;
+}
+
 TrainConfig Config(const RunSpec& r) {
   TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
   tc.learner.iterations = r.iterations;
@@ -175,14 +185,8 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
-  // Without the decision memo, whose reuse of Case 1's repeating paths makes a path far
-  // shorter than the stops below can land in (the memo changes no result).
-  {
-    std::ofstream cfg(dir / "learner.toml");
-    cfg << "[learner]\ndecision_memo_mb = 0\n";
-  }
   Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--checkpoint-every-paths", "8", "--config", dir / "learner.toml"}),
+                             {"--checkpoint-every-paths", "8", "--config", WithoutMemo(dir)}),
              dir / "coordinator.log");
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
@@ -249,7 +253,8 @@ TEST(DistributedProcesses, LateWorkerJoinsBySnapshotAndContributes) {
   r.vendor = "cyclone";
   r.mode = "async";
   r.iterations = 3000;  // w1 alone needs several seconds for what is left when `late` starts
-  Proc coord(CoordinatorArgv(r, dir / "out", {"--checkpoint-every-paths", "200"}),
+  Proc coord(CoordinatorArgv(r, dir / "out",
+                             {"--checkpoint-every-paths", "200", "--config", WithoutMemo(dir)}),
              dir / "coordinator.log");
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 200; }, 120000ms))
