@@ -2,6 +2,8 @@
 
 #include <bit>
 
+#include "common/error.h"
+
 namespace hhadp {
 
 DecisionMemo::DecisionMemo(const LearningProblem& problem, std::size_t memory_limit_bytes)
@@ -45,10 +47,11 @@ void DecisionMemo::BuildKey(const GroupState& s, const RuleState& rs, int epoch)
     d(rs.group[g].notch_since_s);
     d(rs.group[g].last_braked_epoch_s);
   }
+  // One multiply-rotate-multiply per word: on the hot path, where a full SplitMix64
+  // (common/random.h) per word costs more than the hash needs.
   std::uint64_t h = 0x9e3779b97f4a7c15ull ^ k.size();
-  for (const std::uint64_t w : k) {
+  for (const std::uint64_t w : k)
     h = std::rotl(h ^ (w * 0xff51afd7ed558ccdull), 29) * 0xc4ceb9fe1a85ec53ull;
-  }
   key_.hash = h ^ (h >> 32);
 }
 
@@ -80,14 +83,13 @@ DecisionMemo::Entry* DecisionMemo::Insert(const std::vector<NotchAction>& allowe
     full_ = true;
     return nullptr;
   }
-  bytes_ += size;
   auto [it, inserted] = map_.try_emplace(key_);
+  HHADP_CHECK(inserted, "DecisionMemo::Insert after a Find that found the state");
   Entry& e = it->second;
-  if (inserted) {
-    e.allowed = allowed;
-    e.candidates = candidates;
-    e.safe.assign(candidates.size(), -1);
-  }
+  bytes_ += size;
+  e.allowed = allowed;
+  e.candidates = candidates;
+  e.safe.assign(candidates.size(), -1);
   return &e;
 }
 

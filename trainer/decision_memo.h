@@ -50,7 +50,8 @@ class DecisionMemo {
 
   // The entry of (s, rs, epoch), or nullptr (not stored, or the memo is off).
   Entry* Find(const GroupState& s, const RuleState& rs, int epoch);
-  // Stores the candidates of the state last given to Find; nullptr when full or off.
+  // Stores the candidates of the state last given to Find (which found none); nullptr
+  // when full or off.
   Entry* Insert(const std::vector<NotchAction>& allowed, const std::vector<Candidate>& candidates);
 
   const LearningProblem& problem() const { return problem_; }
