@@ -575,7 +575,9 @@ CoordinatorSummary Coordinator::Run() {
     if (sum_.completed) {
       // The transports do not wait for acknowledgements when the process ends, so a
       // single stop published just before exit can be lost; a few copies over
-      // stop_linger_s reach every worker (it acts on the first, ignores the rest).
+      // stop_linger_s reach every worker (it acts on the first, ignores the rest). A
+      // sleep, not transport_.wait: the coordinator reads its own Control samples, so a
+      // wait would return at once and the loop would flood the domain with stops.
       wire::Control stop;
       stop.run_id = opt_.run_id;
       stop.command = "stop";
@@ -583,7 +585,8 @@ CoordinatorSummary Coordinator::Run() {
       do {
         ++stop.sequence;
         transport_.publish(stop);
-        transport_.wait(std::chrono::milliseconds(200));
+        ++sum_.stops_sent;
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
       } while (Now_s() < linger_end);
     }
   }

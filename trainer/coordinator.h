@@ -173,6 +173,7 @@ struct CoordinatorSummary {
   std::uint64_t snapshots_sent = 0;
   std::uint64_t snapshot_windows_timed_out = 0;  // windows sent without a full acknowledgement
   std::uint64_t deltas_sent = 0;
+  std::uint64_t stops_sent = 0;  // copies of the final "stop" (one per 200 ms of stop_linger_s)
   std::uint64_t checkpoints_written = 0;
   std::uint64_t checkpoint_failures = 0;  // writes that failed (the run went on)
   std::uint64_t final_version = 0;
@@ -211,6 +212,7 @@ struct CoordinatorSummary {
     a->Visit(HHADP_NVP(snapshots_sent));
     a->Visit(HHADP_NVP(snapshot_windows_timed_out));
     a->Visit(HHADP_NVP(deltas_sent));
+    a->Visit(HHADP_NVP(stops_sent));
     a->Visit(HHADP_NVP(checkpoints_written));
     a->Visit(HHADP_NVP(checkpoint_failures));
     a->Visit(MakeNameValue("table_version", &final_version));

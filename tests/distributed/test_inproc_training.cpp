@@ -127,6 +127,15 @@ TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
   RunDistributed(s, rc, 2, 8, "async", &sum);
   EXPECT_EQ(sum.objective_N2.size(), 40u);
   EXPECT_LE(sum.max_staleness_seen, 64u);
+  // The final stop goes out every 200 ms of stop_linger_s (1 s), not in a flood: the
+  // coordinator reads its own Control samples, so a linger loop that waited on the
+  // transport woke at once after each copy.
+  EXPECT_GE(sum.stops_sent, 1u);
+  EXPECT_LE(sum.stops_sent, 6u);
+  const double announcements = sum.wall_time_s / 0.05 + 2;
+  EXPECT_LT(static_cast<double>(sum.transport.published),
+            static_cast<double>(sum.leases_granted + 2 * sum.deltas_sent + sum.stops_sent) +
+                2 * announcements + 50);
 }
 
 // WorkerOptions::local_apply (default on): in async mode every simulated path is also
