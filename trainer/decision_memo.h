@@ -13,9 +13,10 @@
 // It is bounded by a memory limit (no more entries once full) and turns itself off
 // when its hit rate over the first kProbeLookups lookups is below kMinHitRate (sample
 // paths that never meet again, e.g. a fresh disturbance every path).
+#include <array>
 #include <cstddef>
 #include <cstdint>
-#include <unordered_map>
+#include <deque>
 #include <vector>
 
 #include "common/brake_rules.h"
@@ -58,16 +59,26 @@ class DecisionMemo {
   Stats stats() const;
 
  private:
-  // The state's words and their hash (kept: comparing keys in a bucket needs no rehash).
-  struct Key {
-    std::vector<std::uint64_t> words;
+  // Words of a key at most: epoch, time, distance, per group speed, elongation, brake
+  // channel (level, target, count, pending pairs), dynamic brake and rule state; the
+  // commanded notches packed in one word, the dynamic-brake option in another.
+  static constexpr std::size_t kMaxKeyWords =
+      3 + kMaxGroups * (1 + 3 + 2 * BrakeChannel::kMaxPending + 1 + 3) + (kMaxGroups - 1) + 2;
+  static constexpr std::uint32_t kFreeSlot = ~std::uint32_t{0};
+  // Open addressing over the stored keys: the slot holds the key's full hash (most
+  // mismatches end there) and its entry's index.
+  struct Slot {
     std::uint64_t hash = 0;
-    bool operator==(const Key& o) const { return hash == o.hash && words == o.words; }
+    std::uint32_t entry = kFreeSlot;
   };
-  struct KeyHash {
-    std::size_t operator()(const Key& k) const noexcept { return static_cast<std::size_t>(k.hash); }
+  struct Stored {
+    std::size_t key_offset = 0;  // into keys_
+    std::uint32_t key_words = 0;
+    Entry entry;
   };
   void BuildKey(const GroupState& s, const RuleState& rs, int epoch);
+  bool KeyEquals(const Stored& st) const;
+  void Grow();  // doubles the slots (load factor kept at most 1/2)
 
   const LearningProblem& problem_;
   int groups_ = 0;
@@ -76,8 +87,15 @@ class DecisionMemo {
   bool active_ = true;
   bool full_ = false;
   std::uint64_t lookups_ = 0, hits_ = 0;
-  Key key_;  // of the last Find
-  std::unordered_map<Key, Entry, KeyHash> map_;
+  // The last Find's key, its hash and the free slot where its probe ended (a miss).
+  std::array<std::uint64_t, kMaxKeyWords> key_{};
+  std::size_t key_words_ = 0;
+  std::uint64_t hash_ = 0;
+  std::size_t free_slot_ = 0;
+  bool missed_ = false;              // the last Find missed: Insert may store its key
+  std::vector<Slot> slots_;          // size a power of two, or empty
+  std::vector<std::uint64_t> keys_;  // the stored keys, back to back
+  std::deque<Stored> stored_;        // stable: Find and Insert hand out pointers
 };
 
 }  // namespace hhadp

@@ -469,6 +469,12 @@ WorkerSummary Worker::Run() {
   }
   sum_.wall_time_s = Now_s() - start;
   sum_.thread_cpu_s = ThreadCpu_s() - cpu_start;
+  if (run_ && run_->memo) {
+    const DecisionMemo::Stats m = run_->memo->stats();
+    sum_.decision_memo_lookups = m.lookups;
+    sum_.decision_memo_hits = m.hits;
+    sum_.decision_memo_bytes = m.bytes;
+  }
   return sum_;
 }
 

@@ -80,6 +80,10 @@ struct WorkerSummary {
   double simulate_cpu_s = 0.0;
   double local_apply_cpu_s = 0.0;
   double thread_cpu_s = 0.0;
+  // The decision memo of the run joined last (trainer/decision_memo.h).
+  std::uint64_t decision_memo_lookups = 0;
+  std::uint64_t decision_memo_hits = 0;
+  std::uint64_t decision_memo_bytes = 0;
   bool stopped_by_coordinator = false;
 
   template <class A>
@@ -97,6 +101,9 @@ struct WorkerSummary {
     a->Visit(HHADP_NVP(simulate_cpu_s));
     a->Visit(HHADP_NVP(local_apply_cpu_s));
     a->Visit(HHADP_NVP(thread_cpu_s));
+    a->Visit(HHADP_NVP(decision_memo_lookups));
+    a->Visit(HHADP_NVP(decision_memo_hits));
+    a->Visit(HHADP_NVP(decision_memo_bytes));
     a->Visit(HHADP_NVP(stopped_by_coordinator));
   }
 };
