@@ -67,14 +67,17 @@ std::string UniqueRunId(const std::string& prefix) {
 
 // The loopback settings of `train --workers N` (everything on this host): Cyclone on
 // loopback (deploy/dds/cyclone-loopback.xml, compiled in), deltas every 2 ms so async
-// staleness stays at a few versions, 4-path leases with a credit of two leases per
-// worker, and a 0.5 ms coordinator loop (docs/DISTRIBUTED.md "Local training").
+// staleness stays low, a credit of at least 8 paths and of 2 ms of simulation (cheap
+// paths come 16 to a lease, enough to cover the round trip), results up to 256 paths
+// behind accepted, and a 0.5 ms coordinator loop (docs/DISTRIBUTED.md "Local training").
 void ApplyLocalPreset(TrainingRequest& r) {
   r.coordinator.mode = CoordinatorMode::kAsync;
   r.coordinator.delta_interval_s = 0.002;
-  r.coordinator.max_lease_paths = 4;
+  r.coordinator.max_lease_paths = 16;
+  r.coordinator.max_staleness = 256;
   r.coordinator.loop_period_s = 0.0005;
-  r.worker.credit = 2 * r.coordinator.max_lease_paths;
+  r.worker.credit = 8;
+  r.worker.credit_s = 0.002;
   r.worker.coordinator_timeout_s = 60;
   if (r.dds.vendor == DdsVendor::kCyclone && std::getenv("CYCLONEDDS_URI") == nullptr)
     r.dds.cyclone_config_uri = kCycloneLoopbackXml;

@@ -4,7 +4,9 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <iostream>
 #include <thread>
@@ -25,6 +27,8 @@ void WorkerOptions::Validate() const {
   if (worker_id.empty()) throw InputError("worker.worker_id: must not be empty");
   if (credit < 1 || credit > 1024)
     throw InputError(fmt::format("worker.credit = {}: must be between 1 and 1024", credit));
+  if (!(credit_s >= 0 && credit_s <= 10))
+    throw InputError(fmt::format("worker.credit_s = {}: must be in [0, 10]", credit_s));
   if (batch_paths < 1 || batch_paths > 1024)
     throw InputError(
         fmt::format("worker.batch_paths = {}: must be between 1 and 1024", batch_paths));
@@ -306,7 +310,7 @@ void Worker::RequestWork(bool force) {
     // while the queue is still being worked, so the worker never idles for a
     // request round trip. One request at a time; re-sent after request_interval_s
     // when no lease came (the coordinator had nothing to give, or the sample was lost).
-    const bool low = run_->work.size() < opt_.credit || !run_->have_table;
+    const bool low = run_->work.size() < Credit() || !run_->have_table;
     if (!low) return;
     if (run_->awaiting_lease && now - last_request_s_ < opt_.request_interval_s) return;
     // While a lease's results are being gathered and a later lease is queued behind it,
@@ -324,12 +328,28 @@ void Worker::RequestWork(bool force) {
   req.worker_id = opt_.worker_id;
   // A worker waiting for a snapshot with work queued only signals it (credit 0):
   // asking for more would hoard paths it cannot start.
-  req.credit = run_->work.size() < opt_.credit ? opt_.credit : 0;
+  const std::uint32_t credit = Credit();
+  req.credit = run_->work.size() < credit ? Ask(credit) : 0;
   req.table_version = run_->version;
   // A replica that is empty while the coordinator's table is not, or that fell
   // behind a delta it missed, asks for a snapshot.
   req.needs_snapshot = !run_->have_table;
   transport_.publish(req);
+}
+
+std::uint32_t Worker::Credit() const {
+  if (!(opt_.credit_s > 0) || sum_.paths_done == 0 || !(sum_.simulate_cpu_s > 0))
+    return opt_.credit;
+  const double per_path_s = sum_.simulate_cpu_s / static_cast<double>(sum_.paths_done);
+  const double paths = std::ceil(opt_.credit_s / per_path_s);
+  return static_cast<std::uint32_t>(std::clamp(paths, static_cast<double>(opt_.credit), 1024.0));
+}
+
+std::uint32_t Worker::Ask(std::uint32_t credit) const {
+  // By time, the worker keeps `credit` paths in hand and asks for what it lacks, so the
+  // paths in flight (and the staleness they bring) stay at the credit.
+  const auto queued = static_cast<std::uint32_t>(run_->work.size());
+  return opt_.credit_s > 0 && queued < credit ? credit - queued : credit;
 }
 
 void Worker::Heartbeat() {
@@ -434,8 +454,9 @@ void Worker::FlushResults(bool force) {
   r.results.worker_id = opt_.worker_id;
   // The next request rides on these results when one is due (see RequestWork).
   r.results.credit = 0;
-  if (r.have_table && r.work.size() < opt_.credit && !r.awaiting_lease) {
-    r.results.credit = opt_.credit;
+  const std::uint32_t credit = Credit();
+  if (r.have_table && r.work.size() < credit && !r.awaiting_lease) {
+    r.results.credit = Ask(credit);
     r.results.table_version = r.version;
     r.awaiting_lease = true;
     last_request_s_ = Now_s();

@@ -22,7 +22,11 @@ namespace hhadp {
 
 struct WorkerOptions {
   std::string worker_id;     // unique per process (default: host-pid)
-  std::uint32_t credit = 2;  // paths asked for at a time
+  std::uint32_t credit = 2;  // paths asked for at a time (at least, with credit_s)
+  // > 0: hold as many paths as take this long to simulate (by this worker's mean so
+  // far), at least `credit`, asking for what is lacking: cheap paths come in leases
+  // large enough to cover the round trip to the coordinator. 0: ask for `credit`.
+  double credit_s = 0.0;
   double heartbeat_s = 1.0;
   double request_interval_s = 0.25;  // re-ask for work this often when idle
   double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long
@@ -48,7 +52,9 @@ struct WorkerOptions {
   template <class A>
   void Serialize(A* a) {
     a->Visit(Doc(HHADP_NVP(worker_id), "Unique id (default host-pid)"));
-    a->Visit(Doc(HHADP_NVP(credit), "Paths asked for at a time"));
+    a->Visit(Doc(HHADP_NVP(credit), "Paths asked for at a time (the least, with credit_s)"));
+    a->Visit(Doc(HHADP_NVP(credit_s),
+                 "> 0: hold as many paths as take this long to simulate, at least credit"));
     a->Visit(Doc(HHADP_NVP(heartbeat_s), "Heartbeat period"));
     a->Visit(Doc(HHADP_NVP(request_interval_s), "Re-ask for work this often when idle"));
     a->Visit(Doc(HHADP_NVP(coordinator_timeout_s),
@@ -131,6 +137,8 @@ class Worker {
  private:
   struct JoinedRun;
   double Now_s() const;
+  std::uint32_t Credit() const;  // paths to hold now (WorkerOptions::credit, credit_s)
+  std::uint32_t Ask(std::uint32_t credit) const;  // the credit of a request
   void Join(const wire::RunAnnouncement& a);
   void HandleAnnouncements();
   // True for a sample of the coordinator joined (and notes it alive); counts the others.

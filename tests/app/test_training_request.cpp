@@ -72,9 +72,11 @@ TEST(TrainingRequest, LocalWorkersGetTheLoopbackPresetBelowTheFlags) {
   ASSERT_EQ(preset.execution, Execution::kLocalWorkers);
   EXPECT_EQ(preset.coordinator.mode, CoordinatorMode::kAsync);
   EXPECT_DOUBLE_EQ(preset.coordinator.delta_interval_s, 0.002);
-  EXPECT_EQ(preset.coordinator.max_lease_paths, 4u);
+  EXPECT_EQ(preset.coordinator.max_lease_paths, 16u);
+  EXPECT_EQ(preset.coordinator.max_staleness, 256u);
   EXPECT_DOUBLE_EQ(preset.coordinator.loop_period_s, 0.0005);
   EXPECT_EQ(preset.worker.credit, 8u);
+  EXPECT_DOUBLE_EQ(preset.worker.credit_s, 0.002);
   EXPECT_NE(preset.dds.cyclone_config_uri.find("<CycloneDDS"), std::string::npos);
   EXPECT_NE(preset.dds.cyclone_config_uri.find("<MaxAutoParticipantIndex>99<"), std::string::npos);
   // --dry-run prints the same request: the preset is in it.

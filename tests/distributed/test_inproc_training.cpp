@@ -41,11 +41,20 @@ struct Interruption {
   bool resume = false;
 };
 
+// How paths are leased (the defaults of CoordinatorOptions and WorkerOptions).
+struct Leasing {
+  std::uint32_t max_lease_paths = CoordinatorOptions{}.max_lease_paths;
+  std::uint32_t credit = WorkerOptions{}.credit;
+  double credit_s = WorkerOptions{}.credit_s;
+  std::uint64_t max_staleness = CoordinatorOptions{}.max_staleness;
+};
+
 std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, int workers,
                                       std::uint32_t round_paths, const std::string& mode,
                                       CoordinatorSummary* summary = nullptr,
                                       std::vector<WorkerSummary>* worker_summaries = nullptr,
-                                      const Interruption& interruption = {}) {
+                                      const Interruption& interruption = {},
+                                      const Leasing& leasing = {}) {
   auto hub = MakeInProcHub();
   TransportOptions to;
   to.vendor = "inproc";
@@ -63,6 +72,8 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   co.checkpoint_dir = interruption.checkpoint_dir;
   co.checkpoint_every_paths = interruption.checkpoint_every_paths;
   co.crash_after_paths = interruption.crash_after_paths;
+  co.max_lease_paths = leasing.max_lease_paths;
+  co.max_staleness = leasing.max_staleness;
   Coordinator coord(s, rc, table, *ct, co);
   if (interruption.resume) {
     EXPECT_TRUE(coord.Resume());
@@ -79,6 +90,8 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
     opt.run_id = "test-run";
     opt.quiet = true;
     opt.coordinator_timeout_s = 30;
+    opt.credit = leasing.credit;
+    opt.credit_s = leasing.credit_s;
     ws.push_back(std::make_unique<Worker>(*wts.back(), opt));
   }
   std::vector<WorkerSummary> wsum(ws.size());
@@ -136,6 +149,21 @@ TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
   EXPECT_LT(static_cast<double>(sum.transport.published),
             static_cast<double>(sum.leases_granted + 2 * sum.deltas_sent + sum.stops_sent) +
                 2 * announcements + 50);
+}
+
+// WorkerOptions::credit_s: a worker whose paths are cheap asks for as many as take
+// credit_s to simulate, so they come in full leases (max_lease_paths), not `credit` at
+// a time.
+TEST(InProcTraining, ACreditInSecondsGetsCheapPathsInFullLeases) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 320);
+  CoordinatorSummary by_count, by_time;
+  RunDistributed(s, rc, 1, 8, "async", &by_count, nullptr, {}, Leasing{16, 2, 0.0, 1024});
+  // 10 s of simulation is far more than any 16 paths take: every lease after the first
+  // (asked for before any path was timed) holds 16 paths.
+  RunDistributed(s, rc, 1, 8, "async", &by_time, nullptr, {}, Leasing{16, 2, 10.0, 1024});
+  EXPECT_GE(by_count.leases_granted, 320u / 2);
+  EXPECT_LE(by_time.leases_granted, 1 + (320u - 2) / 16 + 1);
 }
 
 // WorkerOptions::local_apply (default on): in async mode every simulated path is also

@@ -503,15 +503,16 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   r.lease_timeout_ms = 15000;
   r.worker_timeout_s = 6;
   // The loopback settings of `hhadp train --workers N` (app/training.cpp ApplyLocalPreset):
-  // 2 ms deltas, 4-path leases asked for with credit 8 (two leases, so requests ride on
-  // results), a 0.5 ms coordinator loop; local apply is the worker's default.
+  // 2 ms deltas, leases of up to 16 paths asked for with a credit of at least 8 paths and
+  // of 2 ms of simulation, results up to 256 paths behind, a 0.5 ms coordinator loop;
+  // local apply is the worker's default.
   Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--delta-interval-s", "0.002", "--max-lease-paths", "4",
-                              "--loop-period-s", "0.0005", "--no-plots"}),
+                             {"--delta-interval-s", "0.002", "--max-lease-paths", "16",
+                              "--max-staleness", "256", "--loop-period-s", "0.0005", "--no-plots"}),
              dir / "coordinator.log");
   auto worker = [&](const std::string& id) {
     auto a = WorkerArgv(r, id);
-    a.insert(a.end(), {"--credit", "8"});
+    a.insert(a.end(), {"--credit", "8", "--credit-s", "0.002"});
     return a;
   };
   Proc w1(worker("w1"), dir / "w1.log");
