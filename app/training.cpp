@@ -69,7 +69,7 @@ std::string UniqueRunId(const std::string& prefix) {
 // loopback (deploy/dds/cyclone-loopback.xml, compiled in), deltas every 2 ms so async
 // staleness stays low, a credit of at least 8 paths and of 2 ms of simulation (cheap
 // paths come 16 to a lease, enough to cover the round trip), results up to 256 paths
-// behind accepted, and a 0.5 ms coordinator loop (docs/DISTRIBUTED.md "Local training").
+// behind accepted, and a 0.5 ms coordinator loop (docs/DISTRIBUTED.md "Staleness (async mode)").
 void ApplyLocalPreset(TrainingRequest& r) {
   r.coordinator.mode = CoordinatorMode::kAsync;
   r.coordinator.delta_interval_s = 0.002;
