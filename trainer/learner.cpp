@@ -448,7 +448,7 @@ TrainingSummary Train(const LearningProblem& problem, const LearnerOptions& opt,
   std::uint64_t touched = 0;
   double touched_at_s = -1e9;
   const auto w = static_cast<size_t>(opt.moving_average_window);
-  DecisionMemo memo(problem, opt.decision_memo_mb << 20);
+  DecisionMemo memo(problem, opt.decision_memo_bytes());
   for (std::uint64_t it = 0; it < opt.iterations; ++it) {
     const PathResult r = SimulatePath(problem, table, opt.first_path_id + it, opt, false, &memo);
     ApplyObservations(table, r, opt);

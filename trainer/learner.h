@@ -107,6 +107,7 @@ struct LearnerOptions {
   // Memory for the decision memo of each training loop (trainer/decision_memo.h): an
   // exact cache of the work at states that sample paths revisit. 0: off.
   std::uint64_t decision_memo_mb = 256;
+  std::size_t decision_memo_bytes() const { return decision_memo_mb << 20; }
   void Validate() const;  // throws InputError naming the field
 
   template <class A>

@@ -166,7 +166,7 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   r->scenario = std::move(p.scenario);
   r->config = std::move(p.config);
   r->problem = std::move(p.problem);
-  r->memo = std::make_unique<DecisionMemo>(*r->problem, r->config.learner.decision_memo_mb << 20);
+  r->memo = std::make_unique<DecisionMemo>(*r->problem, r->config.learner.decision_memo_bytes());
   r->replica = std::make_unique<ValueTable>(p.cells, r->config.table);
   if (run_) ++sum_.reconnects;
   run_ = std::move(r);
