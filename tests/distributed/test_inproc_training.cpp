@@ -151,9 +151,9 @@ TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
                 2 * announcements + 50);
 }
 
-// WorkerOptions::credit_s: a worker whose paths are cheap asks for as many as take
-// credit_s to simulate, so they come in full leases (max_lease_paths), not `credit` at
-// a time.
+// WorkerOptions::credit_s: a worker whose paths are cheap holds as many as take credit_s
+// to simulate and asks for what it lacks, so they come in full leases (max_lease_paths),
+// not `credit` at a time.
 TEST(InProcTraining, ACreditInSecondsGetsCheapPathsInFullLeases) {
   const Scenario s = ShortCase1();
   const TrainConfig rc = Config(s, 320);
