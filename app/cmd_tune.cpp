@@ -23,9 +23,9 @@ RunFn SetupTune(CLI::App& app, GlobalOptions& g) {
   CLI::App* sub = app.add_subcommand(
       "tune", "Sweep a dynamic-brake rule's [baselines] setting and report the best legal value");
   sub->footer(
-      "Rules and settings: lcs_fence (fence_base_fraction), lcs_const_db (const_db_fraction),\n"
-      "lcs_sync_db (sync_db_margin_kmh). Legal: every run on time, under every limit, no rule\n"
-      "broken. Runs use the evaluation's disturbance paths (2^40 + r).\n"
+      "Rules and settings: lcs_fence and lcs_fence_damped (fence_base_fraction), lcs_const_db\n"
+      "(const_db_fraction), lcs_sync_db (sync_db_margin_kmh). Legal: every run on time, under\n"
+      "every limit, no rule broken. Runs use the evaluation's disturbance paths (2^40 + r).\n"
       "Example:\n"
       "  hhadp tune --scenario scenarios/case2_dp.toml --rule lcs_fence --model full --runs 10");
   sub->add_option("--scenario", o->scenario, "Scenario TOML file")
@@ -33,7 +33,7 @@ RunFn SetupTune(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::ExistingFile);
   sub->add_option("--rule", o->rule, "Rule to tune")
       ->required()
-      ->check(CLI::IsMember({"lcs_fence", "lcs_const_db", "lcs_sync_db"}));
+      ->check(CLI::IsMember({"lcs_fence", "lcs_fence_damped", "lcs_const_db", "lcs_sync_db"}));
   sub->add_option(
       "--values", o->values,
       "Values to try (default: fractions 0.10..1.00 by 0.05; margins 0..10 km/h by 0.5)");

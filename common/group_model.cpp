@@ -83,6 +83,7 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
     A_(v0 + i + 1, v0 + i + 1) -= d / mj;
   }
   A_(dim_ - 1, v0) = 1.0;  // ds/dt = v_1
+  BuildModes();
   for (int g = 0; g < n_; ++g) B_(v0 + g, g) = 1.0 / mass_[g].mass_kg;
 
   uniform_ = Discretize(h_max_);
@@ -102,6 +103,31 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
   const Discretization whole = Discretize(dt_);
   disturbance_map_ = whole.gamma0;
   for (int g = 0; g < n_; ++g) disturbance_map_.col(g) *= mass_[g].mass_kg;
+}
+
+void GroupModel::BuildModes() {
+  // Symmetric form S = M^{-1/2} K M^{-1/2}: its eigenvectors y give φ = M^{-1/2} y.
+  Eigen::MatrixXd sym = Eigen::MatrixXd::Zero(n_, n_);
+  for (int i = 0; i + 1 < n_; ++i) {
+    const double mi = mass_[i].mass_kg, mj = mass_[i + 1].mass_kg;
+    sym(i, i) += k_ / mi;
+    sym(i + 1, i + 1) += k_ / mj;
+    sym(i, i + 1) -= k_ / std::sqrt(mi * mj);
+    sym(i + 1, i) -= k_ / std::sqrt(mi * mj);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sym);
+  for (int k = 1; k < n_; ++k) {  // eigenvalue 0 (ascending first): the rigid motion
+    Mode mode;
+    mode.omega_radps = std::sqrt(std::max(0.0, eig.eigenvalues()(k)));
+    double top = 0.0;
+    for (int g = 0; g < n_; ++g) {
+      mode.shape[g] = eig.eigenvectors()(g, k) / std::sqrt(mass_[g].mass_kg);
+      top = std::max(top, std::abs(mode.shape[g]));
+    }
+    const double scale = (mode.shape[0] < 0.0 ? -1.0 : 1.0) / top;
+    for (int g = 0; g < n_; ++g) mode.shape[g] *= scale;
+    modes_.push_back(mode);
+  }
 }
 
 GroupModel::Discretization GroupModel::Discretize(double h_s) const {

@@ -106,6 +106,13 @@ class GroupModel {
   // Effective stiffness and damping of the inter-group couplers (train.group_coupling).
   double coupler_stiffness_N_per_m() const { return k_; }
   double coupler_damping_Ns_per_m() const { return d_; }
+  // The undamped oscillation modes of the groups joined by their couplers (K φ = ω² M φ),
+  // n − 1 of them, slowest first: shape φ (max |φ_g| = 1, φ_0 > 0) and ω (rad/s).
+  struct Mode {
+    std::array<double, kMaxGroups> shape{};
+    double omega_radps = 0.0;
+  };
+  const std::vector<Mode>& modes() const { return modes_; }
   // Dynamic-brake force of group g over a step from `state` under command `command_N`
   // (clipped to the envelope at the state's speed), `tau_s` into the step: the rate
   // limit's ramp. "max" mode: F_max.
@@ -148,6 +155,7 @@ class GroupModel {
     double h_s = 0.0;
   };
   Discretization Discretize(double h_s) const;
+  void BuildModes();
   const Discretization& DiscretizationFor(double h_s, Discretization& scratch) const;
 
   // z = [elongations, speeds, distance] for the first z.size()/2 groups (dynamic or
@@ -178,6 +186,7 @@ class GroupModel {
   std::array<double, kMaxGroups> delay_s_{};
   std::vector<double> notch_coefficient_;  // β_c per notch index
   double k_ = 0.0, d_ = 0.0;               // inter-group coupler (train.group_coupling)
+  std::vector<Mode> modes_;
   bool controlled_db_ = false;
   bool all_couplers_ = false;
   int counted_couplers_ = 1;

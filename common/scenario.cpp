@@ -158,6 +158,12 @@ void Scenario::Validate(const std::string& w) const {
   fraction("baselines.fence_base_fraction", baselines.fence_base_fraction);
   fraction("baselines.const_db_fraction", baselines.const_db_fraction);
   NonNegative(w, "baselines.sync_db_margin_kmh", baselines.sync_db_margin_kmh);
+  if (baselines.fence_mode_damping_Ns_per_m.size() + 1 > static_cast<size_t>(train.locomotives))
+    Bad(w, "baselines.fence_mode_damping_Ns_per_m",
+        static_cast<double>(baselines.fence_mode_damping_Ns_per_m.size()),
+        "gains: the groups have one mode fewer than locomotives");
+  for (double c : baselines.fence_mode_damping_Ns_per_m)
+    NonNegative(w, "baselines.fence_mode_damping_Ns_per_m", c);
   if (trip.trip_time_s < trip.decision_step_s)
     Bad(w, "case.trip_time_s", trip.trip_time_s, "must be at least one decision step");
 

@@ -218,12 +218,16 @@ struct BaselineParams {
   double const_db_fraction = 1.0;
   // lcs_sync_db: the lead holds this far under the lowest limit ahead of the train.
   double sync_db_margin_kmh = 3.0;
+  // lcs_fence_damped: lcs_fence plus a damper on the group chain's slowest modes, one
+  // gain (N per m/s of the mode's velocity) per mode, slowest first (FenceFrame).
+  std::vector<double> fence_mode_damping_Ns_per_m;
 
   template <class A>
   void Serialize(A* a) {
     a->Visit(HHADP_NVP(fence_base_fraction));
     a->Visit(HHADP_NVP(const_db_fraction));
     a->Visit(HHADP_NVP(sync_db_margin_kmh));
+    a->Visit(HHADP_NVP(fence_mode_damping_Ns_per_m));
   }
 };
 

@@ -51,7 +51,7 @@ void AggregationConfig::Validate(const std::string& where) const {
           "[0, 1], strictly increasing",
           where, i, f));
   }
-  nonneg("dynamic_brake_damping_Ns_per_m", dynamic_brake_damping_Ns_per_m);
+  nonneg("dynamic_brake_level_rate_per_s", dynamic_brake_level_rate_per_s);
   if (coupler_width_kN > 0 && !(coupler_max_kN > 0))
     throw InputError(
         fmt::format("{}: aggregation.coupler_max_kN = {}: must be > 0", where, coupler_max_kN));
@@ -336,7 +336,11 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
   if (config_.tie_groups) out["tie_groups"] = true;  // absent: older tables stay loadable
   if (!db_levels_.empty()) {
     out["dynamic_brake_levels"] = db_levels_;
-    out["dynamic_brake_damping_Ns_per_m"] = config_.dynamic_brake_damping_Ns_per_m;
+    if (config_.dynamic_brake_level_rate_per_s > 0.0)
+      out["dynamic_brake_level_rate_per_s"] = config_.dynamic_brake_level_rate_per_s;
+    // The choices' damper ([baselines] is outside the scenario's hash).
+    const auto& gains = scenario.baselines.fence_mode_damping_Ns_per_m;
+    if (!gains.empty()) out["dynamic_brake_mode_damping_Ns_per_m"] = gains;
   }
   return out;
 }

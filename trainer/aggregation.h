@@ -89,12 +89,16 @@ struct AggregationConfig {
   // With train.dynamic_brake = "controlled": the learner's dynamic-brake choices, as
   // base levels (fractions of F_max) that each epoch's action pairs with the air notch.
   // The total n·base is split among the locomotives as close as the envelopes allow to
-  // the fence (base plus the group's line force minus the train's mean) plus a damper's
-  // share dynamic_brake_damping_Ns_per_m · (extension rate behind it − the one ahead)
-  // (FenceCommands with keep_total). The choice in force is a categorical axis
-  // (docs/LEARNING.md "Distributed power").
+  // the fence (base plus the group's line force minus the train's mean) plus the damper
+  // of the scenario's baselines.fence_mode_damping_Ns_per_m on the group chain's slowest
+  // modes (FenceFrame; FenceCommands with keep_total): lcs_fence_damped's split. The
+  // choice in force is a categorical axis (docs/LEARNING.md "Distributed power").
   std::vector<double> dynamic_brake_levels = {0.2, 0.3, 0.4, 0.5, 0.7, 1.0};
-  double dynamic_brake_damping_Ns_per_m = 0.0;
+  // How fast the chosen level moves the total (fraction of F_max per locomotive per
+  // second; 0: no limit but the brakes' own). A total that steps rings the couplers
+  // inside the groups, which the group model counts quasi-statically; the split between
+  // the locomotives (fence and damper) is not limited.
+  double dynamic_brake_level_rate_per_s = 0.0;
 
   void Validate(const std::string& where) const;  // throws InputError naming the key
 
@@ -118,7 +122,7 @@ struct AggregationConfig {
     a->Visit(HHADP_NVP(per_group_rules));
     a->Visit(HHADP_NVP(tie_groups));
     a->Visit(HHADP_NVP(dynamic_brake_levels));
-    a->Visit(HHADP_NVP(dynamic_brake_damping_Ns_per_m));
+    a->Visit(HHADP_NVP(dynamic_brake_level_rate_per_s));
   }
 };
 

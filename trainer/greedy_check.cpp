@@ -37,8 +37,10 @@ GreedyRun RunGreedy(const LearningProblem& problem, const TableReader& table, Al
                     int trips, bool keep_first_trip) {
   const Scenario& sc = problem.scenario();
   GreedyRun run;
-  TablePolicy greedy(problem, table, algorithm,
-                     std::make_unique<RulePolicy>(RuleKind::kLcs, RulePolicyOptions{}));
+  TablePolicy greedy(
+      problem, table, algorithm,
+      std::make_unique<RulePolicy>(LearnerBaseRule(problem.model().controlled_dynamic_brake()),
+                                   RulePolicyOptions{}));
   Recorder rec(greedy, problem, run);
   GreedyCheck& g = run.check;
   g.trips = trips;

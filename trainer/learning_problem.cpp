@@ -55,6 +55,10 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
                          model_.scenario().train.rheostatic_brake_max_N;
     lookahead_.set_least_dynamic_brake_N(least);
     if (controller_lookahead_) controller_lookahead_->set_least_dynamic_brake_N(least);
+    const double rate = aggregation_.config().dynamic_brake_level_rate_per_s * n *
+                        model_.scenario().train.rheostatic_brake_max_N;
+    lookahead_.set_dynamic_brake_total_rate_N_per_s(rate);
+    if (controller_lookahead_) controller_lookahead_->set_dynamic_brake_total_rate_N_per_s(rate);
   }
   const MatZN& map = model_.disturbance_map();
   for (int g = 0; g < n; ++g) {
@@ -274,12 +278,19 @@ void LearningProblem::ExpandDynamicBrake(const GroupState& s,
   if (db_options_ == 0) return;
   const auto& levels = aggregation_.dynamic_brake_levels();
   const double f_max = scenario().train.rheostatic_brake_max_N;
-  const double damping = aggregation_.config().dynamic_brake_damping_Ns_per_m;
+  const auto& damping = scenario().baselines.fence_mode_damping_Ns_per_m;
   // One fence per level; the commands depend on the state only, not on the notch.
   const FenceFrame frame = MakeFenceFrame(model_, s, damping);
+  // With a level rate, each choice moves the total from where it is towards its level.
+  const double step_N = aggregation_.config().dynamic_brake_level_rate_per_s * f_max *
+                        scenario().trip.decision_step_s;
+  double now_N = 0.0;
+  for (int g = 0; g < model_.groups(); ++g) now_N += s.dynamic_brake_N[g] / model_.groups();
   std::array<NotchAction, 32> fence{};
   for (int k = 0; k < db_options_; ++k) {
-    FenceCommands(frame, levels[static_cast<size_t>(k)] * f_max, /*keep_total=*/true, fence[k]);
+    double base_N = levels[static_cast<size_t>(k)] * f_max;
+    if (step_N > 0.0) base_N = std::clamp(base_N, now_N - step_N, now_N + step_N);
+    FenceCommands(frame, base_N, /*keep_total=*/true, fence[k]);
     fence[k].dynamic_brake_option = static_cast<std::uint8_t>(k);
   }
   const size_t base = allowed.size();

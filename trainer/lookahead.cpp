@@ -186,7 +186,10 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       if (ramp) {
         // The step's mean dynamic brake on its way to the envelope.
         const double top = n_ * tp.dynamic_brake_envelope_N(v);
-        const double end = std::min(top, db + n_ * tp.dynamic_brake_rate_N_per_s * h);
+        const double rate = total_rate_N_per_s_ > 0.0
+                                ? std::min(total_rate_N_per_s_, n_ * tp.dynamic_brake_rate_N_per_s)
+                                : n_ * tp.dynamic_brake_rate_N_per_s;
+        const double end = std::min(top, db + rate * h);
         f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
         db = end;
       } else {
@@ -233,13 +236,20 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     const double need = min_release_mps_ + kmh_to_mps(opt_.release_margin_kmh);
     std::array<double, kMaxGroups> level = level0;
     double v = v0, x = post.distance_m, t = t0;
+    // The dynamic brake eases to the least the policy commands: at once, or at its rate.
+    double db = least_db_N_;
+    if (total_rate_N_per_s_ > 0.0) {
+      db = 0.0;
+      for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
+      db = std::max(db, least_db_N_);
+    }
     for (;;) {
       // Groups whose hold has ended by now must be releasable at this speed (the force
       // is needed only when the speed is below it).
       for (int g = 0; g < n_; ++g) {
         const auto gi = static_cast<size_t>(g);
         if (pending[gi] && t + 1e-9 >= hold_end[gi]) {
-          if (v < need && NetForce_N(v, x, level, 0.0, least_db_N_) < 0.0) {
+          if (v < need && NetForce_N(v, x, level, 0.0, db) < 0.0) {
             verdict.release_trap = true;
             return verdict;
           }
@@ -255,7 +265,8 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
         level[gi] =
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
-      const double f = NetForce_N(v, x, level, 0.0, least_db_N_);
+      const double f = NetForce_N(v, x, level, 0.0, db);
+      db = std::max(least_db_N_, db - total_rate_N_per_s_ * step);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;

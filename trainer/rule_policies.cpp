@@ -28,24 +28,33 @@ RulePolicy::RulePolicy(RuleKind kind, RulePolicyOptions options) : kind_(kind), 
 }
 
 FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
-                          double damping_Ns_per_m) {
+                          std::span<const double> mode_damping_Ns_per_m) {
   FenceFrame f;
   const int n = model.groups();
   const auto& tp = model.scenario().train;
   f.groups = n;
   f.f_max_N = tp.rheostatic_brake_max_N;
+  double mean_mass_kg = 0.0;
   for (int g = 0; g < n; ++g) {
     double tail, head;
     model.Span(state, g, tail, head);
     f.line_N[g] = -LineForce_N(model.track(), model.mass(g).mass_kg, tail, head);
     f.mean_line_N += f.line_N[g] / n;
-  }
-  f.damping = damping_Ns_per_m > 0.0;
-  for (int g = 0; g < n; ++g) {
-    if (f.damping && g + 1 < n)
-      f.damper_N[g] = damping_Ns_per_m * (state.speed_mps[g] - state.speed_mps[g + 1]);
     f.top_N[g] = tp.dynamic_brake_envelope_N(state.speed_mps[g]);
     f.top_sum_N += f.top_N[g];
+    mean_mass_kg += model.mass(g).mass_kg / n;
+  }
+  const auto& modes = model.modes();
+  for (size_t k = 0; k < mode_damping_Ns_per_m.size() && k < modes.size(); ++k) {
+    const auto& phi = modes[k].shape;
+    double num = 0.0, den = 0.0;
+    for (int g = 0; g < n; ++g) {
+      num += model.mass(g).mass_kg * phi[g] * state.speed_mps[g];
+      den += model.mass(g).mass_kg * phi[g] * phi[g];
+    }
+    const double force_N = mode_damping_Ns_per_m[k] * num / den;
+    for (int g = 0; g < n; ++g)
+      f.damper_N[g] += force_N * model.mass(g).mass_kg / mean_mass_kg * phi[g];
   }
   return f;
 }
@@ -53,14 +62,7 @@ FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
 void FenceCommands(const FenceFrame& f, double base_N, bool keep_total, NotchAction& action) {
   const int n = f.groups;
   std::array<double, kMaxGroups> target{};
-  for (int g = 0; g < n; ++g) {
-    double d = base_N + f.line_N[g] - f.mean_line_N;
-    if (f.damping) {
-      if (g + 1 < n) d += f.damper_N[g];  // the coupler behind group g
-      if (g > 0) d -= f.damper_N[g - 1];  // the coupler ahead of it
-    }
-    target[g] = d;
-  }
+  for (int g = 0; g < n; ++g) target[g] = base_N + f.line_N[g] - f.mean_line_N + f.damper_N[g];
   auto fill = [&](double shift) {
     double sum = 0.0;
     for (int g = 0; g < n; ++g) {
@@ -88,8 +90,9 @@ void FenceCommands(const FenceFrame& f, double base_N, bool keep_total, NotchAct
 }
 
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
-                   double damping_Ns_per_m, bool keep_total, NotchAction& action) {
-  FenceCommands(MakeFenceFrame(model, state, damping_Ns_per_m), base_N, keep_total, action);
+                   std::span<const double> mode_damping_Ns_per_m, bool keep_total,
+                   NotchAction& action) {
+  FenceCommands(MakeFenceFrame(model, state, mode_damping_Ns_per_m), base_N, keep_total, action);
 }
 
 void RulePolicy::DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, NotchAction& a) {
@@ -110,7 +113,11 @@ void RulePolicy::DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, Notch
                                         tp.dynamic_brake_envelope_N(s.speed_mps[g]));
       return;
     case RuleKind::kLcsFence:
-      FenceCommands(m, s, sc.baselines.fence_base_fraction * tp.rheostatic_brake_max_N, 0.0,
+    case RuleKind::kLcsFenceDamped:
+      FenceCommands(m, s, sc.baselines.fence_base_fraction * tp.rheostatic_brake_max_N,
+                    kind == RuleKind::kLcsFenceDamped
+                        ? std::span<const double>(sc.baselines.fence_mode_damping_Ns_per_m)
+                        : std::span<const double>(),
                     /*keep_total=*/false, a);
       return;
     case RuleKind::kLcsSyncDb: {

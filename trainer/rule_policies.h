@@ -5,6 +5,7 @@
 // a release is allowed only if the predicted coasting speed over the air-filled
 // time σ (plus the re-application build-up) stays under the limits ahead.
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -37,48 +38,61 @@ struct RulePolicyOptions {
 //                 under the lowest limit over the train and the next 500 m
 //                 (synchronous DP);
 //   lcs_fence     each locomotive offsets its group's line force around a base level;
-//   lcs_const_db  every locomotive at const_db_fraction of F_max.
-enum class RuleKind { kLcs, kIcs, kLcsSyncDb, kLcsFence, kLcsConstDb };
-inline constexpr EnumNameTable<RuleKind, 5> kRuleKindNames{
+//   lcs_const_db  every locomotive at const_db_fraction of F_max;
+//   lcs_fence_damped  lcs_fence plus a damper on the slowest modes of the group chain
+//                 (baselines.fence_mode_damping_Ns_per_m; the learner's split).
+enum class RuleKind { kLcs, kIcs, kLcsSyncDb, kLcsFence, kLcsConstDb, kLcsFenceDamped };
+inline constexpr EnumNameTable<RuleKind, 6> kRuleKindNames{
     {{RuleKind::kLcs, "lcs"},
      {RuleKind::kIcs, "ics"},
      {RuleKind::kLcsSyncDb, "lcs_sync_db"},
      {RuleKind::kLcsFence, "lcs_fence"},
-     {RuleKind::kLcsConstDb, "lcs_const_db"}}};
+     {RuleKind::kLcsConstDb, "lcs_const_db"},
+     {RuleKind::kLcsFenceDamped, "lcs_fence_damped"}}};
 constexpr const auto& EnumNames(RuleKind) {
   return kRuleKindNames;
 }
+// The rule a learner starts from (warm start) and a table policy falls back to where its
+// table has no value: the paper's LCS, or with a controlled dynamic brake the damped
+// fence, whose split the learner's choices use (the fence when no damper is set).
+inline RuleKind LearnerBaseRule(bool controlled_dynamic_brake) {
+  return controlled_dynamic_brake ? RuleKind::kLcsFenceDamped : RuleKind::kLcs;
+}
+
 // Whether the rule sets the dynamic brake (and so needs a controlled dynamic brake).
 inline bool SetsDynamicBrake(RuleKind k) {
-  return k == RuleKind::kLcsSyncDb || k == RuleKind::kLcsFence || k == RuleKind::kLcsConstDb;
+  return k == RuleKind::kLcsSyncDb || k == RuleKind::kLcsFence || k == RuleKind::kLcsConstDb ||
+         k == RuleKind::kLcsFenceDamped;
 }
 
 // What the fence of a state depends on: each group's line force L (forward positive) and
-// envelope, and a damper's share across the couplers beside it.
+// envelope, and the force of a damper on the group chain's slowest modes.
 struct FenceFrame {
   int groups = 0;
   double f_max_N = 0.0;
   double mean_line_N = 0.0;
   std::array<double, kMaxGroups> line_N{};
-  std::array<double, kMaxGroups> damper_N{};  // c ė_i, coupler i (behind group i)
+  std::array<double, kMaxGroups> damper_N{};  // modal damper's force on group i (sums to 0)
   std::array<double, kMaxGroups> top_N{};     // envelope(v_i)
   double top_sum_N = 0.0;
-  bool damping = false;
 };
+// `mode_damping_Ns_per_m[k]`: gain c_k on mode k of GroupModel::modes() (slowest first);
+// the damper brakes group i by Σ_k c_k (m_i / m̄) φ_ik q̇_k more, q̇_k = Σ_j m_j φ_jk v_j /
+// Σ_j m_j φ_jk² the mode's velocity. It drives no other mode and leaves the total alone.
 FenceFrame MakeFenceFrame(const GroupModel& model, const GroupState& state,
-                          double damping_Ns_per_m);
+                          std::span<const double> mode_damping_Ns_per_m);
 
-// Each locomotive's command (N) of the fence around `base_N` (MODEL.md §9), plus the
-// share of a damper `damping_Ns_per_m` across each inter-group coupler: targets
-// t_i = base + L_i − mean L + c (ė_i − ė_{i−1}), L the group's line force (forward
-// positive), ė_i the extension rate of the coupler behind group i. The rule's fence
-// clips each t_i to [0, envelope(v_i)]; with `keep_total` the commands are instead the
-// box-constrained least-squares fit to the targets whose sum is n·base (or every
-// envelope when that is less): clip(t_i + λ) with one shift λ, so that a base of F_max
-// is every locomotive at its envelope. The frame's form serves many bases at one state.
+// Each locomotive's command (N) of the fence around `base_N` (MODEL.md §9) plus the
+// frame's damper: targets t_i = base + L_i − mean L + damper_i, L the group's line force
+// (forward positive). The rule's fence clips each t_i to [0, envelope(v_i)]; with
+// `keep_total` the commands are instead the box-constrained least-squares fit to the
+// targets whose sum is n·base (or every envelope when that is less): clip(t_i + λ) with
+// one shift λ, so that a base of F_max is every locomotive at its envelope. The frame's
+// form serves many bases at one state.
 void FenceCommands(const FenceFrame& frame, double base_N, bool keep_total, NotchAction& action);
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
-                   double damping_Ns_per_m, bool keep_total, NotchAction& action);
+                   std::span<const double> mode_damping_Ns_per_m, bool keep_total,
+                   NotchAction& action);
 
 class RulePolicy : public Policy {
  public:

@@ -17,6 +17,7 @@ struct TunedSetting {
 };
 constexpr TunedSetting kTunedSettings[] = {
     {RuleKind::kLcsFence, "fence_base_fraction", &BaselineParams::fence_base_fraction},
+    {RuleKind::kLcsFenceDamped, "fence_base_fraction", &BaselineParams::fence_base_fraction},
     {RuleKind::kLcsConstDb, "const_db_fraction", &BaselineParams::const_db_fraction},
     {RuleKind::kLcsSyncDb, "sync_db_margin_kmh", &BaselineParams::sync_db_margin_kmh},
 };
@@ -25,7 +26,8 @@ const TunedSetting& Setting(RuleKind rule) {
   for (const auto& t : kTunedSettings)
     if (t.rule == rule) return t;
   throw InputError(
-      fmt::format("rule '{}' has no setting to tune (lcs_fence, lcs_const_db, lcs_sync_db have)",
+      fmt::format("rule '{}' has no setting to tune (lcs_fence, lcs_fence_damped, lcs_const_db, "
+                  "lcs_sync_db have)",
                   ToString(rule)));
 }
 

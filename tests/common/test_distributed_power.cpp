@@ -171,6 +171,26 @@ TEST(GroupCoupling, EquivalentCouplingMatchesTheFullTrainsLowestMode) {
                    s.train.coupler_stiffness_N_per_m / 55);
 }
 
+// Four equal groups in a chain: φ_k,g = cos((2g + 1) k π / 8) (scaled to max 1) and
+// ω_k = 2 √(k/m) sin(k π / 8).
+TEST(GroupCoupling, ModesOfEqualGroupsAreTheChainsCosines) {
+  Scenario s = test::Uniform(-12.0, 5000.0, 600.0, 60.0);
+  s.train.group_coupling = GroupCoupling::kEquivalent;
+  const GroupModel m(s);
+  ASSERT_EQ(m.modes().size(), 3u);
+  const double pi = std::acos(-1.0);
+  const double root = std::sqrt(m.coupler_stiffness_N_per_m() / m.mass(0).mass_kg);
+  for (int k = 1; k <= 3; ++k) {
+    const auto& mode = m.modes()[static_cast<size_t>(k - 1)];
+    EXPECT_NEAR(mode.omega_radps, 2.0 * root * std::sin(k * pi / 8.0), 1e-9) << k;
+    double top = 0.0;
+    for (int g = 0; g < 4; ++g) top = std::max(top, std::abs(std::cos((2 * g + 1) * k * pi / 8.0)));
+    for (int g = 0; g < 4; ++g)
+      EXPECT_NEAR(mode.shape[g], std::cos((2 * g + 1) * k * pi / 8.0) / top, 1e-9) << k << g;
+  }
+  EXPECT_NEAR(m.modes()[0].omega_radps, 0.44, 0.02);  // the full train's 0.45 rad/s
+}
+
 TEST(Disturbance, CorrelatedProfileKeepsTheUniformMarginalAndIsSmooth) {
   Scenario s = test::Uniform(-12.0, 5000.0, 600.0, 60.0);
   s.trip.disturbance_max_mps2 = 0.05;
@@ -224,6 +244,13 @@ TEST(DistributedPowerScenarios, BadKeysAreOneLineErrors) {
   EXPECT_THROW(ParseScenario(base + "[train]\ndynamic_brake = \"half\"\n", "t"), InputError);
   EXPECT_THROW(ParseScenario(base + "[train]\ndynamic_brake_rate_N_per_s = 0\n", "t"), InputError);
   EXPECT_THROW(ParseScenario(base + "[baselines]\nfence_base_fraction = 1.5\n", "t"), InputError);
+  // Four locomotives: three modes, so at most three gains, none negative.
+  EXPECT_THROW(
+      ParseScenario(base + "[baselines]\nfence_mode_damping_Ns_per_m = [1, 1, 1, 1]\n", "t"),
+      InputError);
+  EXPECT_THROW(ParseScenario(base + "[baselines]\nfence_mode_damping_Ns_per_m = [-1]\n", "t"),
+               InputError);
+  EXPECT_NO_THROW(ParseScenario(base + "[baselines]\nfence_mode_damping_Ns_per_m = [7e5]\n", "t"));
   EXPECT_NO_THROW(ParseScenario(base + "[train]\ngroup_coupling = \"equivalent\"\n", "t"));
 }
 

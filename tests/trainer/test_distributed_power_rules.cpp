@@ -9,9 +9,12 @@
 #include "common/full_model.h"
 #include "common/simulator.h"
 #include "trainer/aggregation.h"
+#include "trainer/evaluation.h"
+#include "trainer/greedy_check.h"
 #include "trainer/learning_problem.h"
 #include "trainer/rule_policies.h"
 #include "trainer/rule_tuning.h"
+#include "trainer/value_table.h"
 
 namespace hhadp {
 namespace {
@@ -22,7 +25,7 @@ Scenario Load(const std::string& name) {
 
 TEST(DynamicBrakeRules, AreRefusedWhenTheScenarioHoldsTheBrakeAtMax) {
   const Scenario c2 = Load("case2.toml");
-  for (const char* rule : {"lcs_fence", "lcs_const_db", "lcs_sync_db"})
+  for (const char* rule : {"lcs_fence", "lcs_const_db", "lcs_sync_db", "lcs_fence_damped"})
     EXPECT_THROW(MakeRulePolicy(rule, c2), InputError) << rule;
   EXPECT_NO_THROW(MakeRulePolicy("lcs", c2));
   EXPECT_THROW(MakeRulePolicy("lcs_magic", c2), InputError);
@@ -36,8 +39,8 @@ TEST(DynamicBrakeRules, FenceOffsetsEachLocomotiveByItsGroupsLineForce) {
   x.distance_m = 3500.0;  // the train spans −12 ‰ and the −6 ‰ ahead
   const double f_max = s.train.rheostatic_brake_max_N;
   NotchAction clipped, kept;
-  FenceCommands(m, x, 0.5 * f_max, 0.0, false, clipped);
-  FenceCommands(m, x, 0.5 * f_max, 0.0, true, kept);
+  FenceCommands(m, x, 0.5 * f_max, {}, false, clipped);
+  FenceCommands(m, x, 0.5 * f_max, {}, true, kept);
   double sum = 0.0;
   for (int g = 0; g < 4; ++g) {
     EXPECT_GE(kept.dynamic_brake_N[g], 0.0);
@@ -50,8 +53,62 @@ TEST(DynamicBrakeRules, FenceOffsetsEachLocomotiveByItsGroupsLineForce) {
   EXPECT_LT(kept.dynamic_brake_N[0], kept.dynamic_brake_N[3]);
   // A base of F_max is every locomotive at its envelope.
   NotchAction full;
-  FenceCommands(m, x, f_max, 0.0, true, full);
+  FenceCommands(m, x, f_max, {}, true, full);
   for (int g = 0; g < 4; ++g) EXPECT_NEAR(full.dynamic_brake_N[g], f_max, 1.0);
+}
+
+// The modal damper pushes on its own mode only: no net force, none on the other modes,
+// and more brake where the mode moves the groups forward.
+TEST(DynamicBrakeRules, ModalDamperDrivesOnlyItsMode) {
+  const Scenario s = Load("case2_dp.toml");
+  const GroupModel m(s);
+  ASSERT_EQ(m.modes().size(), 3u);
+  GroupState x = m.InitialState();
+  const auto& slow = m.modes()[0].shape;
+  for (int g = 0; g < 4; ++g) x.speed_mps[g] += 0.3 * slow[g] + 0.2 * m.modes()[1].shape[g];
+  const std::vector<double> gains = {7e5};
+  const FenceFrame plain = MakeFenceFrame(m, x, {});
+  const FenceFrame damped = MakeFenceFrame(m, x, gains);
+  double net = 0.0, on_second = 0.0, on_first = 0.0;
+  for (int g = 0; g < 4; ++g) {
+    EXPECT_EQ(plain.damper_N[g], 0.0);
+    EXPECT_EQ(damped.line_N[g], plain.line_N[g]);
+    net += damped.damper_N[g];
+    on_first += damped.damper_N[g] * slow[g];
+    on_second += damped.damper_N[g] * m.modes()[1].shape[g];
+  }
+  EXPECT_NEAR(net, 0.0, 1e-6);
+  EXPECT_NEAR(on_second, 0.0, 1e-6);
+  // Equal groups: q̇ = 0.3 m/s on the slow mode, so the lead's extra brake is c · 0.3.
+  EXPECT_NEAR(damped.damper_N[0], 7e5 * 0.3, 1.0);
+  EXPECT_GT(on_first, 0.0);
+  // A damper that reaches the commands: the lead brakes more than without it.
+  NotchAction a_plain, a_damped;
+  FenceCommands(plain, 0.5 * s.train.rheostatic_brake_max_N, true, a_plain);
+  FenceCommands(damped, 0.5 * s.train.rheostatic_brake_max_N, true, a_damped);
+  EXPECT_GT(a_damped.dynamic_brake_N[0], a_plain.dynamic_brake_N[0] + 1e5);
+}
+
+// Damping the slow modes is the lever the disturbance leaves (docs/RESULTS.md): on Case 2
+// DP the damped fence is far below the fence over the same disturbance paths.
+TEST(DynamicBrakeRules, DampedFenceCutsTheDisturbancesPart) {
+  Scenario s = Load("case2_dp.toml");
+  ASSERT_FALSE(s.baselines.fence_mode_damping_Ns_per_m.empty());
+  EvaluationOptions o;
+  o.runs = 3;
+  o.keep_first_trajectory = false;
+  const auto stats = [&](const char* rule) {
+    return Evaluate(s, {rule}, PolicyFactory::Global(), o).methods.front();
+  };
+  const auto fence = stats("lcs_fence");
+  const auto damped = stats("lcs_fence_damped");
+  EXPECT_EQ(damped.runs_with_speed_violation, 0);
+  EXPECT_EQ(damped.late_runs, 0);
+  EXPECT_LT(damped.mean_objective_N2, 0.6 * fence.mean_objective_N2)
+      << damped.mean_objective_N2 << " vs " << fence.mean_objective_N2;
+  // Without gains the damped fence is the fence.
+  s.baselines.fence_mode_damping_Ns_per_m.clear();
+  EXPECT_EQ(stats("lcs_fence_damped").mean_objective_N2, stats("lcs_fence").mean_objective_N2);
 }
 
 TEST(DynamicBrakeRules, RulesSetTheirDynamicBrake) {
@@ -83,7 +140,7 @@ TEST(DynamicBrakeRules, TunedRulesAreLegalOnTheShippedScenarios) {
     const Scenario s = Load(file);
     const GroupModel gm(s);
     const FullModel fm(s);
-    for (const char* rule : {"lcs_fence", "lcs_const_db", "lcs_sync_db"}) {
+    for (const char* rule : {"lcs_fence", "lcs_const_db", "lcs_sync_db", "lcs_fence_damped"}) {
       auto policy = MakeRulePolicy(rule, s);
       TripOptions o;
       o.seed = s.trip.seed;
@@ -153,6 +210,57 @@ TEST(DynamicBrakeLearner, PairsEveryAirActionWithEachLevel) {
   const LearningProblem free(Load("case2.toml"), AggregationConfig{});
   for (int code = 0; code < free.action_count(); ++code)
     EXPECT_EQ(free.ActionCode(free.ActionOfCode(code)), code);
+}
+
+// Where the table knows nothing, a learned policy runs the damped fence, the rule its
+// choices split along, and not the paper's LCS at F_max (which would also leave the
+// states the table was trained on).
+TEST(DynamicBrakeLearner, AnEmptyTableFallsBackToTheDampedFence) {
+  const Scenario s = Load("case2_dp.toml");
+  EXPECT_EQ(LearnerBaseRule(true), RuleKind::kLcsFenceDamped);
+  EXPECT_EQ(LearnerBaseRule(false), RuleKind::kLcs);
+  AggregationConfig agg;
+  agg.tie_groups = true;
+  agg.dynamic_brake_levels = {0.3, 0.45, 1.0};
+  const LearningProblem p(s, agg);
+  ValueTable empty(p.aggregation().size(), TableOptions{});
+  const GreedyRun run = RunGreedy(p, empty, Algorithm::kAdp, 1, false);
+  RulePolicy damped(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
+  TripOptions o;
+  o.seed = s.trip.seed;
+  o.keep_records = false;
+  const TripSummary rule = RunTrip(p.model(), damped, o);
+  EXPECT_GT(run.check.fallbacks, 100);
+  EXPECT_NEAR(run.check.objective_mean_N2, rule.objective_N2, 1e-6 * rule.objective_N2);
+}
+
+// With a level rate every choice moves the total by at most rate · F_max · Δt per
+// locomotive from where it is; the split between the locomotives is free.
+TEST(DynamicBrakeLearner, ALevelRateLimitsHowFastTheTotalMoves) {
+  const Scenario s = Load("case2_dp.toml");
+  AggregationConfig agg;
+  agg.tie_groups = true;
+  agg.dynamic_brake_levels = {0.3, 0.45, 1.0};
+  agg.dynamic_brake_level_rate_per_s = 0.01;
+  const LearningProblem p(s, agg);
+  const double f_max = s.train.rheostatic_brake_max_N;
+  GroupState x = p.model().InitialState();
+  for (int g = 0; g < 4; ++g) x.dynamic_brake_N[g] = 0.45 * f_max;
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> cand;
+  p.EvaluateCandidates(x, RuleState{}, 0, allowed, cand, /*with_lookahead=*/false);
+  ASSERT_FALSE(cand.empty());
+  const double step = 0.01 * f_max * s.trip.decision_step_s;
+  std::set<long> totals;
+  for (const Candidate& c : cand) {
+    double total = 0.0;
+    for (int g = 0; g < 4; ++g) total += c.action.dynamic_brake_N[g];
+    EXPECT_LE(std::abs(total / 4 - 0.45 * f_max), step + 1.0) << total;
+    totals.insert(std::lround(total));
+  }
+  EXPECT_EQ(totals.size(), 3u);  // down a step, hold, up a step
+  agg.dynamic_brake_level_rate_per_s = -1.0;
+  EXPECT_THROW(agg.Validate("t"), InputError);
 }
 
 }  // namespace
