@@ -222,8 +222,10 @@ TEST(Disturbance, CorrelatedProfileKeepsTheUniformMarginalAndIsSmooth) {
 }
 
 TEST(DistributedPowerScenarios, ShippedFilesLoadWithTheirSettings) {
-  for (const char* name : {"scenarios/case1_dp.toml", "scenarios/case2_dp.toml"}) {
+  for (const char* name : {"scenarios/case1_dp.toml", "scenarios/case2_dp.toml",
+                           "scenarios/case2_dp_calm.toml", "scenarios/case2_dp_correlated.toml"}) {
     const Scenario s = LoadScenario(test::SourcePath(name));
+    EXPECT_EQ(s.baselines.fence_mode_damping_Ns_per_m, (std::vector<double>{7e5, 3e5})) << name;
     EXPECT_EQ(s.train.dynamic_brake, DynamicBrakeMode::kControlled) << name;
     EXPECT_EQ(s.trip.objective, Objective::kAllCouplers) << name;
     EXPECT_EQ(s.train.group_coupling, GroupCoupling::kEquivalent) << name;
