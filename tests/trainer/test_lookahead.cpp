@@ -245,5 +245,34 @@ TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
   EXPECT_THROW(bad.Validate(), InputError);
 }
 
+// A policy that moves its total dynamic brake slowly (the learner's level rate): the
+// overspeed check raises it no faster, and the release-trap check eases it from where it
+// is. Slower is never less conservative, and somewhere it must decide differently.
+TEST(Lookahead, ASlowTotalRateIsNeverLessConservative) {
+  const Scenario sc = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case1_dp.toml");
+  const GroupModel m(sc);
+  ASSERT_TRUE(m.controlled_dynamic_brake());
+  const double f_max = sc.train.rheostatic_brake_max_N;
+  Lookahead fast(m, LookaheadOptions{}), slow(m, LookaheadOptions{});
+  slow.set_dynamic_brake_total_rate_N_per_s(0.002 * 4 * f_max);
+  int overspeed_differs = 0, trap_differs = 0;
+  for (double v = 40.0; v <= 79.5; v += 0.5) {
+    GroupState s;
+    RuleState r;
+    Prepare(m, v, 0, 100.0, s, r);  // released 30 s before the air may brake again
+    for (int g = 0; g < 4; ++g) s.dynamic_brake_N[g] = 0.0;  // and no dynamic brake yet
+    const bool f_over = fast.Check(s, r).overspeed, s_over = slow.Check(s, r).overspeed;
+    EXPECT_TRUE(!f_over || s_over) << v << " km/h";
+    overspeed_differs += s_over != f_over ? 1 : 0;
+    Prepare(m, v, 2, 10.0, s, r);  // applied 10 s ago, every locomotive at F_max
+    for (int g = 0; g < 4; ++g) s.dynamic_brake_N[g] = f_max;
+    const bool f_trap = fast.Check(s, r).release_trap, s_trap = slow.Check(s, r).release_trap;
+    EXPECT_TRUE(!f_trap || s_trap) << v << " km/h";
+    trap_differs += s_trap != f_trap ? 1 : 0;
+  }
+  EXPECT_GT(overspeed_differs, 0);
+  EXPECT_GT(trap_differs, 0);
+}
+
 }  // namespace
 }  // namespace hhadp
