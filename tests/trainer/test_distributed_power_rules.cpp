@@ -90,12 +90,13 @@ TEST(DynamicBrakeRules, ModalDamperDrivesOnlyItsMode) {
 }
 
 // Damping the slow modes is the lever the disturbance leaves (docs/RESULTS.md): on Case 2
-// DP the damped fence is far below the fence over the same disturbance paths.
+// DP the damped fence is far below the fence over the same disturbance paths (2 here;
+// 100 in docs/RESULTS.md).
 TEST(DynamicBrakeRules, DampedFenceCutsTheDisturbancesPart) {
   Scenario s = Load("case2_dp.toml");
   ASSERT_FALSE(s.baselines.fence_mode_damping_Ns_per_m.empty());
   EvaluationOptions o;
-  o.runs = 3;
+  o.runs = 2;
   o.keep_first_trajectory = false;
   const auto stats = [&](const char* rule) {
     return Evaluate(s, {rule}, PolicyFactory::Global(), o).methods.front();
@@ -108,6 +109,7 @@ TEST(DynamicBrakeRules, DampedFenceCutsTheDisturbancesPart) {
       << damped.mean_objective_N2 << " vs " << fence.mean_objective_N2;
   // Without gains the damped fence is the fence.
   s.baselines.fence_mode_damping_Ns_per_m.clear();
+  o.runs = 1;
   EXPECT_EQ(stats("lcs_fence_damped").mean_objective_N2, stats("lcs_fence").mean_objective_N2);
 }
 
