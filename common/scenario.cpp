@@ -159,9 +159,10 @@ void Scenario::Validate(const std::string& w) const {
   fraction("baselines.const_db_fraction", baselines.const_db_fraction);
   NonNegative(w, "baselines.sync_db_margin_kmh", baselines.sync_db_margin_kmh);
   if (baselines.fence_mode_damping_Ns_per_m.size() + 1 > static_cast<size_t>(train.locomotives))
-    Bad(w, "baselines.fence_mode_damping_Ns_per_m",
-        static_cast<double>(baselines.fence_mode_damping_Ns_per_m.size()),
-        "gains: the groups have one mode fewer than locomotives");
+    throw InputError(fmt::format(
+        "{}: baselines.fence_mode_damping_Ns_per_m: {} gains for {} locomotives: at most one "
+        "per mode of the group chain, locomotives - 1",
+        w, baselines.fence_mode_damping_Ns_per_m.size(), train.locomotives));
   for (double c : baselines.fence_mode_damping_Ns_per_m)
     NonNegative(w, "baselines.fence_mode_damping_Ns_per_m", c);
   if (trip.trip_time_s < trip.decision_step_s)

@@ -91,7 +91,7 @@ struct AggregationConfig {
   // The total n·base is split among the locomotives as close as the envelopes allow to
   // the fence (base plus the group's line force minus the train's mean) plus the damper
   // of the scenario's baselines.fence_mode_damping_Ns_per_m on the group chain's slowest
-  // modes (FenceFrame; FenceCommands with keep_total): lcs_fence_damped's split. The
+  // modes (FenceFrame; FenceCommands with keep_total): lcs_fence_damped's targets. The
   // choice in force is a categorical axis (docs/LEARNING.md "Distributed power").
   std::vector<double> dynamic_brake_levels = {0.2, 0.3, 0.4, 0.5, 0.7, 1.0};
   // How fast the chosen level moves the total (fraction of F_max per locomotive per

@@ -238,6 +238,8 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     double v = v0, x = post.distance_m, t = t0;
     // The dynamic brake eases to the least the policy commands: at once, or at its rate.
     double db = least_db_N_;
+    const double ease_rate_N_per_s =
+        std::min(total_rate_N_per_s_, n_ * model_.scenario().train.dynamic_brake_rate_N_per_s);
     if (total_rate_N_per_s_ > 0.0) {
       db = 0.0;
       for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
@@ -266,7 +268,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
       const double f = NetForce_N(v, x, level, 0.0, db);
-      db = std::max(least_db_N_, db - total_rate_N_per_s_ * step);
+      db = std::max(least_db_N_, db - ease_rate_N_per_s * step);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;

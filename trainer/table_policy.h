@@ -5,7 +5,7 @@
 // filter) and picks the greedy one: ADP argmin C_t + V̄(S^x_t), Q-learning argmin
 // Q(s_t, x). Candidates whose cell was never visited in training are skipped
 // (their V̄ = 0 is no estimate); if no candidate is left (all unvisited, or the
-// allowed set differs), the fallback policy (LCS by default) decides and the
+// allowed set differs), the fallback policy (LearnerBaseRule) decides and the
 // decision is counted in fallbacks().
 #include <memory>
 #include <optional>
@@ -66,7 +66,7 @@ class LoadedTablePolicy : public Policy {
 };
 
 class PolicyFactory;
-// Adds "adp:DIR" and "q:DIR" (LoadedTablePolicy, LCS fallback) to `factory`.
+// Adds "adp:DIR" and "q:DIR" (LoadedTablePolicy, LearnerBaseRule fallback) to `factory`.
 void RegisterTablePolicies(PolicyFactory& factory);
 
 }  // namespace hhadp
