@@ -39,8 +39,7 @@ GreedyRun RunGreedy(const LearningProblem& problem, const TableReader& table, Al
   GreedyRun run;
   TablePolicy greedy(
       problem, table, algorithm,
-      std::make_unique<RulePolicy>(LearnerBaseRule(problem.model().controlled_dynamic_brake()),
-                                   RulePolicyOptions{}));
+      std::make_unique<RulePolicy>(LearnerBaseRule(problem.model()), RulePolicyOptions{}));
   Recorder rec(greedy, problem, run);
   GreedyCheck& g = run.check;
   g.trips = trips;

@@ -254,7 +254,7 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
   const bool guided = opt.guide != GuideRule::kNone && path_id >= opt.first_path_id &&
                       path_id - opt.first_path_id < opt.guided_paths;
   std::optional<RulePolicy> guide;
-  if (guided) guide.emplace(LearnerBaseRule(model.controlled_dynamic_brake()), RulePolicyOptions{});
+  if (guided) guide.emplace(LearnerBaseRule(model), RulePolicyOptions{});
 
   PathResult r;
   r.path_id = path_id;

@@ -285,7 +285,8 @@ void LearningProblem::ExpandDynamicBrake(const GroupState& s,
   const double step_N = aggregation_.config().dynamic_brake_level_rate_per_s * f_max *
                         scenario().trip.decision_step_s;
   double now_N = 0.0;
-  for (int g = 0; g < model_.groups(); ++g) now_N += s.dynamic_brake_N[g] / model_.groups();
+  if (step_N > 0.0)
+    for (int g = 0; g < model_.groups(); ++g) now_N += s.dynamic_brake_N[g] / model_.groups();
   std::array<NotchAction, 32> fence{};
   for (int k = 0; k < db_options_; ++k) {
     double base_N = levels[static_cast<size_t>(k)] * f_max;

@@ -45,6 +45,7 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
   // The release trap may ease a controlled dynamic brake (set_least_dynamic_brake_N);
   // the fastest running keeps every locomotive at F_max (its estimate errs late).
   least_db_N_ = model.controlled_dynamic_brake() ? 0.0 : rheostatic_N_;
+  raise_rate_N_per_s_ = n_ * sc.train.dynamic_brake_rate_N_per_s;
   train_length_m_ = sc.train.train_length_m();
   route_m_ = sc.trip.route_length_m;
   w_max_ = sc.trip.disturbance_max_mps2;
@@ -128,6 +129,13 @@ double Lookahead::LevelAfter(double level, double target, double h_s) const {
   return target + (level - target) * decay;
 }
 
+void Lookahead::set_dynamic_brake_total_rate_N_per_s(double rate) {
+  if (!model_.controlled_dynamic_brake()) return;
+  const double limit = n_ * model_.scenario().train.dynamic_brake_rate_N_per_s;
+  raise_rate_N_per_s_ = rate > 0.0 ? std::min(rate, limit) : limit;
+  ease_rate_N_per_s_ = rate > 0.0 ? std::min(rate, limit) : 0.0;
+}
+
 Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules,
                                   bool stop_when_unsafe) const {
   Verdict verdict;
@@ -186,10 +194,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       if (ramp) {
         // The step's mean dynamic brake on its way to the envelope.
         const double top = n_ * tp.dynamic_brake_envelope_N(v);
-        const double rate = total_rate_N_per_s_ > 0.0
-                                ? std::min(total_rate_N_per_s_, n_ * tp.dynamic_brake_rate_N_per_s)
-                                : n_ * tp.dynamic_brake_rate_N_per_s;
-        const double end = std::min(top, db + rate * h);
+        const double end = std::min(top, db + raise_rate_N_per_s_ * h);
         f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
         db = end;
       } else {
@@ -238,9 +243,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     double v = v0, x = post.distance_m, t = t0;
     // The dynamic brake eases to the least the policy commands: at once, or at its rate.
     double db = least_db_N_;
-    const double ease_rate_N_per_s =
-        std::min(total_rate_N_per_s_, n_ * model_.scenario().train.dynamic_brake_rate_N_per_s);
-    if (total_rate_N_per_s_ > 0.0) {
+    if (ease_rate_N_per_s_ > 0.0) {
       db = 0.0;
       for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
       db = std::max(db, least_db_N_);
@@ -268,7 +271,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
       const double f = NetForce_N(v, x, level, 0.0, db);
-      db = std::max(least_db_N_, db - ease_rate_N_per_s * step);
+      db = std::max(least_db_N_, db - ease_rate_N_per_s_ * step);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;

@@ -119,9 +119,7 @@ class Lookahead {
   // How fast the policy moves its total dynamic brake (N/s, all locomotives), when that
   // is slower than the brakes' rate limit: the overspeed check raises it, and the
   // release-trap check eases it, no faster. 0: the rate limit, and an instant ease.
-  void set_dynamic_brake_total_rate_N_per_s(double rate) {
-    if (model_.controlled_dynamic_brake()) total_rate_N_per_s_ = rate;
-  }
+  void set_dynamic_brake_total_rate_N_per_s(double rate);
 
   // The candidates a filter keeps when none is safe, from their full verdicts (Check):
   // those only late, if any, and of those the ones with the earliest fastest arrival
@@ -170,7 +168,10 @@ class Lookahead {
   double mass_kg_ = 0.0;  // whole train
   double rheostatic_N_ = 0.0;
   double least_db_N_ = 0.0;  // the release-trap check's dynamic brake
-  double total_rate_N_per_s_ = 0.0;
+  // Total dynamic-brake rates of the checks: the overspeed check's rise (the brakes'
+  // rate limit, or the policy's when slower) and the release trap's ease (0: at once).
+  double raise_rate_N_per_s_ = 0.0;
+  double ease_rate_N_per_s_ = 0.0;
   double train_length_m_ = 0.0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

@@ -55,8 +55,8 @@ constexpr const auto& EnumNames(RuleKind) {
 // The rule a learner starts from (warm start) and a table policy falls back to where its
 // table has no value: the paper's LCS, or with a controlled dynamic brake the damped
 // fence, whose split the learner's choices use (the fence when no damper is set).
-inline RuleKind LearnerBaseRule(bool controlled_dynamic_brake) {
-  return controlled_dynamic_brake ? RuleKind::kLcsFenceDamped : RuleKind::kLcs;
+inline RuleKind LearnerBaseRule(const GroupModel& model) {
+  return model.controlled_dynamic_brake() ? RuleKind::kLcsFenceDamped : RuleKind::kLcs;
 }
 
 // Whether the rule sets the dynamic brake (and so needs a controlled dynamic brake).

@@ -93,8 +93,7 @@ LoadedTablePolicy::LoadedTablePolicy(const std::string& dir, const Scenario& sce
   table_ = LoadTable(table_path.string(), *problem_, algorithm_, topt);
   policy_ = std::make_unique<TablePolicy>(
       *problem_, *table_, algorithm_,
-      std::make_unique<RulePolicy>(LearnerBaseRule(problem_->model().controlled_dynamic_brake()),
-                                   RulePolicyOptions{}),
+      std::make_unique<RulePolicy>(LearnerBaseRule(problem_->model()), RulePolicyOptions{}),
       label.empty() ? std::string(algorithm_ == Algorithm::kAdp ? "adp" : "q") : std::move(label));
 }
 

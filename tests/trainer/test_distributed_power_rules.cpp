@@ -219,8 +219,8 @@ TEST(DynamicBrakeLearner, PairsEveryAirActionWithEachLevel) {
 // states the table was trained on).
 TEST(DynamicBrakeLearner, AnEmptyTableFallsBackToTheDampedFence) {
   const Scenario s = Load("case2_dp.toml");
-  EXPECT_EQ(LearnerBaseRule(true), RuleKind::kLcsFenceDamped);
-  EXPECT_EQ(LearnerBaseRule(false), RuleKind::kLcs);
+  EXPECT_EQ(LearnerBaseRule(GroupModel(s)), RuleKind::kLcsFenceDamped);
+  EXPECT_EQ(LearnerBaseRule(GroupModel(Load("case2.toml"))), RuleKind::kLcs);
   AggregationConfig agg;
   agg.tie_groups = true;
   agg.dynamic_brake_levels = {0.3, 0.45, 1.0};
