@@ -305,12 +305,13 @@ void Worker::HandleControl() {
 void Worker::RequestWork(bool force) {
   if (!run_) return;
   const double now = Now_s();
+  const std::uint32_t want = Wanted();
   if (!force) {
     // Ask ahead: with fewer than `credit` paths queued the next lease is requested
     // while the queue is still being worked, so the worker never idles for a
     // request round trip. One request at a time; re-sent after request_interval_s
     // when no lease came (the coordinator had nothing to give, or the sample was lost).
-    const bool low = run_->work.size() < Credit() || !run_->have_table;
+    const bool low = want > 0 || !run_->have_table;
     if (!low) return;
     if (run_->awaiting_lease && now - last_request_s_ < opt_.request_interval_s) return;
     // While a lease's results are being gathered and a later lease is queued behind it,
@@ -328,8 +329,7 @@ void Worker::RequestWork(bool force) {
   req.worker_id = opt_.worker_id;
   // A worker waiting for a snapshot with work queued only signals it (credit 0):
   // asking for more would hoard paths it cannot start.
-  const std::uint32_t credit = Credit();
-  req.credit = run_->work.size() < credit ? Ask(credit) : 0;
+  req.credit = want;
   req.table_version = run_->version;
   // A replica that is empty while the coordinator's table is not, or that fell
   // behind a delta it missed, asks for a snapshot.
@@ -345,11 +345,13 @@ std::uint32_t Worker::Credit() const {
   return static_cast<std::uint32_t>(std::clamp(paths, static_cast<double>(opt_.credit), 1024.0));
 }
 
-std::uint32_t Worker::Ask(std::uint32_t credit) const {
-  // By time, the worker keeps `credit` paths in hand and asks for what it lacks, so the
+std::uint32_t Worker::Wanted() const {
+  // By time, the worker keeps the credit in hand and asks for what it lacks, so the
   // paths in flight (and the staleness they bring) stay at the credit.
+  const std::uint32_t credit = Credit();
   const auto queued = static_cast<std::uint32_t>(run_->work.size());
-  return opt_.credit_s > 0 && queued < credit ? credit - queued : credit;
+  if (queued >= credit) return 0;
+  return opt_.credit_s > 0 ? credit - queued : credit;
 }
 
 void Worker::Heartbeat() {
@@ -454,9 +456,9 @@ void Worker::FlushResults(bool force) {
   r.results.worker_id = opt_.worker_id;
   // The next request rides on these results when one is due (see RequestWork).
   r.results.credit = 0;
-  const std::uint32_t credit = Credit();
-  if (r.have_table && r.work.size() < credit && !r.awaiting_lease) {
-    r.results.credit = Ask(credit);
+  const std::uint32_t want = Wanted();
+  if (r.have_table && want > 0 && !r.awaiting_lease) {
+    r.results.credit = want;
     r.results.table_version = r.version;
     r.awaiting_lease = true;
     last_request_s_ = Now_s();

@@ -138,7 +138,7 @@ class Worker {
   struct JoinedRun;
   double Now_s() const;
   std::uint32_t Credit() const;  // paths to hold now (WorkerOptions::credit, credit_s)
-  std::uint32_t Ask(std::uint32_t credit) const;  // the credit of a request
+  std::uint32_t Wanted() const;  // the credit of a request now: 0 when the queue holds enough
   void Join(const wire::RunAnnouncement& a);
   void HandleAnnouncements();
   // True for a sample of the coordinator joined (and notes it alive); counts the others.
