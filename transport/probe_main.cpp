@@ -13,8 +13,9 @@
 //     the topics ROLE reads. The samples are those a hostile participant would send:
 //     Heartbeat{sender_id=N}, Control "stop", a table update to version 2^64-1, leases for
 //     the worker ids heard, an announcement of another coordinator incarnation. With
-//     --forge-results 1 it also sends, for every lease it sees, results, a work request
-//     and a heartbeat that claim the lease's worker id. Exits after --seconds, or once
+//     --forge-results 1 it also sends, for the latest leases it saw, every round, results,
+//     a work request and a heartbeat that claim the lease's worker id ("first_forged
+//     <worker id>" on the first). Exits after --seconds, or once
 //     it heard --exit-when-heard samples of every topic ROLE reads, or on SIGINT or
 //     SIGTERM. Prints "first_heard <Topic>" on the first sample from another participant
 //     (it is matched from then on), "first_publish_failure <Topic>" on the first publish
@@ -31,11 +32,13 @@
 //   DIR/<identity>/ with --identity).
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <set>
@@ -189,7 +192,8 @@ struct Chat {
   std::map<Topic, long> heard;            // samples from other participants, per topic
   long heartbeats = 0;                    // heartbeats of other sender ids
   long forged = 0;
-  std::vector<hhadp::wire::Lease> leases;  // seen since the last round (for forgeries)
+  std::vector<hhadp::wire::Lease> leases;   // seen since the last round
+  std::vector<hhadp::wire::Lease> forging;  // the latest leases seen, forged every round
 };
 
 // One sample of topic `t`, as a hostile participant would make it.
@@ -277,9 +281,18 @@ void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
   }
 }
 
-// Results, a request and a heartbeat that claim the worker id of a lease seen.
+// Results, a request and a heartbeat that claim the worker id of a lease seen. The
+// latest leases are forged again every round until newer ones arrive: a forgery sent
+// before the other side's reader matched this writer is lost, a repeated one lands.
 void Forge(hhadp::Transport& t, Chat& c) {
-  for (const hhadp::wire::Lease& l : c.leases) {
+  constexpr std::size_t kMaxForging = 16;
+  if (!c.leases.empty()) {
+    const std::size_t keep = std::min(c.leases.size(), kMaxForging);
+    c.forging.assign(std::make_move_iterator(c.leases.end() - static_cast<long>(keep)),
+                     std::make_move_iterator(c.leases.end()));
+    c.leases.clear();
+  }
+  for (const hhadp::wire::Lease& l : c.forging) {
     hhadp::wire::ObservationBatch b;
     b.run_id = c.run;
     b.worker_id = l.worker_id;
@@ -306,9 +319,11 @@ void Forge(hhadp::Transport& t, Chat& c) {
     hb.sender_id = l.worker_id;
     hb.role = "worker";
     t.publish(hb);
-    ++c.forged;
+    if (c.forged++ == 0) {
+      std::printf("first_forged %s\n", l.worker_id.c_str());
+      std::fflush(stdout);
+    }
   }
-  c.leases.clear();
 }
 
 template <class M>

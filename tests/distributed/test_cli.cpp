@@ -175,6 +175,9 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                                    "--seed",         "3",
                                    "--no-plots",     "--out",
                                    dir / "out"};
+  // The workers are stopped twice below; they must not be declared lost meanwhile, or the
+  // hostile process could take over a lost worker's id (as a restarted worker may).
+  argv.insert(argv.end(), {"--worker-timeout-s", "300", "--lease-timeout-ms", "300000"});
   // The probes' participant set-up: Fast DDS's default (SHM and multicast) does not reach
   // a UDP-loopback participant; `train` on Cyclone uses the loopback config already.
   if (vendor == "fastdds") {
@@ -210,6 +213,18 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
       WaitFor([&] { return hostile.log().find("first_heard") != std::string::npos; }, 30s);
   for (pid_t w : workers) ::kill(w, SIGCONT);
   ASSERT_TRUE(heard) << hostile.log();
+  // Once the hostile process forges results for a lease it read, the workers wait again
+  // until the coordinator has refused a forgery: the run cannot end before one lands,
+  // however late the hostile writer matches the coordinator's reader.
+  const bool forged = WaitFor(
+      [&] { return hostile.log().find("first_forged") != std::string::npos || !train.running(); },
+      60s);
+  for (pid_t w : workers) ::kill(w, SIGSTOP);
+  const bool refused =
+      WaitFor([&] { return train.log().find("as wrong_sender") != std::string::npos; }, 60s);
+  for (pid_t w : workers) ::kill(w, SIGCONT);
+  ASSERT_TRUE(forged) << hostile.log();
+  EXPECT_TRUE(refused) << train.log() << hostile.log();
   ASSERT_EQ(train.WaitOrKill(300s), 0) << train.log();
   for (Proc* p : {&hostile, &unsecured}) {
     p->Signal(SIGINT);

@@ -12,6 +12,7 @@ namespace hhadp::test {
 namespace {
 
 constexpr auto kMatchTimeout = 20000ms;
+constexpr auto kLeaseExpiry = 60000ms;  // past a silent leaver's default lease of 20 s
 
 class DdsTransport : public ::testing::TestWithParam<std::string> {
  protected:
@@ -126,7 +127,9 @@ TEST_P(DdsTransport, MatchedPeersCountsRemoteParticipants) {
     EXPECT_TRUE(WaitFor([&] { return coordinator->matched_peers() == 1; }, kMatchTimeout));
     EXPECT_TRUE(WaitFor([&] { return worker->matched_peers() == 1; }, kMatchTimeout));
   }
-  EXPECT_TRUE(WaitFor([&] { return coordinator->matched_peers() == 0; }, kMatchTimeout));
+  // A participant that leaves says so, but that one message may be lost; then the peer
+  // notices only when the participant's lease (20 s by default) runs out.
+  EXPECT_TRUE(WaitFor([&] { return coordinator->matched_peers() == 0; }, kLeaseExpiry));
 }
 
 TEST_P(DdsTransport, WaitWakesOnData) {
