@@ -31,7 +31,8 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
       "drive", "Drive one trip with a learned table (online controller, closed loop)");
   sub->footer(
       "Each epoch the greedy action of the table is taken; when no legal candidate leads to\n"
-      "a visited cell the LCS rule decides (a fallback, counted and reported).\n"
+      "a visited cell the learner's base rule decides (LCS, or lcs_fence_damped with a\n"
+      "controlled dynamic brake: a fallback, counted and reported).\n"
       "The table must have been learned for this scenario (hash) with its train.toml.\n"
       "Writes DIR/trajectory.csv and the plots trajectory.png, couplers.png (+ .svg).\n"
       "Example:\n"

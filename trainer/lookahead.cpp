@@ -42,9 +42,11 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
     delay_s_[static_cast<size_t>(g)] = model.brake_delay_s(g);
     braked_kg_[static_cast<size_t>(g)] = model.mass(g).braked_mass_kg;
   }
-  // The release trap may ease a controlled dynamic brake (set_least_dynamic_brake_N);
-  // the fastest running keeps every locomotive at F_max (its estimate errs late).
+  // The release trap may ease a controlled dynamic brake, and the fastest running hold
+  // it lower (arrival_least_dynamic_brake), once the policy's least is known
+  // (set_least_dynamic_brake_N).
   least_db_N_ = model.controlled_dynamic_brake() ? 0.0 : rheostatic_N_;
+  fast_db_N_ = rheostatic_N_;
   raise_rate_N_per_s_ = n_ * sc.train.dynamic_brake_rate_N_per_s;
   train_length_m_ = sc.train.train_length_m();
   route_m_ = sc.trip.route_length_m;
@@ -69,6 +71,19 @@ Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
       span_limit_mps_[k] = track.min_speed_limit_mps(x, x + kSpanStep_m + train_length_m_);
     }
   }
+  BuildTimeToGo();
+}
+
+void Lookahead::set_least_dynamic_brake_N(double total_N) {
+  if (!model_.controlled_dynamic_brake()) return;
+  least_db_N_ = total_N;
+  if (!opt_.arrival_least_dynamic_brake || fast_db_N_ == total_N) return;
+  fast_db_N_ = total_N;
+  BuildTimeToGo();
+}
+
+void Lookahead::BuildTimeToGo() {
+  const Scenario& sc = model_.scenario();
   if (opt_.enabled && opt_.arrival) {
     // The time to go of the fastest running from every grid point, every brake
     // released and free: FastRun reads it once a candidate's commitments are over.
@@ -357,7 +372,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       if (t + 0.5 * h >= q.switch_at) q.now = q.next;
       level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
     }
-    const double f = NetForce_N(v, x, level, 0.0, rheostatic_N_);
+    const double f = NetForce_N(v, x, level, 0.0, fast_db_N_);
     const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
     const double dx = 0.5 * h * (v + v1);
     if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives

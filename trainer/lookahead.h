@@ -60,6 +60,10 @@ struct LookaheadOptions {
   // limits of the next 30 s at its speed (a lower limit ahead), not only until it
   // decelerates.
   bool until_clear = false;
+  // Arrival check with a controlled dynamic brake: the fastest running holds the
+  // policy's least total dynamic brake (set_least_dynamic_brake_N), not F_max on every
+  // locomotive (an estimate that errs late, the default).
+  bool arrival_least_dynamic_brake = false;
   // The online controller's overspeed margin (0: speed_margin_kmh); see ForController.
   double controller_speed_margin_kmh = 0.0;
   void Validate() const;
@@ -84,6 +88,7 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_arrival_margin_s", &arrival_margin_s));
     a->Visit(MakeNameValue("lookahead_group_spread", &group_spread));
     a->Visit(MakeNameValue("lookahead_until_clear", &until_clear));
+    a->Visit(MakeNameValue("lookahead_arrival_least_dynamic_brake", &arrival_least_dynamic_brake));
     a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
   }
 };
@@ -112,10 +117,9 @@ class Lookahead {
   }
   const LookaheadOptions& options() const { return opt_; }
   // The least total dynamic brake the policy can command (controlled dynamic brake):
-  // what the release-trap check eases to. Default 0.
-  void set_least_dynamic_brake_N(double total_N) {
-    if (model_.controlled_dynamic_brake()) least_db_N_ = total_N;
-  }
+  // what the release-trap check eases to (default 0) and, with
+  // arrival_least_dynamic_brake, what the arrival check's fastest running holds.
+  void set_least_dynamic_brake_N(double total_N);
   // How fast the policy moves its total dynamic brake (N/s, all locomotives), when that
   // is slower than the brakes' rate limit: the overspeed check raises it, and the
   // release-trap check eases it, no faster. 0: the rate limit, and an instant ease.
@@ -161,6 +165,8 @@ class Lookahead {
   // Time to go of the fastest running from (x, v) with every brake released and free,
   // interpolated in ttg_.
   double TimeToGo_s(double x, double v) const;
+  // Fills ttg_ (arrival check on), with the fastest running's dynamic brake in force.
+  void BuildTimeToGo();
 
   const GroupModel& model_;
   LookaheadOptions opt_;
@@ -168,6 +174,7 @@ class Lookahead {
   double mass_kg_ = 0.0;  // whole train
   double rheostatic_N_ = 0.0;
   double least_db_N_ = 0.0;  // the release-trap check's dynamic brake
+  double fast_db_N_ = 0.0;   // the fastest running's dynamic brake
   // Total dynamic-brake rates of the checks: the overspeed check's rise (the brakes'
   // rate limit, or the policy's when slower) and the release trap's ease (0: at once).
   double raise_rate_N_per_s_ = 0.0;

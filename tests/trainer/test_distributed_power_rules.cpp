@@ -11,9 +11,11 @@
 #include "trainer/aggregation.h"
 #include "trainer/evaluation.h"
 #include "trainer/greedy_check.h"
+#include "trainer/learner.h"
 #include "trainer/learning_problem.h"
 #include "trainer/rule_policies.h"
 #include "trainer/rule_tuning.h"
+#include "trainer/train_config.h"
 #include "trainer/value_table.h"
 
 namespace hhadp {
@@ -234,6 +236,31 @@ TEST(DynamicBrakeLearner, AnEmptyTableFallsBackToTheDampedFence) {
   const TripSummary rule = RunTrip(p.model(), damped, o);
   EXPECT_GT(run.check.fallbacks, 100);
   EXPECT_NEAR(run.check.objective_mean_N2, rule.objective_N2, 1e-6 * rule.objective_N2);
+}
+
+// A guided path of the shipped Case 1 DP training is the damped fence's trip: the
+// arrival check's fastest running holds the least dynamic brake the choices command,
+// not F_max, so it does not call the rule's own on-time actions late.
+TEST(DynamicBrakeLearner, AGuidedPathIsTheDampedFencesTrip) {
+  const Scenario s = Load("case1_dp.toml");
+  const TrainConfig c =
+      LoadTrainConfig(std::string(HHADP_SOURCE_DIR) + "/scenarios/train/case1_dp.train.toml", s);
+  ASSERT_GT(c.learner.guided_paths, 0u);
+  const LearningProblem p(s, c);
+  ValueTable table(p.aggregation().size(), TableOptions{});
+  const PathResult guided = SimulatePath(p, table, 0, c.learner);
+  RulePolicy damped(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
+  TripOptions o;
+  o.seed = s.trip.seed;
+  o.keep_records = false;
+  const TripSummary rule = RunTrip(p.model(), damped, o);
+  EXPECT_EQ(guided.penalty_N2, 0.0);
+  EXPECT_NEAR(guided.objective_N2, rule.objective_N2, 1e-6 * rule.objective_N2);
+  // With F_max in the fastest running (the default) the check calls the rule late.
+  TrainConfig max_db = c;
+  max_db.lookahead.arrival_least_dynamic_brake = false;
+  const LearningProblem q(s, max_db);
+  EXPECT_GT(SimulatePath(q, table, 0, c.learner).objective_N2, 1.1 * rule.objective_N2);
 }
 
 // With a level rate every choice moves the total by at most rate · F_max · Δt per
