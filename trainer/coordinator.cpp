@@ -401,7 +401,12 @@ void Coordinator::HandleObservations() {
 
 void Coordinator::BroadcastDelta(bool force) {
   const double now = Now_s();
-  if (!force && now - last_delta_s_ < opt_.delta_interval_s) return;
+  // By time, or sooner once the table is half the accepted staleness past the last
+  // delta: results are tagged with the replica's last delta, and a period longer than
+  // that takes to fill would make them all stale.
+  const bool behind =
+      table_.version() - broadcast_version_ >= std::max<std::uint64_t>(1, opt_.max_staleness / 2);
+  if (!force && !behind && now - last_delta_s_ < opt_.delta_interval_s) return;
   last_delta_s_ = now;
   if (table_.version() == broadcast_version_) return;
   // The cells applied since the last delta: the cost is that of the change, not of the

@@ -44,6 +44,7 @@ struct CoordinatorOptions {
   std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
   double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
   double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
+                                      // (sooner once max_staleness / 2 versions behind)
   // async: least time between two passes of the main loop. 0: a pass per arriving sample.
   // > 0: the loop sleeps the rest of the period, so the samples that arrived meanwhile
   // are handled in one pass (docs/PERFORMANCE.md, "Coordinator wake-ups").

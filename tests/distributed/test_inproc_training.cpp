@@ -47,6 +47,7 @@ struct Leasing {
   std::uint32_t credit = WorkerOptions{}.credit;
   double credit_s = WorkerOptions{}.credit_s;
   std::uint64_t max_staleness = CoordinatorOptions{}.max_staleness;
+  double delta_interval_s = CoordinatorOptions{}.delta_interval_s;
 };
 
 std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, int workers,
@@ -74,6 +75,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   co.crash_after_paths = interruption.crash_after_paths;
   co.max_lease_paths = leasing.max_lease_paths;
   co.max_staleness = leasing.max_staleness;
+  co.delta_interval_s = leasing.delta_interval_s;
   Coordinator coord(s, rc, table, *ct, co);
   if (interruption.resume) {
     EXPECT_TRUE(coord.Resume());
@@ -149,6 +151,19 @@ TEST(InProcTraining, AsyncAppliesEveryPathOnce) {
   EXPECT_LT(static_cast<double>(sum.transport.published),
             static_cast<double>(sum.leases_granted + 2 * sum.deltas_sent + sum.stops_sent) +
                 2 * announcements + 50);
+}
+
+// A delta period longer than the run: the coordinator still sends a delta each time the
+// table is max_staleness / 2 versions past the last one, so no result goes stale
+// (RunDistributed expects none refused) and the run is not one of re-issued paths.
+TEST(InProcTraining, ASlowDeltaPeriodLeavesNoResultStale) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 200);
+  CoordinatorSummary sum;
+  RunDistributed(s, rc, 2, 8, "async", &sum, nullptr, {}, Leasing{4, 2, 0.0, 64, 5.0});
+  EXPECT_LE(sum.max_staleness_seen, 64u);
+  EXPECT_EQ(sum.paths_reissued, 0u);
+  EXPECT_GE(sum.deltas_sent, 200u / 64);
 }
 
 // WorkerOptions::credit_s: a worker whose paths are cheap holds as many as take credit_s
