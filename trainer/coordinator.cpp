@@ -405,6 +405,7 @@ void Coordinator::BroadcastDelta(bool force) {
   // delta: results are tagged with the replica's last delta, and a period longer than
   // that takes to fill would make them all stale.
   const bool behind =
+      table_.version() > broadcast_version_ &&
       table_.version() - broadcast_version_ >= std::max<std::uint64_t>(1, opt_.max_staleness / 2);
   if (!force && !behind && now - last_delta_s_ < opt_.delta_interval_s) return;
   last_delta_s_ = now;

@@ -85,7 +85,8 @@ struct CoordinatorOptions {
     a->Visit(Doc(HHADP_NVP(max_lease_paths), "Paths per lease at most, whatever credit is asked"));
     a->Visit(Doc(HHADP_NVP(worker_timeout_s),
                  "A worker unheard for this long is lost; its paths are re-issued"));
-    a->Visit(Doc(HHADP_NVP(delta_interval_s), "Async: period of table deltas to the workers"));
+    a->Visit(Doc(HHADP_NVP(delta_interval_s),
+                 "Async: period of table deltas to the workers (sooner past max_staleness/2)"));
     a->Visit(Doc(HHADP_NVP(loop_period_s),
                  "Async: least time between passes of the main loop (0: one per sample)"));
     a->Visit(Doc(HHADP_NVP(announce_interval_s), "Period of the run announcement"));

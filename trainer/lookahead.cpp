@@ -94,8 +94,9 @@ void Lookahead::BuildTimeToGo() {
     ttg_.resize(ttg_nx_ * ttg_nv_);
     for (std::size_t i = 0; i < ttg_nx_; ++i)
       for (std::size_t j = 0; j < ttg_nv_; ++j) {
-        const double t = FastRun(0.0, static_cast<double>(i) * ttg_dx_m_,
-                                 static_cast<double>(j) * ttg_dv_mps_, {}, {}, 0.0, false);
+        const double t =
+            FastRun(0.0, static_cast<double>(i) * ttg_dx_m_, static_cast<double>(j) * ttg_dv_mps_,
+                    {}, {}, 0.0, false, fast_db_N_);
         ttg_[i * ttg_nv_ + j] = std::min(t, 1e9);
       }
   }
@@ -323,12 +324,21 @@ double Lookahead::FastestArrival_s(const GroupState& post, const RuleState& rule
     q.now = q.next = beta_[r.notch];
     free_s = std::max(free_s, (r.notch != 0 ? q.release_at : r.last_braked_epoch_s) + fill_s_);
   }
-  return FastRun(post.time_s, post.distance_m, v0, grp, level0, free_s, true);
+  // With arrival_least_dynamic_brake the dynamic brake eases from its developed force
+  // to the least, at the rate the policy or the brakes allow; else F_max throughout.
+  double db = fast_db_N_;
+  if (opt_.arrival_least_dynamic_brake && model_.controlled_dynamic_brake()) {
+    db = 0.0;
+    for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
+    db = std::max(db, fast_db_N_);
+  }
+  return FastRun(post.time_s, post.distance_m, v0, grp, level0, free_s, true, db);
 }
 
 double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kMaxGroups> grp,
-                          std::array<double, kMaxGroups> level, double free_s,
-                          bool use_table) const {
+                          std::array<double, kMaxGroups> level, double free_s, bool use_table,
+                          double db_N) const {
+  const double ease_N_per_s = ease_rate_N_per_s_ > 0.0 ? ease_rate_N_per_s_ : raise_rate_N_per_s_;
   // The groups as one driver runs them fast: an applied group holds its notch to the
   // end of its hold and releases then (not below the minimum release speed); once the
   // air-filled time has passed since the last release, every group applies the
@@ -358,7 +368,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       any_applied |= q.notch != 0;
       any_level |= level[gi] > 1e-4 || q.next > 0.0;
     }
-    if (use_table && t >= free_s && !any_applied && !any_level)
+    if (use_table && t >= free_s && !any_applied && !any_level && db_N <= fast_db_N_)
       return t + TimeToGo_s(x, v);  // released and free again: the grid's start
     if (!any_applied && lightest > 0 && t >= free_s && v >= limit - margin)
       for (int g = 0; g < n_; ++g) {
@@ -372,7 +382,8 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
       if (t + 0.5 * h >= q.switch_at) q.now = q.next;
       level[static_cast<size_t>(g)] = LevelAfter(level[static_cast<size_t>(g)], q.now, h);
     }
-    const double f = NetForce_N(v, x, level, 0.0, fast_db_N_);
+    const double f = NetForce_N(v, x, level, 0.0, db_N);
+    db_N = std::max(fast_db_N_, db_N - ease_N_per_s * h);
     const double v1 = std::clamp(v + h * f / mass_kg_, 0.0, std::max(0.0, limit - margin));
     const double dx = 0.5 * h * (v + v1);
     if (dx <= 0.0) return std::numeric_limits<double>::infinity();  // stopped: never arrives

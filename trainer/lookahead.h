@@ -29,8 +29,10 @@
 //     notch to the end of its hold and releases then (it cannot below the minimum
 //     release speed), no group applies again, w = 0, and the speed never exceeds the
 //     lowest limit over the train's span minus `arrival_speed_margin_kmh` (a driver
-//     holding the limit); unsafe if the route's end is reached later than
-//     T − `arrival_margin_s`, i.e. on-time arrival is impossible after this action.
+//     holding the limit), every locomotive at F_max (with arrival_least_dynamic_brake, a
+//     controlled dynamic brake eased from its state to set_least_dynamic_brake_N at its
+//     rate); unsafe if the route's end is reached later than T − `arrival_margin_s`,
+//     i.e. on-time arrival is impossible after this action.
 // Point mass, coarse steps and a mean disturbance make this an estimate, not a proof:
 // the one-step worst-case filter stays in force, the guard only removes candidates
 // when others pass it, and a candidate it removes is never penalised. When none
@@ -160,8 +162,10 @@ class Lookahead {
   // The fastest running from time t at (x, v); `free_s`: when the air-filled time of
   // every group has passed. With `use_table`, once every brake is released and free
   // again the rest is read from ttg_ (it starts from such a state).
+  // `db_N`: the total dynamic brake at t, eased to fast_db_N_ as the checks ease it.
   double FastRun(double t, double x, double v, std::array<FastGroup, kMaxGroups> grp,
-                 std::array<double, kMaxGroups> level, double free_s, bool use_table) const;
+                 std::array<double, kMaxGroups> level, double free_s, bool use_table,
+                 double db_N) const;
   // Time to go of the fastest running from (x, v) with every brake released and free,
   // interpolated in ttg_.
   double TimeToGo_s(double x, double v) const;

@@ -5,7 +5,8 @@
 //     Reads every topic on run R and republishes each sample, with run_id set to
 //     R.echo, on run R.echo. Exits on a Control{command="exit"} or after --seconds.
 //   transport_probe --mode chatter --vendor fastdds --domain 7 --run R --name N
-//                   [--role ROLE] [--publish TOPICS] [--forge-results 1] [--period-ms 100]
+//                   [--role ROLE] [--publish TOPICS] [--forge-results 1] [--forge-as IDS]
+//                   [--period-ms 100]
 //                   [--mark-after N] [--stop-taking 1]
 //     Every --period-ms publishes one sample on each of TOPICS (comma-separated topic names
 //     without the "hhadp_" prefix, e.g. Lease,Control; "role": the topics ROLE publishes,
@@ -13,9 +14,10 @@
 //     the topics ROLE reads. The samples are those a hostile participant would send:
 //     Heartbeat{sender_id=N}, Control "stop", a table update to version 2^64-1, leases for
 //     the worker ids heard, an announcement of another coordinator incarnation. With
-//     --forge-results 1 it also sends, for the latest leases it saw, every round, results,
-//     a work request and a heartbeat that claim the lease's worker id ("first_forged
-//     <worker id>" on the first). Exits after --seconds, or once
+//     --forge-results 1 it also sends, for every lease it sees, results, a work request
+//     and a heartbeat that claim the lease's worker id; with --forge-as ID,ID,... it sends
+//     such results (for path ids 0–3 of lease 1), a request and a heartbeat for each of
+//     those worker ids every round, lease or not. Exits after --seconds, or once
 //     it heard --exit-when-heard samples of every topic ROLE reads, or on SIGINT or
 //     SIGTERM. Prints "first_heard <Topic>" on the first sample from another participant
 //     (it is matched from then on), "first_publish_failure <Topic>" on the first publish
@@ -32,13 +34,11 @@
 //   DIR/<identity>/ with --identity).
 #include <signal.h>
 
-#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
-#include <iterator>
 #include <limits>
 #include <map>
 #include <set>
@@ -192,8 +192,7 @@ struct Chat {
   std::map<Topic, long> heard;            // samples from other participants, per topic
   long heartbeats = 0;                    // heartbeats of other sender ids
   long forged = 0;
-  std::vector<hhadp::wire::Lease> leases;   // seen since the last round
-  std::vector<hhadp::wire::Lease> forging;  // the latest leases seen, forged every round
+  std::vector<hhadp::wire::Lease> leases;  // seen since the last round (for forgeries)
 };
 
 // One sample of topic `t`, as a hostile participant would make it.
@@ -281,18 +280,9 @@ void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
   }
 }
 
-// Results, a request and a heartbeat that claim the worker id of a lease seen. The
-// latest leases are forged again every round until newer ones arrive: a forgery sent
-// before the other side's reader matched this writer is lost, a repeated one lands.
-void Forge(hhadp::Transport& t, Chat& c) {
-  constexpr std::size_t kMaxForging = 16;
-  if (!c.leases.empty()) {
-    const std::size_t keep = std::min(c.leases.size(), kMaxForging);
-    c.forging.assign(std::make_move_iterator(c.leases.end() - static_cast<long>(keep)),
-                     std::make_move_iterator(c.leases.end()));
-    c.leases.clear();
-  }
-  for (const hhadp::wire::Lease& l : c.forging) {
+// Results, a request and a heartbeat that claim the worker id of each lease in `leases`.
+void Forge(hhadp::Transport& t, Chat& c, const std::vector<hhadp::wire::Lease>& leases) {
+  for (const hhadp::wire::Lease& l : leases) {
     hhadp::wire::ObservationBatch b;
     b.run_id = c.run;
     b.worker_id = l.worker_id;
@@ -355,6 +345,17 @@ int Chatter(const Args& a, double seconds) {
   c.own = t->participant_id();
   const std::set<Topic> publish = PublishedTopics(Get(a, "publish", "role"), options.role);
   const bool forge = Get(a, "forge-results", "0") == "1";
+  std::vector<hhadp::wire::Lease> claimed;  // --forge-as: a lease of each id, never granted
+  {
+    std::stringstream ids(Get(a, "forge-as"));
+    for (std::string id; std::getline(ids, id, ',');) {
+      if (id.empty()) continue;
+      hhadp::wire::Lease& l = claimed.emplace_back();
+      l.worker_id = id;
+      l.lease_id = 1;
+      l.path_ids = {0, 1, 2, 3};
+    }
+  }
   const long exit_when = std::stol(Get(a, "exit-when-heard", "0"));
   std::printf("ready%s\n", t->secured() ? " (DDS-Security)" : "");
   std::fflush(stdout);
@@ -387,7 +388,9 @@ int Chatter(const Args& a, double seconds) {
           std::fflush(stdout);
         }
       }
-      if (forge) Forge(*t, c);
+      if (forge) Forge(*t, c, c.leases);
+      c.leases.clear();
+      Forge(*t, c, claimed);
       if (++c.round == mark_after) {
         std::printf("mark %llu\n", static_cast<unsigned long long>(c.round));
         std::fflush(stdout);

@@ -119,7 +119,7 @@ std::map<std::string, long> ProbeHeard(const std::string& log) {
   return out;
 }
 
-// "forged <n>": results it forged for the leases it read.
+// "forged <n>": results it forged (for the leases it read and the ids it was given).
 long ProbeForged(const std::string& log) {
   const auto at = log.rfind("forged ");
   return at == std::string::npos ? -1 : std::stol(log.substr(at + 7));
@@ -175,9 +175,9 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                                    "--seed",         "3",
                                    "--no-plots",     "--out",
                                    dir / "out"};
-  // The workers are stopped twice below; they must not be declared lost meanwhile, or the
+  // The workers are stopped below; they must not be declared lost meanwhile, or the
   // hostile process could take over a lost worker's id (as a restarted worker may).
-  argv.insert(argv.end(), {"--worker-timeout-s", "300", "--lease-timeout-ms", "300000"});
+  argv.insert(argv.end(), {"--worker-timeout-s", "300"});
   // The probes' participant set-up: Fast DDS's default (SHM and multicast) does not reach
   // a UDP-loopback participant; `train` on Cyclone uses the loopback config already.
   if (vendor == "fastdds") {
@@ -185,46 +185,37 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                              "--participant-profile", "hhadp_loopback"});
   }
   Proc train(argv, dir / "train.log");
-  // The workers wait (stopped) until the hostile process has authenticated and hears the
-  // run, so it is there for the rest of it, however long a handshake takes. A stopped
-  // worker may be declared lost meanwhile; sync mode gives the same table whatever.
-  auto joined = [&](int i) {
-    return ReadText(dir / fmt::format("out/logs/worker-{}.log", i)).find("joined") !=
-           std::string::npos;
+  // The workers wait (stopped) until the hostile process has authenticated and the
+  // coordinator has refused results it forged in their names, so the hostile is there
+  // for the rest of the run and a refusal is certain, however long a handshake takes.
+  auto worker_id = [&](int i) {
+    const std::string log = ReadText(dir / fmt::format("out/logs/worker-{}.log", i));
+    const auto at = log.find("[worker ");
+    const auto end = log.find("] joined", at);
+    return at == std::string::npos || end == std::string::npos ? std::string()
+                                                               : log.substr(at + 8, end - at - 8);
   };
   std::vector<pid_t> workers;
   ASSERT_TRUE(WaitFor(
       [&] {
         workers = Children(train.pid());
-        return workers.size() == 2 && joined(1) && joined(2);
+        return workers.size() == 2 && !worker_id(1).empty() && !worker_id(2).empty();
       },
       120s))
       << train.log();
   for (pid_t w : workers) ::kill(w, SIGSTOP);
-  Proc hostile(
-      ProbeArgv(vendor, run, domain,
-                {"--name", "worker", "--role", "worker", "--security-dir", certs, "--publish",
-                 "RunAnnouncement,Lease,TableChunk,Control,Heartbeat", "--forge-results", "1"}),
-      dir / "hostile.log");
+  Proc hostile(ProbeArgv(vendor, run, domain,
+                         {"--name", "worker", "--role", "worker", "--security-dir", certs,
+                          "--publish", "RunAnnouncement,Lease,TableChunk,Control,Heartbeat",
+                          "--forge-results", "1", "--forge-as", worker_id(1) + "," + worker_id(2)}),
+               dir / "hostile.log");
   Proc unsecured(ProbeArgv(vendor, run, domain,
                            {"--name", "intruder", "--role", "observer", "--publish", "all"}),
                  dir / "unsecured.log");
-  const bool heard =
-      WaitFor([&] { return hostile.log().find("first_heard") != std::string::npos; }, 30s);
-  for (pid_t w : workers) ::kill(w, SIGCONT);
-  ASSERT_TRUE(heard) << hostile.log();
-  // Once the hostile process forges results for a lease it read, the workers wait again
-  // until the coordinator has refused a forgery: the run cannot end before one lands,
-  // however late the hostile writer matches the coordinator's reader.
-  const bool forged = WaitFor(
-      [&] { return hostile.log().find("first_forged") != std::string::npos || !train.running(); },
-      60s);
-  for (pid_t w : workers) ::kill(w, SIGSTOP);
   const bool refused =
-      WaitFor([&] { return train.log().find("as wrong_sender") != std::string::npos; }, 60s);
+      WaitFor([&] { return train.log().find("as wrong_sender") != std::string::npos; }, 120s);
   for (pid_t w : workers) ::kill(w, SIGCONT);
-  ASSERT_TRUE(forged) << hostile.log();
-  EXPECT_TRUE(refused) << train.log() << hostile.log();
+  ASSERT_TRUE(refused) << train.log() << hostile.log();
   ASSERT_EQ(train.WaitOrKill(300s), 0) << train.log();
   for (Proc* p : {&hostile, &unsecured}) {
     p->Signal(SIGINT);
@@ -239,6 +230,7 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
   EXPECT_NE(train.log().find("(DDS-Security)"), std::string::npos) << train.log();
   // The hostile process read leases and forged results for them: refused, not applied.
   EXPECT_GT(ProbeForged(hostile.log()), 0) << hostile.log();
+  EXPECT_GT(ProbeHeard(hostile.log())["Lease"], 0) << hostile.log();  // it read the leases
   EXPECT_GE(s["refused"]["wrong_sender"].get<int>(), 1) << s.dump(2);
   // The unsecured process saw nothing of any topic.
   const auto seen = ProbeHeard(unsecured.log());

@@ -12,7 +12,7 @@ namespace hhadp::test {
 namespace {
 
 constexpr auto kMatchTimeout = 20000ms;
-constexpr auto kLeaseExpiry = 60000ms;  // past a silent leaver's default lease of 20 s
+constexpr auto kLeaseExpiry = 60000ms;  // past a silent leaver's default lease (Fast DDS 20 s)
 
 class DdsTransport : public ::testing::TestWithParam<std::string> {
  protected:
@@ -128,7 +128,8 @@ TEST_P(DdsTransport, MatchedPeersCountsRemoteParticipants) {
     EXPECT_TRUE(WaitFor([&] { return worker->matched_peers() == 1; }, kMatchTimeout));
   }
   // A participant that leaves says so, but that one message may be lost; then the peer
-  // notices only when the participant's lease (20 s by default) runs out.
+  // notices only when the participant's lease runs out (by default 20 s in Fast DDS,
+  // 10 s in Cyclone).
   EXPECT_TRUE(WaitFor([&] { return coordinator->matched_peers() == 0; }, kLeaseExpiry));
 }
 
