@@ -6,6 +6,7 @@
 // every brake activation. The model is immutable; Step() is a pure function of
 // (model, state, action, disturbance), so many paths run side by side.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <vector>
@@ -55,6 +56,13 @@ struct GroupState {
   std::array<double, kMaxGroups> dynamic_brake_N{};  // developed, per locomotive (MODEL.md §9)
   std::uint8_t dynamic_brake_option = 0;             // NotchAction::dynamic_brake_option last
 };
+
+// The locomotives' developed dynamic brake in total (N), over the first `groups` groups.
+inline double TotalDynamicBrake_N(const GroupState& s, int groups) {
+  double total = 0.0;
+  for (int g = 0; g < groups; ++g) total += s.dynamic_brake_N[static_cast<std::size_t>(g)];
+  return total;
+}
 
 // What one decision step produced (MODEL.md §6 cost: mean over sub-steps of Σ f²/(n−1)).
 struct StepOutcome {

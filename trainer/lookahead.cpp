@@ -191,11 +191,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     double v = v0, x = post.distance_m, t = t0;
     const auto& tp = model_.scenario().train;
     const bool ramp = model_.controlled_dynamic_brake();
-    double db = rheostatic_N_;
-    if (ramp) {
-      db = 0.0;
-      for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
-    }
+    double db = ramp ? TotalDynamicBrake_N(post, n_) : rheostatic_N_;
     const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s +
                            (opt_.until_clear ? 60.0 : 0.0);
     while (t < horizon && x < route_m_) {
@@ -258,12 +254,8 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     std::array<double, kMaxGroups> level = level0;
     double v = v0, x = post.distance_m, t = t0;
     // The dynamic brake eases to the least the policy commands: at once, or at its rate.
-    double db = least_db_N_;
-    if (ease_rate_N_per_s_ > 0.0) {
-      db = 0.0;
-      for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
-      db = std::max(db, least_db_N_);
-    }
+    double db = ease_rate_N_per_s_ > 0.0 ? std::max(TotalDynamicBrake_N(post, n_), least_db_N_)
+                                         : least_db_N_;
     for (;;) {
       // Groups whose hold has ended by now must be releasable at this speed (the force
       // is needed only when the speed is below it).
@@ -326,12 +318,9 @@ double Lookahead::FastestArrival_s(const GroupState& post, const RuleState& rule
   }
   // With arrival_least_dynamic_brake the dynamic brake eases from its developed force
   // to the least, at the rate the policy or the brakes allow; else F_max throughout.
-  double db = fast_db_N_;
-  if (opt_.arrival_least_dynamic_brake && model_.controlled_dynamic_brake()) {
-    db = 0.0;
-    for (int g = 0; g < n_; ++g) db += post.dynamic_brake_N[static_cast<size_t>(g)];
-    db = std::max(db, fast_db_N_);
-  }
+  const double db = opt_.arrival_least_dynamic_brake && model_.controlled_dynamic_brake()
+                        ? std::max(TotalDynamicBrake_N(post, n_), fast_db_N_)
+                        : fast_db_N_;
   return FastRun(post.time_s, post.distance_m, v0, grp, level0, free_s, true, db);
 }
 

@@ -309,10 +309,7 @@ void Forge(hhadp::Transport& t, Chat& c, const std::vector<hhadp::wire::Lease>& 
     hb.sender_id = l.worker_id;
     hb.role = "worker";
     t.publish(hb);
-    if (c.forged++ == 0) {
-      std::printf("first_forged %s\n", l.worker_id.c_str());
-      std::fflush(stdout);
-    }
+    ++c.forged;
   }
 }
 

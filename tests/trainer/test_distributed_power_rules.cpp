@@ -25,6 +25,15 @@ Scenario Load(const std::string& name) {
   return LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/" + name);
 }
 
+// The damped fence's trip on `model` with the scenario's own disturbance seed.
+TripSummary DampedFenceTrip(const GroupModel& model) {
+  RulePolicy damped(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
+  TripOptions o;
+  o.seed = model.scenario().trip.seed;
+  o.keep_records = false;
+  return RunTrip(model, damped, o);
+}
+
 TEST(DynamicBrakeRules, AreRefusedWhenTheScenarioHoldsTheBrakeAtMax) {
   const Scenario c2 = Load("case2.toml");
   for (const char* rule : {"lcs_fence", "lcs_const_db", "lcs_sync_db", "lcs_fence_damped"})
@@ -229,11 +238,7 @@ TEST(DynamicBrakeLearner, AnEmptyTableFallsBackToTheDampedFence) {
   const LearningProblem p(s, agg);
   ValueTable empty(p.aggregation().size(), TableOptions{});
   const GreedyRun run = RunGreedy(p, empty, Algorithm::kAdp, 1, false);
-  RulePolicy damped(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
-  TripOptions o;
-  o.seed = s.trip.seed;
-  o.keep_records = false;
-  const TripSummary rule = RunTrip(p.model(), damped, o);
+  const TripSummary rule = DampedFenceTrip(p.model());
   EXPECT_GT(run.check.fallbacks, 100);
   EXPECT_NEAR(run.check.objective_mean_N2, rule.objective_N2, 1e-6 * rule.objective_N2);
 }
@@ -249,11 +254,7 @@ TEST(DynamicBrakeLearner, AGuidedPathIsTheDampedFencesTrip) {
   const LearningProblem p(s, c);
   ValueTable table(p.aggregation().size(), TableOptions{});
   const PathResult guided = SimulatePath(p, table, 0, c.learner);
-  RulePolicy damped(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
-  TripOptions o;
-  o.seed = s.trip.seed;
-  o.keep_records = false;
-  const TripSummary rule = RunTrip(p.model(), damped, o);
+  const TripSummary rule = DampedFenceTrip(p.model());
   EXPECT_EQ(guided.penalty_N2, 0.0);
   EXPECT_NEAR(guided.objective_N2, rule.objective_N2, 1e-6 * rule.objective_N2);
   // With F_max in the fastest running (the default) the check calls the rule late.
