@@ -366,20 +366,18 @@ void Coordinator::HandleObservations() {
       r.table_version = batch.table_version;
       r.sender = batch.sender;
     }
+    if (!batch.merged_counts.empty()) {
+      AcceptMerged(batch);
+      if (CrashHookFired()) return;
+      continue;
+    }
     // Each path of a batch is judged on its own: one bad or stale path does not take
     // the others with it. A bad result is dropped and never reaches the table.
     for (auto& b : batch.paths) {
       if (const Refusal why = Check(b); why != Refusal::kNone) {
         Refuse(why, batch.worker_id, b.path_id);
-        // A result the path's own lease holder sends that can never pass (e.g. more
-        // observations than any path has) would be re-issued forever: after a few
-        // such refusals of one path the run stops and says why.
-        if (why != Refusal::kDuplicate && book_.Holds(batch.worker_id, batch.lease_id, b.path_id) &&
-            ++bad_results_of_path_[b.path_id] >= kMaxBadResultsPerPath && sum_.stop_reason.empty())
-          sum_.stop_reason = fmt::format(
-              "path {}: its result was refused {} times as {} (from '{}'); the workers cannot "
-              "produce a result this coordinator accepts",
-              b.path_id, kMaxBadResultsPerPath, ToString(why), batch.worker_id);
+        if (why != Refusal::kDuplicate && book_.Holds(batch.worker_id, batch.lease_id, b.path_id))
+          CountBadResult(batch.worker_id, b.path_id, why);
         continue;
       }
       if (schedule_->Stale(b.path_id, b.table_version)) {
@@ -397,6 +395,85 @@ void Coordinator::HandleObservations() {
       if (CrashHookFired()) return;
     }
   }
+}
+
+void Coordinator::CountBadResult(const std::string& worker_id, std::uint64_t path, Refusal why) {
+  if (++bad_results_of_path_[path] >= kMaxBadResultsPerPath && sum_.stop_reason.empty())
+    sum_.stop_reason = fmt::format(
+        "path {}: its result was refused {} times as {} (from '{}'); the workers cannot "
+        "produce a result this coordinator accepts",
+        path, kMaxBadResultsPerPath, ToString(why), worker_id);
+}
+
+Refusal Coordinator::CheckMerged(const wire::ObservationBatch& batch, std::uint64_t* culprit) {
+  const std::size_t n = batch.merged_cells.size();
+  if (opt_.mode != CoordinatorMode::kAsync || batch.merged_values.size() != n ||
+      batch.merged_counts.size() != n)
+    return Refusal::kBadLength;  // sync rounds apply path by path, in path order
+  std::uint64_t claimed = 0;
+  for (const auto& b : batch.paths) {
+    *culprit = b.path_id;
+    if (!b.cells.empty() || !b.values.empty() || b.observation_count == 0 ||
+        b.observation_count > max_observations_per_path_)
+      return Refusal::kBadLength;
+    claimed += b.observation_count;
+    if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) return Refusal::kBadValue;
+    if (b.table_version > table_.version()) return Refusal::kFutureVersion;
+    if (book_.IsDone(b.path_id)) return Refusal::kDuplicate;
+  }
+  // A path twice in one sample would be applied twice.
+  path_buf_.clear();
+  for (const auto& b : batch.paths) path_buf_.push_back(b.path_id);
+  std::sort(path_buf_.begin(), path_buf_.end());
+  if (const auto twice = std::adjacent_find(path_buf_.begin(), path_buf_.end());
+      twice != path_buf_.end()) {
+    *culprit = *twice;
+    return Refusal::kDuplicate;
+  }
+  *culprit = batch.paths.front().path_id;
+  std::uint64_t counted = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (batch.merged_cells[i] >= table_.cells()) return Refusal::kBadCell;
+    if (!std::isfinite(batch.merged_values[i]) || batch.merged_values[i] < 0.0)
+      return Refusal::kBadValue;
+    if (batch.merged_counts[i] == 0) return Refusal::kBadLength;
+    counted += batch.merged_counts[i];
+  }
+  if (counted != claimed) return Refusal::kBadLength;
+  for (const auto& b : batch.paths) {
+    *culprit = b.path_id;
+    if (schedule_->Stale(b.path_id, b.table_version)) return Refusal::kStale;
+    if (!book_.Holds(batch.worker_id, batch.lease_id, b.path_id)) return Refusal::kUnknownLease;
+  }
+  return Refusal::kNone;
+}
+
+void Coordinator::AcceptMerged(wire::ObservationBatch& batch) {
+  std::uint64_t culprit = 0;
+  if (const Refusal why = CheckMerged(batch, &culprit); why != Refusal::kNone) {
+    // Its observations cannot be split by path: every path of the sample is refused,
+    // and those this lease still holds are handed out again at once.
+    // The culprit first: a burst of refusals is logged by its first.
+    const bool bad =
+        why != Refusal::kDuplicate && why != Refusal::kStale && why != Refusal::kUnknownLease;
+    Refuse(why, batch.worker_id, culprit);
+    for (const auto& b : batch.paths)
+      if (b.path_id != culprit) Refuse(why, batch.worker_id, b.path_id);
+    for (const auto& b : batch.paths) {
+      if (!book_.Holds(batch.worker_id, batch.lease_id, b.path_id)) continue;
+      if (bad) CountBadResult(batch.worker_id, b.path_id, why);
+      book_.Release(batch.worker_id, batch.lease_id, b.path_id);
+    }
+    return;
+  }
+  for (auto& b : batch.paths) {
+    book_.Accept(batch.worker_id, batch.lease_id, b.path_id);
+    schedule_->Accept(batch.worker_id, std::move(b));  // async: its bookkeeping, at once
+  }
+  ApplyMergedObservations(table_, batch.merged_cells, batch.merged_values, batch.merged_counts,
+                          config_.learner);
+  for (std::uint64_t c : batch.merged_cells) dirty_.Mark(c);
+  for (std::uint32_t k : batch.merged_counts) sum_.observations_applied += k;
 }
 
 void Coordinator::BroadcastDelta(bool force) {

@@ -285,11 +285,19 @@ class Coordinator {
   // run beside one that was there first; later, a newcomer is only logged (it refuses).
   void HandleAnnouncements();
   Refusal Check(const wire::PathObservations& b) const;
+  // A batch of merged observations (wire::ObservationBatch::merged_counts), judged and
+  // applied as a whole; `culprit`: the path a refusal is for.
+  Refusal CheckMerged(const wire::ObservationBatch& batch, std::uint64_t* culprit);
+  void AcceptMerged(wire::ObservationBatch& batch);
   // Counts a refusal and logs it, one line per reason per second at most. `worker_id`:
   // the id the sample claims; `participant`: who sent it, when that is the reason.
   void Refuse(Refusal why, const std::string& worker_id, std::uint64_t path,
               const std::string& participant = "");
   void ApplyResult(const std::string& worker_id, const wire::PathObservations& b);
+  // A result the path's own lease holder sends that can never pass (e.g. more
+  // observations than any path has) would be re-issued forever: after a few such
+  // refusals of one path the run stops and says why.
+  void CountBadResult(const std::string& worker_id, std::uint64_t path, Refusal why);
   void BroadcastDelta(bool force);
   void SendSnapshot();
   void CheckLiveness();
@@ -331,6 +339,7 @@ class Coordinator {
   std::vector<wire::WorkRequest> request_buf_;  // from batches, then from the topic
   std::uint64_t paths_offered_ = 0;             // paths_applied at the last on_applied call
   PathResult apply_buf_;
+  std::vector<std::uint64_t> path_buf_;  // CheckMerged's scratch
   DirtyCells dirty_;
   std::vector<std::uint64_t> dirty_buf_;
   std::vector<CellEntry> delta_buf_;

@@ -388,6 +388,19 @@ void ApplyObservations(ValueTable& table, const PathResult& result, const Learne
   table.BumpVersion();
 }
 
+void ApplyMergedObservations(ValueTable& table, std::span<const std::uint64_t> cells,
+                             std::span<const double> values, std::span<const std::uint32_t> counts,
+                             const LearnerOptions& opt) {
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    ValueTable::Slot s = table.Touch(cells[i]);
+    for (std::uint32_t k = 0; k < counts[i]; ++k) {
+      const std::uint32_t n = ++*s.visits;
+      const double alpha = Stepsize(opt, n, s.bakf, *s.value - values[i]);
+      *s.value = (1.0 - alpha) * *s.value + alpha * values[i];
+    }
+  }
+}
+
 double InitialValue(const LearningProblem& problem, const TableReader& table,
                     const LearnerOptions& opt) {
   std::vector<NotchAction> allowed;

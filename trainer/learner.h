@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -170,6 +171,12 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& snaps
 // Applies a path's observations in order: visits += 1, V̄ ← (1 − α) V̄ + α v̂ (Algorithm
 // 1 step 11); a cell seen twice in one path is updated twice. Bumps the version once.
 void ApplyObservations(ValueTable& table, const PathResult& result, const LearnerOptions& options);
+// Applies observations merged per cell (wire::ObservationBatch::merged_*): cell i as
+// counts[i] observations of values[i], one after the other, each with its own stepsize.
+// Visit counts grow as with the observations themselves; the version is not bumped.
+void ApplyMergedObservations(ValueTable& table, std::span<const std::uint64_t> cells,
+                             std::span<const double> values, std::span<const std::uint32_t> counts,
+                             const LearnerOptions& options);
 
 // The table's greedy estimate of V_0(S_0) (ADP: min_x C_0 + V̄(S^x_0); Q: min_x Q(s_0, x)).
 double InitialValue(const LearningProblem& problem, const TableReader& table,

@@ -123,14 +123,17 @@ hhadp_idl_ObservationBatch ToC(const wire::ObservationBatch& m,
   scratch.clear();
   for (const auto& p : m.paths)
     scratch.push_back({p.path_id, p.table_version, Borrow(p.cells), Borrow(p.values),
-                       p.path_objective_N2, p.explored_steps});
+                       p.path_objective_N2, p.explored_steps, p.observation_count});
   return {m.schema_version,
           Borrow(m.run_id),
           Borrow(m.worker_id),
           m.lease_id,
           {Length(scratch), Length(scratch), scratch.data(), false},
           m.credit,
-          m.table_version};
+          m.table_version,
+          Borrow(m.merged_cells),
+          Borrow(m.merged_values),
+          Borrow(m.merged_counts)};
 }
 void FromC(const hhadp_idl_ObservationBatch& c, wire::ObservationBatch& m) {
   m.schema_version = c.schema_version;
@@ -147,9 +150,13 @@ void FromC(const hhadp_idl_ObservationBatch& c, wire::ObservationBatch& m) {
     Copy(cp.values, p.values);
     p.path_objective_N2 = cp.path_objective_N2;
     p.explored_steps = cp.explored_steps;
+    p.observation_count = cp.observation_count;
   }
   m.credit = c.credit;
   m.table_version = c.table_version;
+  Copy(c.merged_cells, m.merged_cells);
+  Copy(c.merged_values, m.merged_values);
+  Copy(c.merged_counts, m.merged_counts);
 }
 
 hhadp_idl_TableChunk ToC(const wire::TableChunk& m) {

@@ -143,9 +143,13 @@ void ToIdl(const wire::ObservationBatch& m, gen::ObservationBatch& d) {
     g.values(p.values);
     g.path_objective_N2(p.path_objective_N2);
     g.explored_steps(p.explored_steps);
+    g.observation_count(p.observation_count);
   }
   d.credit(m.credit);
   d.table_version(m.table_version);
+  d.merged_cells(m.merged_cells);
+  d.merged_values(m.merged_values);
+  d.merged_counts(m.merged_counts);
 }
 void FromIdl(gen::ObservationBatch& d, wire::ObservationBatch& m) {
   m.schema_version = d.schema_version();
@@ -163,9 +167,13 @@ void FromIdl(gen::ObservationBatch& d, wire::ObservationBatch& m) {
     p.values = std::move(g.values());
     p.path_objective_N2 = g.path_objective_N2();
     p.explored_steps = g.explored_steps();
+    p.observation_count = g.observation_count();
   }
   m.credit = d.credit();
   m.table_version = d.table_version();
+  m.merged_cells = std::move(d.merged_cells());
+  m.merged_values = std::move(d.merged_values());
+  m.merged_counts = std::move(d.merged_counts());
 }
 
 void ToIdl(const wire::TableChunk& m, gen::TableChunk& d) {

@@ -16,7 +16,8 @@ namespace hhadp::wire {
 
 // 2: ObservationBatch carries several paths (PathObservations) instead of one.
 // 3: Lease carries a timeout relative to its receipt instead of a wall-clock deadline.
-inline constexpr std::uint32_t kSchemaVersion = 3;
+// 4: ObservationBatch may carry its paths' observations merged per cell.
+inline constexpr std::uint32_t kSchemaVersion = 4;
 
 // Coordinator -> all (transient-local): what this run is.
 struct RunAnnouncement {
@@ -66,6 +67,9 @@ struct PathObservations {
   std::vector<double> values;        // observed value v̂ for that cell (N²)
   double path_objective_N2 = 0.0;    // Σ C_t (plus penalties) along the path
   std::uint32_t explored_steps = 0;
+  // In a merged batch (ObservationBatch::merged_counts not empty) cells and values are
+  // empty and this is how many observations the path had; otherwise unused.
+  std::uint32_t observation_count = 0;
   friend bool operator==(const PathObservations&, const PathObservations&) = default;
 };
 
@@ -82,6 +86,13 @@ struct ObservationBatch {
   // rides on the result: one packet fewer per lease). table_version is then its replica's.
   std::uint32_t credit = 0;
   std::uint64_t table_version = 0;
+  // Async runs: the observations of all `paths` merged per cell, in order of first
+  // visit: each cell once, how many observations it had and their mean value (N²). The
+  // coordinator applies a cell as that many observations of the mean, one after the
+  // other, and accepts or refuses the batch as a whole. Empty: per-path observations.
+  std::vector<std::uint64_t> merged_cells;
+  std::vector<double> merged_values;
+  std::vector<std::uint32_t> merged_counts;
   std::string sender;  // set on receipt by the transport: the publishing participant; not sent
 };
 

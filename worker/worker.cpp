@@ -10,6 +10,7 @@
 #include <deque>
 #include <iostream>
 #include <thread>
+#include <unordered_map>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -85,6 +86,52 @@ class WorkQueue {
   std::size_t paths_ = 0;
 };
 
+// Observations of one batch merged per cell, in order of first visit. Consecutive paths
+// mostly visit the same cells in the same order, so a path's i-th cell is looked for
+// first where the previous path's i-th observation went, and only then in the index.
+class CellMerger {
+ public:
+  void Add(const std::vector<Observation>& obs) {
+    if (hint_.size() < obs.size()) hint_.resize(obs.size(), 0);
+    for (std::size_t i = 0; i < obs.size(); ++i) {
+      std::uint32_t j = hint_[i];
+      if (j >= cells_.size() || cells_[j] != obs[i].cell) {
+        const auto [it, added] =
+            index_.try_emplace(obs[i].cell, static_cast<std::uint32_t>(cells_.size()));
+        j = it->second;
+        if (added) {
+          cells_.push_back(obs[i].cell);
+          sums_.push_back(0.0);
+          counts_.push_back(0);
+        }
+        hint_[i] = j;
+      }
+      sums_[j] += obs[i].value_N2;
+      ++counts_[j];
+    }
+  }
+  std::size_t cells() const { return cells_.size(); }
+  // Moves the merged cells into `b` (cells, mean values, counts) and starts afresh.
+  void TakeInto(wire::ObservationBatch& b) {
+    b.merged_cells.assign(cells_.begin(), cells_.end());
+    b.merged_values.resize(cells_.size());
+    for (std::size_t j = 0; j < cells_.size(); ++j)
+      b.merged_values[j] = sums_[j] / static_cast<double>(counts_[j]);
+    b.merged_counts.assign(counts_.begin(), counts_.end());
+    cells_.clear();
+    sums_.clear();
+    counts_.clear();
+    index_.clear();
+  }
+
+ private:
+  std::vector<std::uint64_t> cells_;
+  std::vector<double> sums_;
+  std::vector<std::uint32_t> counts_;
+  std::unordered_map<std::uint64_t, std::uint32_t> index_;  // cell -> its entry
+  std::vector<std::uint32_t> hint_;  // observation position -> entry of the last path's
+};
+
 }  // namespace
 
 // Everything that belongs to one coordinator incarnation.
@@ -113,6 +160,8 @@ struct Worker::JoinedRun {
   std::map<std::uint64_t, std::pair<std::uint64_t, std::vector<wire::TableChunk>>> ahead;
   WorkQueue work;
   wire::ObservationBatch results;  // simulated paths of one lease not yet published
+  CellMerger merged;               // their observations, when merged (merge_observations)
+  bool merge = false;              // async run and merge_observations
   bool awaiting_lease = false;     // a request was sent and no lease has come since
 };
 
@@ -163,6 +212,7 @@ void Worker::Join(const wire::RunAnnouncement& a) {
   r->coordinator = a.sender;
   r->coordinator_heard_s = Now_s();
   r->mode = a.mode;
+  r->merge = opt_.merge_observations && a.mode == "async";
   r->scenario = std::move(p.scenario);
   r->config = std::move(p.config);
   r->problem = std::move(p.problem);
@@ -338,9 +388,9 @@ void Worker::RequestWork(bool force) {
 }
 
 std::uint32_t Worker::Credit() const {
-  if (!(opt_.credit_s > 0) || sum_.paths_done == 0 || !(sum_.simulate_cpu_s > 0))
+  if (!(opt_.credit_s > 0) || sampled_paths_ == 0 || !(sampled_simulate_cpu_s_ > 0))
     return opt_.credit;
-  const double per_path_s = sum_.simulate_cpu_s / static_cast<double>(sum_.paths_done);
+  const double per_path_s = sampled_simulate_cpu_s_ / static_cast<double>(sampled_paths_);
   const double paths = std::ceil(opt_.credit_s / per_path_s);
   return static_cast<std::uint32_t>(std::clamp(paths, static_cast<double>(opt_.credit), 1024.0));
 }
@@ -401,35 +451,47 @@ bool Worker::SimulateOne() {
   } else if (!r.have_table) {
     return false;
   }
-  const double cpu0 = ThreadCpu_s();
+  // Sampled by a hash of the count, not every n-th: leases' first paths (colder caches)
+  // would come out over-represented.
+  const bool sampled =
+      sum_.paths_done == 0 || (sum_.paths_done * 0x9E3779B97F4A7C15ull) >> 60 == 0;  // 1 in 16
+  const double cpu0 = sampled ? ThreadCpu_s() : 0.0;
   const PathResult res =
       SimulatePath(*r.problem, *r.replica, path, r.config.learner, false, r.memo.get());
-  sum_.simulate_cpu_s += ThreadCpu_s() - cpu0;
+  if (sampled) {
+    sampled_simulate_cpu_s_ += ThreadCpu_s() - cpu0;
+    ++sampled_paths_;
+  }
   if (!r.results.paths.empty() && r.results.lease_id != lease.lease_id) FlushResults(true);
   r.results.lease_id = lease.lease_id;
   wire::PathObservations& b = r.results.paths.emplace_back();
   b.path_id = path;
   b.table_version = r.version;
-  b.cells.reserve(res.observations.size());
-  b.values.reserve(res.observations.size());
-  for (const auto& o : res.observations) {
-    b.cells.push_back(o.cell);
-    b.values.push_back(o.value_N2);
+  if (r.merge) {
+    b.observation_count = static_cast<std::uint32_t>(res.observations.size());
+    r.merged.Add(res.observations);
+  } else {
+    b.cells.reserve(res.observations.size());
+    b.values.reserve(res.observations.size());
+    for (const auto& o : res.observations) {
+      b.cells.push_back(o.cell);
+      b.values.push_back(o.value_N2);
+    }
   }
   // Σ C_t plus penalties, as serial training records it (its convergence curve).
   b.path_objective_N2 = res.objective_N2 + res.penalty_N2;
   b.explored_steps = static_cast<std::uint32_t>(res.explored_steps);
   ++sum_.paths_done;
-  sum_.observations_sent += b.cells.size();
+  sum_.observations_sent += res.observations.size();
   r.work.pop_front();
   FlushResults(false);
   if (opt_.local_apply && r.mode == "async") {
     // The replica's own version counter (ValueTable::version) moves, r.version does
     // not: r.version is the coordinator version last synced by delta or snapshot, the
     // one results are tagged with and the next delta must continue from.
-    const double cpu1 = ThreadCpu_s();
+    const double cpu1 = sampled ? ThreadCpu_s() : 0.0;
     ApplyObservations(*r.replica, res, r.config.learner);
-    sum_.local_apply_cpu_s += ThreadCpu_s() - cpu1;
+    if (sampled) sampled_apply_cpu_s_ += ThreadCpu_s() - cpu1;
     ++sum_.paths_applied_locally;
   }
   return true;
@@ -444,9 +506,9 @@ void Worker::FlushResults(bool force) {
   if (!run_) return;
   auto& r = *run_;
   if (r.results.paths.empty()) return;
-  // Samples stay well under 64 KB (16 bytes per observation).
+  // Samples stay well under 64 KB (16 bytes per observation, 20 per merged cell).
   constexpr std::size_t kMaxBatchObservations = 2048;
-  std::size_t observations = 0;
+  std::size_t observations = r.merged.cells();
   for (const auto& p : r.results.paths) observations += p.cells.size();
   const bool lease_done = r.work.empty() || r.work.front().lease_id != r.results.lease_id;
   if (!force && !lease_done && r.results.paths.size() < opt_.batch_paths &&
@@ -463,9 +525,16 @@ void Worker::FlushResults(bool force) {
     r.awaiting_lease = true;
     last_request_s_ = Now_s();
   }
+  if (r.merge) {
+    r.merged.TakeInto(r.results);
+    sum_.merged_cells_sent += r.results.merged_cells.size();
+  }
   transport_.publish(r.results);
   ++sum_.batches_sent;
   r.results.paths.clear();
+  r.results.merged_cells.clear();
+  r.results.merged_values.clear();
+  r.results.merged_counts.clear();
 }
 
 WorkerSummary Worker::Run() {
@@ -492,6 +561,11 @@ WorkerSummary Worker::Run() {
   }
   sum_.wall_time_s = Now_s() - start;
   sum_.thread_cpu_s = ThreadCpu_s() - cpu_start;
+  if (sampled_paths_ > 0) {
+    const double scale = static_cast<double>(sum_.paths_done) / static_cast<double>(sampled_paths_);
+    sum_.simulate_cpu_s = sampled_simulate_cpu_s_ * scale;
+    sum_.local_apply_cpu_s = sampled_apply_cpu_s_ * scale;
+  }
   if (run_ && run_->memo) {
     const DecisionMemo::Stats m = run_->memo->stats();
     sum_.decision_memo_lookups = m.lookups;

@@ -36,6 +36,11 @@ struct WorkerOptions {
   // results stay tagged with the coordinator version the replica was last synced to.
   // Ignored in sync mode (every path of a round must see the round's table).
   bool local_apply = true;
+  // Async runs: send a lease's observations merged per cell (each cell once, with how
+  // many observations it had and their mean) instead of path by path. Paths that repeat
+  // their predecessors' cells send a fraction of the bytes, and the coordinator applies
+  // a fraction of the updates. Ignored in sync mode.
+  bool merge_observations = true;
   // Results of one lease go out together, at most this many paths per sample (1: each
   // path at once). Fewer samples mean fewer wake-ups of the coordinator's core.
   std::uint32_t batch_paths = 64;
@@ -61,6 +66,8 @@ struct WorkerOptions {
                  "Exit if no coordinator is heard for this long (0: wait forever)"));
     a->Visit(Doc(HHADP_NVP(local_apply),
                  "Async runs: apply each path's own observations to the replica at once"));
+    a->Visit(Doc(HHADP_NVP(merge_observations),
+                 "Async runs: send a lease's observations merged per cell (count and mean)"));
     a->Visit(Doc(HHADP_NVP(batch_paths),
                  "Send a lease's results in samples of at most N paths (1: each path at once)"));
     a->Visit(Doc(HHADP_NVP(hang_after_leases),
@@ -71,7 +78,8 @@ struct WorkerOptions {
 struct WorkerSummary {
   std::uint64_t paths_done = 0;
   std::uint64_t observations_sent = 0;
-  std::uint64_t batches_sent = 0;  // ObservationBatch samples (one or more paths each)
+  std::uint64_t merged_cells_sent = 0;  // (cell, count, mean) entries of merged batches
+  std::uint64_t batches_sent = 0;       // ObservationBatch samples (one or more paths each)
   std::uint64_t leases_received = 0;
   std::uint64_t deltas_applied = 0;
   std::uint64_t paths_applied_locally = 0;  // own paths applied to the replica (local_apply)
@@ -83,6 +91,8 @@ struct WorkerSummary {
   double wall_time_s = 0.0;
   // Where this process's time goes (CPU time of the worker's own thread, not of the DDS
   // threads): simulating sample paths, applying own paths to the replica, and the rest.
+  // The first two are estimated from one path in 16 (and the first): reading a thread's
+  // CPU clock is a system call (docs/PERFORMANCE.md "2 workers against serial").
   double simulate_cpu_s = 0.0;
   double local_apply_cpu_s = 0.0;
   double thread_cpu_s = 0.0;
@@ -96,6 +106,7 @@ struct WorkerSummary {
   void Serialize(A* a) {
     a->Visit(HHADP_NVP(paths_done));
     a->Visit(HHADP_NVP(observations_sent));
+    a->Visit(HHADP_NVP(merged_cells_sent));
     a->Visit(HHADP_NVP(batches_sent));
     a->Visit(HHADP_NVP(leases_received));
     a->Visit(HHADP_NVP(deltas_applied));
@@ -160,6 +171,9 @@ class Worker {
   double last_request_s_ = -1e9, last_heartbeat_s_ = -1e9, last_coordinator_s_ = 0;
   double paths_rate_start_s_ = 0;
   std::uint64_t refused_incarnation_ = 0;  // last announcement not joined (logged once)
+  // Thread CPU of the sampled paths (WorkerSummary::simulate_cpu_s).
+  std::uint64_t sampled_paths_ = 0;
+  double sampled_simulate_cpu_s_ = 0.0, sampled_apply_cpu_s_ = 0.0;
 };
 
 }  // namespace hhadp

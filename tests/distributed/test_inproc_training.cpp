@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <set>
@@ -260,42 +261,63 @@ TEST(InProcTraining, CheckpointsOnAFullDiskWarnAndTheRunCompletes) {
 
 // A worker whose every result for a path is refused (here: a cell outside the table)
 // would have that path re-issued forever; the coordinator stops and says why.
-TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
-  const Scenario s = ShortCase1();
-  const TrainConfig rc = Config(s, 16);
+// A worker written by hand: it asks for one path at a time and answers every lease with
+// `answer(lease, leases answered so far)`, until the coordinator's run ends.
+using Answer = std::function<wire::ObservationBatch(const wire::Lease&, int)>;
+CoordinatorSummary RunHandWorker(const Scenario& s, const TrainConfig& rc, CoordinatorMode mode,
+                                 const Answer& answer, ValueTable& table) {
   auto hub = MakeInProcHub();
   TransportOptions to;
   to.vendor = "inproc";
-  to.run_id = "bad-run";
+  to.run_id = "hand-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
   to.role = TransportRole::kWorker;
   auto wt = MakeInProcTransport(hub, to);
-  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
   CoordinatorOptions co;
-  co.run_id = "bad-run";
-  co.mode = CoordinatorMode::kAsync;
+  co.run_id = "hand-run";
+  co.mode = mode;
+  co.round_paths = 4;
   co.quiet = true;
   co.announce_interval_s = 0.05;
   co.lease_timeout_ms = 200;
   Coordinator coord(s, rc, table, *ct, co);
   std::atomic<bool> done{false};
-  std::thread broken_worker([&] {
+  std::thread hand_worker([&] {
     wire::WorkRequest req;
-    req.run_id = "bad-run";
-    req.worker_id = "broken";
+    req.run_id = "hand-run";
+    req.worker_id = "hand";
     req.credit = 1;
     req.needs_snapshot = true;
+    int answered = 0;
     while (!done.load()) {
       wt->publish(req);
       std::vector<wire::Lease> leases;
       wt->wait(std::chrono::milliseconds(20));
       wt->take(leases);
       for (const auto& l : leases) {
-        wire::ObservationBatch b;
-        b.run_id = "bad-run";
-        b.worker_id = "broken";
+        wire::ObservationBatch b = answer(l, answered++);
+        b.run_id = "hand-run";
+        b.worker_id = "hand";
         b.lease_id = l.lease_id;
+        wt->publish(b);
+      }
+    }
+  });
+  const CoordinatorSummary sum = coord.Run();
+  done.store(true);
+  hand_worker.join();
+  return sum;
+}
+
+TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 16);
+  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  const CoordinatorSummary sum = RunHandWorker(
+      s, rc, CoordinatorMode::kAsync,
+      [&](const wire::Lease& l, int) {
+        wire::ObservationBatch b;
         for (std::uint64_t p : l.path_ids) {
           wire::PathObservations& o = b.paths.emplace_back();
           o.path_id = p;
@@ -303,18 +325,93 @@ TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
           o.cells = {table.cells() + 5};  // outside the table
           o.values = {1.0};
         }
-        wt->publish(b);
-      }
-    }
-  });
-  const CoordinatorSummary sum = coord.Run();
-  done.store(true);
-  broken_worker.join();
+        return b;
+      },
+      table);
   EXPECT_FALSE(sum.completed);
   EXPECT_EQ(sum.paths_applied, 0u);
   EXPECT_GE(sum.refused.bad_cell, 3u);
   EXPECT_NE(sum.stop_reason.find("refused 3 times as bad_cell"), std::string::npos)
       << sum.stop_reason;
+}
+
+// Results merged per cell (wire::ObservationBatch::merged_*): each path observes cell 0
+// at 1e6 N² and cell 1 at 3e6 N², sent as one (cell, count, mean) per cell for the whole
+// lease. A batch whose counts do not add up to its paths' observations is refused as a
+// whole, its paths handed out again; the others are applied as count observations.
+TEST(InProcTraining, AMergedBatchAppliesItsCountsAndStandsOrFallsAsAWhole) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 12);
+  auto merged = [](const wire::Lease& l, std::uint32_t count_per_path) {
+    wire::ObservationBatch b;
+    for (std::uint64_t p : l.path_ids) {
+      wire::PathObservations& o = b.paths.emplace_back();
+      o.path_id = p;
+      o.table_version = l.table_version;
+      o.observation_count = 2;
+      o.path_objective_N2 = 4.0e6;
+    }
+    const auto n = static_cast<std::uint32_t>(l.path_ids.size());
+    b.merged_cells = {0, 1};
+    b.merged_values = {1.0e6, 3.0e6};
+    b.merged_counts = {n * count_per_path, n};
+    return b;
+  };
+  ValueTable table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  std::uint64_t first_lease_paths = 0;
+  const CoordinatorSummary sum = RunHandWorker(
+      s, rc, CoordinatorMode::kAsync,
+      [&](const wire::Lease& l, int answered) {
+        if (answered > 0) return merged(l, 1);
+        first_lease_paths = l.path_ids.size();
+        return merged(l, 2);  // cell 0 claims twice the observations the paths had
+      },
+      table);
+  EXPECT_TRUE(sum.completed) << sum.stop_reason;
+  EXPECT_EQ(sum.paths_applied, 12u);
+  EXPECT_EQ(sum.observations_applied, 24u);
+  ASSERT_GT(first_lease_paths, 0u);
+  EXPECT_EQ(sum.refused.bad_length, first_lease_paths);
+  EXPECT_EQ(sum.refused.total(), sum.refused.bad_length);
+  EXPECT_EQ(table.visits(0), 12u);
+  EXPECT_EQ(table.visits(1), 12u);
+  EXPECT_DOUBLE_EQ(table.value(0), 1.0e6);
+  EXPECT_DOUBLE_EQ(table.value(1), 3.0e6);
+  EXPECT_EQ(table.version(), 12u);
+
+  // A sync run applies path by path, in path order: a merged batch is refused there.
+  ValueTable sync_table(TableCells(LearningProblem(s, rc), rc.learner.algorithm), rc.table);
+  const CoordinatorSummary refused = RunHandWorker(
+      s, rc, CoordinatorMode::kSync, [&](const wire::Lease& l, int) { return merged(l, 1); },
+      sync_table);
+  EXPECT_FALSE(refused.completed);
+  EXPECT_EQ(refused.paths_applied, 0u);
+  EXPECT_NE(refused.stop_reason.find("as bad_length"), std::string::npos) << refused.stop_reason;
+}
+
+// Workers of an async run send their observations merged per cell (paths of a lease
+// repeat each other's cells, so fewer entries than observations go out, even while they
+// still explore); those of a sync run send them path by path.
+TEST(InProcTraining, AsyncWorkersMergeTheirObservationsSyncWorkersDoNot) {
+  const Scenario s = ShortCase1();
+  const TrainConfig rc = Config(s, 64);
+  for (const std::string mode : {"async", "sync"}) {
+    CoordinatorSummary sum;
+    std::vector<WorkerSummary> ws;
+    RunDistributed(s, rc, 2, 8, mode, &sum, &ws, {}, Leasing{8, 8, 0.0, 256});
+    std::uint64_t sent = 0, merged = 0;
+    for (const auto& w : ws) {
+      sent += w.observations_sent;
+      merged += w.merged_cells_sent;
+    }
+    EXPECT_EQ(sum.observations_applied, sent) << mode;  // nothing refused or dropped
+    if (mode == "async") {
+      EXPECT_GT(merged, 0u);
+      EXPECT_LT(merged, sent);
+    } else {
+      EXPECT_EQ(merged, 0u);
+    }
+  }
 }
 
 // Another participant (a transport of its own) claims the worker's id and sends what only

@@ -72,6 +72,37 @@ TEST(ApplyObservations, SequentialHarmonicUpdatesInPathOrder) {
   EXPECT_NE(u.value(3), t.value(3));
 }
 
+// A cell merged from k observations (a worker's batch, wire::ObservationBatch::merged_*)
+// is applied as k observations of their mean, each with its own stepsize and visit, for
+// every stepsize rule; the version is left to the paths.
+TEST(ApplyMergedObservations, IsCountObservationsOfTheMeanOneAfterTheOther) {
+  for (const StepsizeRule rule : {StepsizeRule::kHarmonic, StepsizeRule::kOneOverN,
+                                  StepsizeRule::kConstant, StepsizeRule::kBakf}) {
+    LearnerOptions o;
+    o.stepsize = rule;
+    TableOptions to;
+    to.bakf = rule == StepsizeRule::kBakf;
+    ValueTable merged(10, to), sequential(10, to);
+    PathResult seed;  // both tables start from the same visited cells
+    seed.observations = {{3, 7.0}, {4, 2.0}};
+    ApplyObservations(merged, seed, o);
+    ApplyObservations(sequential, seed, o);
+    const std::vector<std::uint64_t> cells = {3, 8};
+    const std::vector<double> means = {12.0, 5.0};
+    const std::vector<std::uint32_t> counts = {3, 1};
+    ApplyMergedObservations(merged, cells, means, counts, o);
+    PathResult r;
+    r.observations = {{3, 12.0}, {3, 12.0}, {3, 12.0}, {8, 5.0}};
+    ApplyObservations(sequential, r, o);
+    EXPECT_EQ(merged.value(3), sequential.value(3)) << ToString(rule);
+    EXPECT_EQ(merged.value(8), sequential.value(8)) << ToString(rule);
+    EXPECT_EQ(merged.visits(3), 4u);
+    EXPECT_EQ(merged.visits(8), 1u);
+    EXPECT_EQ(merged.value(4), 2.0);
+    EXPECT_EQ(merged.version(), 1u);  // only the seeding path's
+  }
+}
+
 TEST(SimulatePath, DoesNotTouchTheSnapshotAndTrainingReducesCost) {
   Fixture f;
   LearnerOptions o;
