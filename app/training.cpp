@@ -24,6 +24,7 @@
 #include "report/training_products.h"
 #include "trainer/greedy_check.h"
 #include "trainer/table_io.h"
+#include "worker/worker.h"
 
 namespace hhadp::cli {
 namespace {
@@ -117,11 +118,22 @@ std::string LastLine(const std::string& text) {
   return last;
 }
 
+// The local workers of `train --workers N`, processes or threads.
+class LocalPool {
+ public:
+  virtual ~LocalPool() = default;
+  // After the coordinator's Run(): the workers stop on its stop message, or are ended.
+  virtual void Finish() = 0;
+  virtual bool failed() const = 0;  // no worker left: the coordinator was stopped
+  virtual std::string last_error() = 0;
+  virtual int restarts() const = 0;
+};
+
 // The worker processes of `train --workers N`: started, watched every 100 ms, and
 // restarted (with a new worker id) when one dies, up to `restarts` times in all. When
 // none is left and no restart remains, the coordinator is stopped and the run fails
 // with the last worker's last error.
-class LocalWorkers {
+class LocalWorkers final : public LocalPool {
  public:
   LocalWorkers(const TrainingRequest& r, Coordinator& coordinator)
       : r_(r), coordinator_(coordinator), restarts_left_(r.worker_restarts) {
@@ -134,22 +146,22 @@ class LocalWorkers {
     }
     thread_ = std::thread([this] { Watch(); });
   }
-  ~LocalWorkers() { Finish(); }
+  ~LocalWorkers() override { Finish(); }
 
-  // After the coordinator's Run(): no more restarts; the workers stop on the
-  // coordinator's stop message, or are ended after 10 s.
-  void Finish() {
+  // No more restarts; the workers stop on the coordinator's stop message, or are ended
+  // after 10 s.
+  void Finish() override {
     done_.store(true);
     if (thread_.joinable()) thread_.join();
     for (auto& s : slots_)
       if (s.proc) s.proc->WaitOrKill(std::chrono::seconds(10));
   }
-  bool failed() const { return failed_.load(); }
-  std::string last_error() {
+  bool failed() const override { return failed_.load(); }
+  std::string last_error() override {
     std::lock_guard lock(mutex_);
     return last_error_;
   }
-  int restarts() const { return r_.worker_restarts - restarts_left_; }
+  int restarts() const override { return r_.worker_restarts - restarts_left_; }
 
  private:
   struct Slot {
@@ -232,6 +244,68 @@ class LocalWorkers {
   std::mutex mutex_;
   std::string last_error_;
   std::thread thread_;
+};
+
+// The workers of `train --workers N --threads`: threads of this process, each a Worker
+// on its own in-process transport of `hub`, the coordinator's. A worker that throws ends
+// its thread; when none is left the coordinator is stopped and the run fails with the
+// last error. No restarts: a thread's failure is this process's.
+class LocalThreads final : public LocalPool {
+ public:
+  LocalThreads(const TrainingRequest& r, const std::shared_ptr<InProcHub>& hub,
+               Coordinator& coordinator)
+      : coordinator_(coordinator), alive_(r.workers) {
+    for (int i = 0; i < r.workers; ++i) {
+      TransportOptions to;
+      to.vendor = "inproc";
+      to.run_id = r.coordinator.run_id;
+      to.role = TransportRole::kWorker;
+      transports_.push_back(MakeInProcTransport(hub, to));
+      WorkerOptions wo = r.worker;
+      wo.worker_id = fmt::format("thread-{}-w{}", getpid(), i + 1);
+      wo.quiet = true;
+      workers_.push_back(std::make_unique<Worker>(*transports_.back(), wo));
+    }
+    for (auto& w : workers_) threads_.emplace_back([this, w = w.get()] { RunOne(*w); });
+  }
+  ~LocalThreads() override { Finish(); }
+
+  void Finish() override {
+    for (auto& w : workers_) w->Stop();
+    for (auto& t : threads_)
+      if (t.joinable()) t.join();
+  }
+  bool failed() const override { return failed_.load(); }
+  std::string last_error() override {
+    std::lock_guard lock(mutex_);
+    return last_error_;
+  }
+  int restarts() const override { return 0; }
+
+ private:
+  void RunOne(Worker& w) {
+    try {
+      w.Run();
+    } catch (const std::exception& e) {
+      threw_.store(true);
+      std::lock_guard lock(mutex_);
+      last_error_ = e.what();
+      logging::Event("error", "train", "worker_lost", fmt::format("worker thread: {}", e.what()));
+    }
+    if (--alive_ == 0 && threw_.load()) {
+      failed_.store(true);
+      coordinator_.Stop();
+    }
+  }
+
+  Coordinator& coordinator_;
+  std::atomic<int> alive_;
+  std::atomic<bool> threw_{false}, failed_{false};
+  std::vector<std::unique_ptr<Transport>> transports_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::vector<std::thread> threads_;
+  std::mutex mutex_;
+  std::string last_error_;
 };
 
 // Lines the products print: to stdout, or as log events with --log-format json.
@@ -330,13 +404,27 @@ int RunDistributed(const TrainingRequest& r) {
   const std::uint64_t cells = TableCells(probe, r.config.learner.algorithm);
   ValueTable table(cells, r.config.table);
   const CoordinatorOptions& co = r.coordinator;
-  auto transport = MakeTransport(
-      ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
+  // --threads: the coordinator and its worker threads meet on an in-process hub.
+  const bool threads = r.execution == Execution::kLocalWorkers && r.worker_threads;
+  const std::string transport_name = threads ? "inproc" : std::string(ToString(r.dds.vendor));
+  std::shared_ptr<InProcHub> hub;
+  std::unique_ptr<Transport> transport;
+  if (threads) {
+    hub = MakeInProcHub();
+    TransportOptions to;
+    to.vendor = "inproc";
+    to.run_id = co.run_id;
+    to.role = TransportRole::kCoordinator;
+    transport = MakeInProcTransport(hub, to);
+  } else {
+    transport = MakeTransport(
+        ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
+  }
   // "Secure" is what the participant is, not what the flags asked for: a library that
   // cannot secure it refuses to make it (transport_internal::RequireSecuritySupport).
   const bool secured = transport->secured();
   const nlohmann::ordered_json start_fields = {
-      {"run_id", co.run_id},       {"dds", ToString(r.dds.vendor)},
+      {"run_id", co.run_id},       {"dds", transport_name},
       {"domain", r.dds.domain_id}, {"secure", secured},
       {"table_cells", cells},      {"table_dense", table.dense()},
       {"mode", ToString(co.mode)}, {"paths_total", r.config.learner.iterations},
@@ -345,9 +433,9 @@ int RunDistributed(const TrainingRequest& r) {
       "info", "coordinator", "start",
       fmt::format("run {} on {} domain {}{}: table {} cells ({}, {:.1f} B/entry), {} "
                   "mode, {} iterations",
-                  co.run_id, ToString(r.dds.vendor), r.dds.domain_id,
-                  secured ? " (DDS-Security)" : "", cells, table.dense() ? "dense" : "hash",
-                  table.bytes_per_entry(), ToString(co.mode), r.config.learner.iterations),
+                  co.run_id, transport_name, r.dds.domain_id, secured ? " (DDS-Security)" : "",
+                  cells, table.dense() ? "dense" : "hash", table.bytes_per_entry(),
+                  ToString(co.mode), r.config.learner.iterations),
       start_fields);
   CoordinatorOptions opts = co;
   std::optional<ConvergenceMonitor> monitor;  // made once the coordinator's problem exists
@@ -361,8 +449,11 @@ int RunDistributed(const TrainingRequest& r) {
   if (r.resume && !coord.Resume())
     throw InputError(fmt::format("--resume: no checkpoint in {}", co.checkpoint_dir));
   InstallStopSignals(&coord, nullptr);
-  std::unique_ptr<LocalWorkers> local;
-  if (r.execution == Execution::kLocalWorkers) local = std::make_unique<LocalWorkers>(r, coord);
+  std::unique_ptr<LocalPool> local;
+  if (threads)
+    local = std::make_unique<LocalThreads>(r, hub, coord);
+  else if (r.execution == Execution::kLocalWorkers)
+    local = std::make_unique<LocalWorkers>(r, coord);
   const CoordinatorSummary s = coord.Run();
   InstallStopSignals(nullptr, nullptr);
   if (local) local->Finish();
@@ -394,7 +485,7 @@ int RunDistributed(const TrainingRequest& r) {
     j["scenario_hash"] = r.scenario.hash;
     j["execution"] = ToString(r.execution);
     j["mode"] = ToString(co.mode);
-    j["dds"] = ToString(r.dds.vendor);
+    j["dds"] = transport_name;
     j["run_id"] = co.run_id;
     j["iterations"] = r.config.learner.iterations;
     j["config"] = FieldsToJson(r.config);
@@ -407,7 +498,7 @@ int RunDistributed(const TrainingRequest& r) {
     extra["execution"] = ToString(r.execution);
     extra["workers"] = s.workers_seen;
     extra["mode"] = ToString(co.mode);
-    extra["dds"] = ToString(r.dds.vendor);
+    extra["dds"] = transport_name;
     WriteProducts(r, coord.problem(), table, s.objective_N2, s.paths_applied, extra, &*monitor);
     logging::Event("info", "coordinator", "wrote",
                    fmt::format("wrote {} (products, coordinator_summary.json)", r.products.out),
@@ -486,6 +577,7 @@ nlohmann::ordered_json TrainingRequest::ToJson() const {
   }
   if (execution == Execution::kLocalWorkers) {
     j["workers"] = workers;
+    j["worker_threads"] = worker_threads;
     j["worker_restarts"] = worker_restarts;
     j["worker"] = FieldsToJson(worker);
   }
@@ -523,6 +615,9 @@ void AddTrainingFlags(CLI::App* sub, TrainingFlags& f, Execution execution) {
                                 "0: serial, in this process (default {})",
                                 kDefaultWorkers))
         ->check(CLI::Range(0, 64));
+    sub->add_flag("--threads", f.threads,
+                  "Run the N workers as threads of this process, over an in-process transport "
+                  "instead of DDS (one machine; no DDS flag applies)");
     sub->add_option("--worker-restarts", f.worker_restarts,
                     "Restarts of dead local workers, in all, before the run gives up (default 3)")
         ->check(CLI::Range(0, 1000));
@@ -556,9 +651,13 @@ TrainingRequest ResolveTrainingRequest(const TrainingFlags& f, Execution executi
   r.products.csv = f.csv;
   r.products.plots = !f.no_plots;
   r.products.eval_trips = f.eval_trips;
-  if (r.execution == Execution::kSerial) return r;
+  if (r.execution == Execution::kSerial) {
+    if (f.threads) throw InputError("--threads: needs --workers N with N >= 1");
+    return r;
+  }
   // Distributed: defaults < local preset < flags.
   r.workers = f.workers;
+  r.worker_threads = f.threads;
   r.worker_restarts = f.worker_restarts;
   r.resume = f.resume;
   f.dds->ApplyTo(&r.dds);
@@ -579,6 +678,10 @@ TrainingRequest ResolveTrainingRequest(const TrainingFlags& f, Execution executi
     if (w.worker_id.empty()) w.worker_id = "local";
     w.Validate();
   }
+  if (r.worker_threads && r.dds.secure())
+    throw InputError(
+        "--threads: the workers are threads of this process, with no DDS to "
+        "secure; drop the --security-* flags or --threads");
   if (r.resume && r.coordinator.checkpoint_dir.empty())
     throw InputError("--resume needs --out (the checkpoint is in OUT/checkpoint)");
   return r;

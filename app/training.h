@@ -124,9 +124,10 @@ struct TrainingRequest {
   ProductSettings products;
   // Distributed executions.
   CoordinatorOptions coordinator;
-  WorkerOptions worker;     // of the local workers
-  int workers = 0;          // local workers
-  int worker_restarts = 3;  // local workers: restarts of a dead worker, in all
+  WorkerOptions worker;         // of the local workers
+  int workers = 0;              // local workers
+  bool worker_threads = false;  // local workers as threads over an in-process transport
+  int worker_restarts = 3;      // local worker processes: restarts of a dead one, in all
   DdsArgs dds;
   bool resume = false;
 
@@ -143,6 +144,7 @@ struct TrainingFlags {
   bool csv = false, no_plots = false, resume = false;
   int eval_trips = 0;
   int workers = 0;
+  bool threads = false;
   int worker_restarts = 3;
   CLI::App* sub = nullptr;
   std::unique_ptr<FieldFlags<ConvergenceOptions>> convergence;

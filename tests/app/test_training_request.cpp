@@ -94,6 +94,28 @@ TEST(TrainingRequest, LocalWorkersGetTheLoopbackPresetBelowTheFlags) {
   EXPECT_DOUBLE_EQ(flags.coordinator.delta_interval_s, 0.002);  // still the preset's
 }
 
+// --threads: local workers as threads; meaningless without workers or with DDS-Security.
+TEST(TrainingRequest, WorkerThreadsNeedWorkersAndNoSecurity) {
+  const TrainingRequest r =
+      Resolve(Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d", "--threads"});
+  EXPECT_TRUE(r.worker_threads);
+  EXPECT_EQ(r.ToJson()["worker_threads"], true);
+  EXPECT_FALSE(
+      Resolve(Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d"}).worker_threads);
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"--threads", "--workers", "0"},
+        std::vector<std::string>{"--threads", "--security-dir", "/nonexistent"}}) {
+    std::vector<std::string> args = {"--scenario", kCase1, "--out", "d"};
+    args.insert(args.end(), bad.begin(), bad.end());
+    try {
+      Resolve(Execution::kLocalWorkers, args);
+      FAIL() << "accepted " << bad[1];
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--threads"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(TrainingRequest, ACoordinatorHasNoLoopbackPresetAndAUniqueRunId) {
   const TrainingRequest a = Resolve(Execution::kCoordinator, {"--scenario", kCase1});
   const TrainingRequest b = Resolve(Execution::kCoordinator, {"--scenario", kCase1});

@@ -291,6 +291,27 @@ TEST(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
   EXPECT_EQ(train.log().find("DDS-Security"), std::string::npos) << train.log();
 }
 
+// `train --workers 2 --threads`: the workers are threads of the train process over the
+// in-process transport. No worker process starts, both threads take paths, the run
+// completes with the products, and the summaries name the transport "inproc".
+TEST(DistributedCli, TrainWithWorkerThreadsStartsNoProcessAndCompletes) {
+  TempDir dir("threads");
+  Proc train(LocalTrain(kCase1, dir / "out", {"--threads", "--iterations", "3000"}),
+             dir / "train.log");
+  ASSERT_EQ(train.WaitOrKill(120s), 0) << train.log();
+  const nlohmann::json s = ReadSummary(dir / "out");
+  EXPECT_TRUE(s["completed"].get<bool>());
+  EXPECT_EQ(s["paths_applied"], 3000);
+  EXPECT_EQ(s["dds"], "inproc");
+  ASSERT_EQ(s["paths_by_worker"].size(), 2u) << s.dump(2);
+  for (const auto& [id, paths] : s["paths_by_worker"].items()) {
+    EXPECT_EQ(id.rfind("thread-", 0), 0u) << id;
+    EXPECT_GT(paths.get<int>(), 0) << id;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/logs/worker-1.log"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/policy.csv"));
+}
+
 // A worker killed mid-run is restarted, and the run keeps its two workers.
 TEST(DistributedCli, TrainRestartsAKilledWorker) {
   TempDir dir("restart");
