@@ -80,6 +80,9 @@ void ApplyLocalPreset(TrainingRequest& r) {
   r.worker.credit = 8;
   r.worker.credit_s = 0.002;
   r.worker.coordinator_timeout_s = 60;
+  // Worker threads get the stop through the in-process hub, which loses nothing, and are
+  // stopped directly after the run: no stop to repeat.
+  if (r.worker_threads) r.coordinator.stop_linger_s = 0;
   if (r.dds.vendor == DdsVendor::kCyclone && std::getenv("CYCLONEDDS_URI") == nullptr)
     r.dds.cyclone_config_uri = kCycloneLoopbackXml;
 }
@@ -247,9 +250,10 @@ class LocalWorkers final : public LocalPool {
 };
 
 // The workers of `train --workers N --threads`: threads of this process, each a Worker
-// on its own in-process transport of `hub`, the coordinator's. A worker that throws ends
-// its thread; when none is left the coordinator is stopped and the run fails with the
-// last error. No restarts: a thread's failure is this process's.
+// on its own in-process transport of `hub`, the coordinator's. A worker that throws, or
+// gives up on the coordinator (coordinator_timeout_s), ends its thread; when the last one
+// ends so, not told to stop by the coordinator, the coordinator is stopped and the run
+// fails with the reason. No restarts: a thread's failure is this process's.
 class LocalThreads final : public LocalPool {
  public:
   LocalThreads(const TrainingRequest& r, const std::shared_ptr<InProcHub>& hub,
@@ -271,6 +275,7 @@ class LocalThreads final : public LocalPool {
   ~LocalThreads() override { Finish(); }
 
   void Finish() override {
+    finishing_.store(true);
     for (auto& w : workers_) w->Stop();
     for (auto& t : threads_)
       if (t.joinable()) t.join();
@@ -284,15 +289,22 @@ class LocalThreads final : public LocalPool {
 
  private:
   void RunOne(Worker& w) {
+    std::string error;
     try {
-      w.Run();
+      const bool told_to_stop = w.Run().stopped_by_coordinator;
+      if (!told_to_stop) error = "the worker gave up on the coordinator (coordinator_timeout_s)";
     } catch (const std::exception& e) {
-      threw_.store(true);
-      std::lock_guard lock(mutex_);
-      last_error_ = e.what();
-      logging::Event("error", "train", "worker_lost", fmt::format("worker thread: {}", e.what()));
+      error = e.what();
+    } catch (...) {
+      error = "an unknown exception";
     }
-    if (--alive_ == 0 && threw_.load()) {
+    if (!error.empty() && !finishing_.load()) {
+      std::lock_guard lock(mutex_);
+      last_error_ = error;
+      logging::Event("error", "train", "worker_lost", fmt::format("worker thread: {}", error));
+    }
+    // The last thread ended without the coordinator's stop: nobody is left to work.
+    if (--alive_ == 0 && !error.empty() && !finishing_.load()) {
       failed_.store(true);
       coordinator_.Stop();
     }
@@ -300,7 +312,7 @@ class LocalThreads final : public LocalPool {
 
   Coordinator& coordinator_;
   std::atomic<int> alive_;
-  std::atomic<bool> threw_{false}, failed_{false};
+  std::atomic<bool> finishing_{false}, failed_{false};
   std::vector<std::unique_ptr<Transport>> transports_;
   std::vector<std::unique_ptr<Worker>> workers_;
   std::vector<std::thread> threads_;

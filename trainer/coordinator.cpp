@@ -278,7 +278,9 @@ void Coordinator::HandleControl() {
 
 Refusal Coordinator::Check(const wire::PathObservations& b) const {
   // Cheapest checks first; nothing here allocates.
-  if (b.cells.size() != b.values.size() || b.cells.size() > max_observations_per_path_)
+  // observation_count belongs to merged batches: here it is 0 or the cells' count.
+  if (b.cells.size() != b.values.size() || b.cells.size() > max_observations_per_path_ ||
+      (b.observation_count != 0 && b.observation_count != b.cells.size()))
     return Refusal::kBadLength;
   for (std::uint64_t c : b.cells)
     if (c >= table_.cells()) return Refusal::kBadCell;
@@ -366,7 +368,8 @@ void Coordinator::HandleObservations() {
       r.table_version = batch.table_version;
       r.sender = batch.sender;
     }
-    if (!batch.merged_counts.empty()) {
+    if (!batch.merged_counts.empty() || !batch.merged_cells.empty() ||
+        !batch.merged_values.empty()) {
       AcceptMerged(batch);
       if (CrashHookFired()) return;
       continue;
@@ -406,6 +409,7 @@ void Coordinator::CountBadResult(const std::string& worker_id, std::uint64_t pat
 }
 
 Refusal Coordinator::CheckMerged(const wire::ObservationBatch& batch, std::uint64_t* culprit) {
+  *culprit = batch.paths.front().path_id;  // HandleObservations refuses an empty batch
   const std::size_t n = batch.merged_cells.size();
   if (opt_.mode != CoordinatorMode::kAsync || batch.merged_values.size() != n ||
       batch.merged_counts.size() != n)
@@ -413,8 +417,8 @@ Refusal Coordinator::CheckMerged(const wire::ObservationBatch& batch, std::uint6
   std::uint64_t claimed = 0;
   for (const auto& b : batch.paths) {
     *culprit = b.path_id;
-    if (!b.cells.empty() || !b.values.empty() || b.observation_count == 0 ||
-        b.observation_count > max_observations_per_path_)
+    // A path may have no observation (one that ends at once): it adds nothing here.
+    if (!b.cells.empty() || !b.values.empty() || b.observation_count > max_observations_per_path_)
       return Refusal::kBadLength;
     claimed += b.observation_count;
     if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) return Refusal::kBadValue;
@@ -664,13 +668,15 @@ CoordinatorSummary Coordinator::Run() {
       wire::Control stop;
       stop.run_id = opt_.run_id;
       stop.command = "stop";
+      // It ends early once no participant is matched any more: the workers have gone.
       const double linger_end = Now_s() + opt_.stop_linger_s;
       do {
         ++stop.sequence;
         transport_.publish(stop);
         ++sum_.stops_sent;
+        if (Now_s() >= linger_end) break;
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      } while (Now_s() < linger_end);
+      } while (Now_s() < linger_end && transport_.matched_peers() > 0);
     }
   }
   sum_.wall_time_s = Now_s() - start_s_;

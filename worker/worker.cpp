@@ -453,8 +453,7 @@ bool Worker::SimulateOne() {
   }
   // Sampled by a hash of the count, not every n-th: leases' first paths (colder caches)
   // would come out over-represented.
-  const bool sampled =
-      sum_.paths_done == 0 || (sum_.paths_done * 0x9E3779B97F4A7C15ull) >> 60 == 0;  // 1 in 16
+  const bool sampled = ((sum_.paths_done + 1) * 0x9E3779B97F4A7C15ull) >> 60 == 0;  // 1 in 16
   const double cpu0 = sampled ? ThreadCpu_s() : 0.0;
   const PathResult res =
       SimulatePath(*r.problem, *r.replica, path, r.config.learner, false, r.memo.get());

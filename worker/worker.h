@@ -91,7 +91,7 @@ struct WorkerSummary {
   double wall_time_s = 0.0;
   // Where this process's time goes (CPU time of the worker's own thread, not of the DDS
   // threads): simulating sample paths, applying own paths to the replica, and the rest.
-  // The first two are estimated from one path in 16 (and the first): reading a thread's
+  // The first two are estimated from one path in 16: reading a thread's
   // CPU clock is a system call (docs/PERFORMANCE.md "2 workers against serial").
   double simulate_cpu_s = 0.0;
   double local_apply_cpu_s = 0.0;

@@ -312,6 +312,19 @@ TEST(DistributedCli, TrainWithWorkerThreadsStartsNoProcessAndCompletes) {
   EXPECT_TRUE(std::filesystem::exists(dir / "out/policy.csv"));
 }
 
+// Worker threads that give up on the coordinator (here: no announcement within 0.5 s,
+// while it announces every second) leave nobody to work: the run stops with exit 1 and
+// says why, instead of the coordinator waiting for them forever.
+TEST(DistributedCli, TrainStopsWhenEveryWorkerThreadHasGivenUp) {
+  TempDir dir("threadsgone");
+  Proc train(LocalTrain(kCase1, dir / "out",
+                        {"--threads", "--iterations", "200000", "--coordinator-timeout-s", "0.5"}),
+             dir / "train.log");
+  EXPECT_EQ(train.WaitOrKill(120s), 1) << train.log();
+  EXPECT_NE(train.log().find("no worker left"), std::string::npos) << train.log();
+  EXPECT_NE(train.log().find("gave up on the coordinator"), std::string::npos) << train.log();
+}
+
 // A worker killed mid-run is restarted, and the run keeps its two workers.
 TEST(DistributedCli, TrainRestartsAKilledWorker) {
   TempDir dir("restart");

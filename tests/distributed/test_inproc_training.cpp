@@ -261,11 +261,12 @@ TEST(InProcTraining, CheckpointsOnAFullDiskWarnAndTheRunCompletes) {
 
 // A worker whose every result for a path is refused (here: a cell outside the table)
 // would have that path re-issued forever; the coordinator stops and says why.
-// A worker written by hand: it asks for one path at a time and answers every lease with
+// A worker written by hand: it asks for `credit` paths at a time and answers every lease with
 // `answer(lease, leases answered so far)`, until the coordinator's run ends.
 using Answer = std::function<wire::ObservationBatch(const wire::Lease&, int)>;
 CoordinatorSummary RunHandWorker(const Scenario& s, const TrainConfig& rc, CoordinatorMode mode,
-                                 const Answer& answer, ValueTable& table) {
+                                 const Answer& answer, ValueTable& table,
+                                 std::uint32_t credit = 1) {
   auto hub = MakeInProcHub();
   TransportOptions to;
   to.vendor = "inproc";
@@ -287,7 +288,7 @@ CoordinatorSummary RunHandWorker(const Scenario& s, const TrainConfig& rc, Coord
     wire::WorkRequest req;
     req.run_id = "hand-run";
     req.worker_id = "hand";
-    req.credit = 1;
+    req.credit = credit;
     req.needs_snapshot = true;
     int answered = 0;
     while (!done.load()) {
@@ -366,11 +367,11 @@ TEST(InProcTraining, AMergedBatchAppliesItsCountsAndStandsOrFallsAsAWhole) {
         first_lease_paths = l.path_ids.size();
         return merged(l, 2);  // cell 0 claims twice the observations the paths had
       },
-      table);
+      table, /*credit=*/4);
   EXPECT_TRUE(sum.completed) << sum.stop_reason;
   EXPECT_EQ(sum.paths_applied, 12u);
   EXPECT_EQ(sum.observations_applied, 24u);
-  ASSERT_GT(first_lease_paths, 0u);
+  ASSERT_GT(first_lease_paths, 1u);  // the whole lease is refused, not one path
   EXPECT_EQ(sum.refused.bad_length, first_lease_paths);
   EXPECT_EQ(sum.refused.total(), sum.refused.bad_length);
   EXPECT_EQ(table.visits(0), 12u);

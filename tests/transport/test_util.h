@@ -117,6 +117,13 @@ inline wire::ObservationBatch MakeObservations(const std::string& run, std::uint
     }
     p.path_objective_N2 = 3.25e7 + static_cast<double>(len);
     p.explored_steps = 12 + static_cast<std::uint32_t>(len);
+    p.observation_count = 5 + static_cast<std::uint32_t>(len);
+  }
+  // The merged fields too (a transport carries them whatever the paths hold).
+  for (std::size_t i = 0; i < n / 3 + 1; ++i) {
+    m.merged_cells.push_back(i * 40503u + tag);
+    m.merged_values.push_back(2.5e9 + static_cast<double>(i) * 0.375);
+    m.merged_counts.push_back(1 + static_cast<std::uint32_t>(i % 17));
   }
   return m;
 }
@@ -180,7 +187,7 @@ inline auto Fields(const wire::Lease& m) {
 }
 inline auto Fields(const wire::ObservationBatch& m) {
   return std::tie(m.schema_version, m.run_id, m.worker_id, m.lease_id, m.paths, m.credit,
-                  m.table_version);
+                  m.table_version, m.merged_cells, m.merged_values, m.merged_counts);
 }
 inline auto Fields(const wire::TableChunk& m) {
   return std::tie(m.schema_version, m.run_id, m.from_version, m.to_version, m.chunk_index,
