@@ -388,9 +388,10 @@ void Worker::RequestWork(bool force) {
 }
 
 std::uint32_t Worker::Credit() const {
-  if (!(opt_.credit_s > 0) || sampled_paths_ == 0 || !(sampled_simulate_cpu_s_ > 0))
-    return opt_.credit;
-  const double per_path_s = sampled_simulate_cpu_s_ / static_cast<double>(sampled_paths_);
+  const double per_path_s = sampled_paths_ > 0
+                                ? sampled_simulate_cpu_s_ / static_cast<double>(sampled_paths_)
+                                : first_path_cpu_s_;
+  if (!(opt_.credit_s > 0) || !(per_path_s > 0)) return opt_.credit;
   const double paths = std::ceil(opt_.credit_s / per_path_s);
   return static_cast<std::uint32_t>(std::clamp(paths, static_cast<double>(opt_.credit), 1024.0));
 }
@@ -454,9 +455,13 @@ bool Worker::SimulateOne() {
   // Sampled by a hash of the count, not every n-th: leases' first paths (colder caches)
   // would come out over-represented.
   const bool sampled = ((sum_.paths_done + 1) * 0x9E3779B97F4A7C15ull) >> 60 == 0;  // 1 in 16
-  const double cpu0 = sampled ? ThreadCpu_s() : 0.0;
+  // The first path is timed too, for the credit until a sample exists, but is no sample:
+  // its caches are cold.
+  const bool first = sum_.paths_done == 0;
+  const double cpu0 = sampled || first ? ThreadCpu_s() : 0.0;
   const PathResult res =
       SimulatePath(*r.problem, *r.replica, path, r.config.learner, false, r.memo.get());
+  if (first) first_path_cpu_s_ = ThreadCpu_s() - cpu0;
   if (sampled) {
     sampled_simulate_cpu_s_ += ThreadCpu_s() - cpu0;
     ++sampled_paths_;

@@ -174,6 +174,7 @@ class Worker {
   // Thread CPU of the sampled paths (WorkerSummary::simulate_cpu_s).
   std::uint64_t sampled_paths_ = 0;
   double sampled_simulate_cpu_s_ = 0.0, sampled_apply_cpu_s_ = 0.0;
+  double first_path_cpu_s_ = 0.0;  // the credit's estimate until a sample exists
 };
 
 }  // namespace hhadp
