@@ -292,7 +292,8 @@ class LocalThreads final : public LocalPool {
     std::string error;
     try {
       const bool told_to_stop = w.Run().stopped_by_coordinator;
-      if (!told_to_stop) error = "the worker gave up on the coordinator (coordinator_timeout_s)";
+      if (!told_to_stop)
+        error = "a worker gave up on the coordinator, unheard for coordinator_timeout_s";
     } catch (const std::exception& e) {
       error = e.what();
     } catch (...) {
