@@ -249,6 +249,15 @@ class LocalWorkers final : public LocalPool {
   std::thread thread_;
 };
 
+// A participant of the in-process hub of `train --workers N --threads`.
+TransportOptions InProcOptions(const std::string& run_id, TransportRole role) {
+  TransportOptions to;
+  to.vendor = "inproc";
+  to.run_id = run_id;
+  to.role = role;
+  return to;
+}
+
 // The workers of `train --workers N --threads`: threads of this process, each a Worker
 // on its own in-process transport of `hub`, the coordinator's. A worker that throws, or
 // gives up on the coordinator (coordinator_timeout_s), ends its thread; when the last one
@@ -260,11 +269,8 @@ class LocalThreads final : public LocalPool {
                Coordinator& coordinator)
       : coordinator_(coordinator), alive_(r.workers) {
     for (int i = 0; i < r.workers; ++i) {
-      TransportOptions to;
-      to.vendor = "inproc";
-      to.run_id = r.coordinator.run_id;
-      to.role = TransportRole::kWorker;
-      transports_.push_back(MakeInProcTransport(hub, to));
+      transports_.push_back(
+          MakeInProcTransport(hub, InProcOptions(r.coordinator.run_id, TransportRole::kWorker)));
       WorkerOptions wo = r.worker;
       wo.worker_id = fmt::format("thread-{}-w{}", getpid(), i + 1);
       wo.quiet = true;
@@ -299,13 +305,14 @@ class LocalThreads final : public LocalPool {
     } catch (...) {
       error = "an unknown exception";
     }
-    if (!error.empty() && !finishing_.load()) {
+    const bool lost = !error.empty() && !finishing_.load();
+    if (lost) {
       std::lock_guard lock(mutex_);
       last_error_ = error;
       logging::Event("error", "train", "worker_lost", fmt::format("worker thread: {}", error));
     }
     // The last thread ended without the coordinator's stop: nobody is left to work.
-    if (--alive_ == 0 && !error.empty() && !finishing_.load()) {
+    if (--alive_ == 0 && lost) {
       failed_.store(true);
       coordinator_.Stop();
     }
@@ -424,11 +431,7 @@ int RunDistributed(const TrainingRequest& r) {
   std::unique_ptr<Transport> transport;
   if (threads) {
     hub = MakeInProcHub();
-    TransportOptions to;
-    to.vendor = "inproc";
-    to.run_id = co.run_id;
-    to.role = TransportRole::kCoordinator;
-    transport = MakeInProcTransport(hub, to);
+    transport = MakeInProcTransport(hub, InProcOptions(co.run_id, TransportRole::kCoordinator));
   } else {
     transport = MakeTransport(
         ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));

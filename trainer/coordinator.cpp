@@ -22,6 +22,11 @@ constexpr double kForgetLostWorkerAfter_s = 60.0;
 // Least time between two checkpoints an operator's Control "checkpoint" asks for.
 constexpr double kControlCheckpointEvery_s = 5.0;
 
+// An observed value or a path objective (N²) no result may carry.
+bool BadValue(double v) {
+  return !std::isfinite(v) || v < 0.0;
+}
+
 }  // namespace
 
 std::uint64_t RefusalCounts::total() const {
@@ -285,8 +290,12 @@ Refusal Coordinator::Check(const wire::PathObservations& b) const {
   for (std::uint64_t c : b.cells)
     if (c >= table_.cells()) return Refusal::kBadCell;
   for (double v : b.values)
-    if (!std::isfinite(v) || v < 0.0) return Refusal::kBadValue;
-  if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) return Refusal::kBadValue;
+    if (BadValue(v)) return Refusal::kBadValue;
+  return CheckPath(b);
+}
+
+Refusal Coordinator::CheckPath(const wire::PathObservations& b) const {
+  if (BadValue(b.path_objective_N2)) return Refusal::kBadValue;
   if (b.table_version > table_.version()) return Refusal::kFutureVersion;
   if (book_.IsDone(b.path_id)) return Refusal::kDuplicate;
   return Refusal::kNone;
@@ -421,9 +430,7 @@ Refusal Coordinator::CheckMerged(const wire::ObservationBatch& batch, std::uint6
     if (!b.cells.empty() || !b.values.empty() || b.observation_count > max_observations_per_path_)
       return Refusal::kBadLength;
     claimed += b.observation_count;
-    if (!std::isfinite(b.path_objective_N2) || b.path_objective_N2 < 0.0) return Refusal::kBadValue;
-    if (b.table_version > table_.version()) return Refusal::kFutureVersion;
-    if (book_.IsDone(b.path_id)) return Refusal::kDuplicate;
+    if (const Refusal why = CheckPath(b); why != Refusal::kNone) return why;
   }
   // A path twice in one sample would be applied twice.
   path_buf_.clear();
@@ -438,8 +445,7 @@ Refusal Coordinator::CheckMerged(const wire::ObservationBatch& batch, std::uint6
   std::uint64_t counted = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (batch.merged_cells[i] >= table_.cells()) return Refusal::kBadCell;
-    if (!std::isfinite(batch.merged_values[i]) || batch.merged_values[i] < 0.0)
-      return Refusal::kBadValue;
+    if (BadValue(batch.merged_values[i])) return Refusal::kBadValue;
     if (batch.merged_counts[i] == 0) return Refusal::kBadLength;
     counted += batch.merged_counts[i];
   }

@@ -285,7 +285,9 @@ class Coordinator {
   // run beside one that was there first; later, a newcomer is only logged (it refuses).
   void HandleAnnouncements();
   Refusal Check(const wire::PathObservations& b) const;
-  // A batch of merged observations (wire::ObservationBatch::merged_counts), judged and
+  // What Check and CheckMerged ask of every path: its objective, version and not done.
+  Refusal CheckPath(const wire::PathObservations& b) const;
+  // A batch of merged observations (wire::ObservationBatch::merged_*), judged and
   // applied as a whole; `culprit`: the path a refusal is for.
   Refusal CheckMerged(const wire::ObservationBatch& batch, std::uint64_t* culprit);
   void AcceptMerged(wire::ObservationBatch& batch);

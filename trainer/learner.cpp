@@ -377,14 +377,18 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
   return r;
 }
 
+namespace {
+// One observation v̂ of a cell: visits += 1, V̄ ← (1 − α) V̄ + α v̂ (Algorithm 1 step 11).
+void Observe(const ValueTable::Slot& s, double value_N2, const LearnerOptions& opt) {
+  const std::uint32_t n = ++*s.visits;
+  const double error = *s.value - value_N2;
+  const double alpha = Stepsize(opt, n, s.bakf, error);
+  *s.value = (1.0 - alpha) * *s.value + alpha * value_N2;
+}
+}  // namespace
+
 void ApplyObservations(ValueTable& table, const PathResult& result, const LearnerOptions& opt) {
-  for (const Observation& o : result.observations) {
-    ValueTable::Slot s = table.Touch(o.cell);
-    const std::uint32_t n = ++*s.visits;
-    const double error = *s.value - o.value_N2;
-    const double alpha = Stepsize(opt, n, s.bakf, error);
-    *s.value = (1.0 - alpha) * *s.value + alpha * o.value_N2;  // Algorithm 1 step 11
-  }
+  for (const Observation& o : result.observations) Observe(table.Touch(o.cell), o.value_N2, opt);
   table.BumpVersion();
 }
 
@@ -392,12 +396,8 @@ void ApplyMergedObservations(ValueTable& table, std::span<const std::uint64_t> c
                              std::span<const double> values, std::span<const std::uint32_t> counts,
                              const LearnerOptions& opt) {
   for (std::size_t i = 0; i < cells.size(); ++i) {
-    ValueTable::Slot s = table.Touch(cells[i]);
-    for (std::uint32_t k = 0; k < counts[i]; ++k) {
-      const std::uint32_t n = ++*s.visits;
-      const double alpha = Stepsize(opt, n, s.bakf, *s.value - values[i]);
-      *s.value = (1.0 - alpha) * *s.value + alpha * values[i];
-    }
+    const ValueTable::Slot s = table.Touch(cells[i]);
+    for (std::uint32_t k = 0; k < counts[i]; ++k) Observe(s, values[i], opt);
   }
 }
 

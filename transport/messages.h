@@ -67,8 +67,8 @@ struct PathObservations {
   std::vector<double> values;        // observed value v̂ for that cell (N²)
   double path_objective_N2 = 0.0;    // Σ C_t (plus penalties) along the path
   std::uint32_t explored_steps = 0;
-  // In a merged batch (ObservationBatch::merged_counts not empty) cells and values are
-  // empty and this is how many observations the path had; otherwise unused.
+  // In a merged batch (ObservationBatch::merged_* not empty) cells and values are
+  // empty and this is how many observations the path had; otherwise 0 or cells.size().
   std::uint32_t observation_count = 0;
   friend bool operator==(const PathObservations&, const PathObservations&) = default;
 };

@@ -461,9 +461,10 @@ bool Worker::SimulateOne() {
   const double cpu0 = sampled || first ? ThreadCpu_s() : 0.0;
   const PathResult res =
       SimulatePath(*r.problem, *r.replica, path, r.config.learner, false, r.memo.get());
-  if (first) first_path_cpu_s_ = ThreadCpu_s() - cpu0;
+  const double simulate_cpu_s = sampled || first ? ThreadCpu_s() - cpu0 : 0.0;
+  if (first) first_path_cpu_s_ = simulate_cpu_s;
   if (sampled) {
-    sampled_simulate_cpu_s_ += ThreadCpu_s() - cpu0;
+    sampled_simulate_cpu_s_ += simulate_cpu_s;
     ++sampled_paths_;
   }
   if (!r.results.paths.empty() && r.results.lease_id != lease.lease_id) FlushResults(true);
