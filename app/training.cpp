@@ -249,15 +249,6 @@ class LocalWorkers final : public LocalPool {
   std::thread thread_;
 };
 
-// A participant of the in-process hub of `train --workers N --threads`.
-TransportOptions InProcOptions(const std::string& run_id, TransportRole role) {
-  TransportOptions to;
-  to.vendor = "inproc";
-  to.run_id = run_id;
-  to.role = role;
-  return to;
-}
-
 // The workers of `train --workers N --threads`: threads of this process, each a Worker
 // on its own in-process transport of `hub`, the coordinator's. A worker that throws, or
 // gives up on the coordinator (coordinator_timeout_s), ends its thread; when the last one

@@ -240,6 +240,14 @@ std::shared_ptr<InProcHub> MakeInProcHub() {
   return std::make_shared<InProcHub>();
 }
 
+TransportOptions InProcOptions(const std::string& run_id, TransportRole role) {
+  TransportOptions o;
+  o.vendor = "inproc";
+  o.run_id = run_id;
+  o.role = role;
+  return o;
+}
+
 std::unique_ptr<Transport> MakeInProcTransport(std::shared_ptr<InProcHub> hub,
                                                const TransportOptions& options) {
   TransportOptions checked = options;

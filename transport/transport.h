@@ -122,5 +122,7 @@ class InProcHub;
 std::shared_ptr<InProcHub> MakeInProcHub();
 std::unique_ptr<Transport> MakeInProcTransport(std::shared_ptr<InProcHub> hub,
                                                const TransportOptions& options);
+// The options of an in-process participant of run `run_id` in `role` (the rest default).
+TransportOptions InProcOptions(const std::string& run_id, TransportRole role);
 
 }  // namespace hhadp

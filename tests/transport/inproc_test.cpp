@@ -7,14 +7,6 @@
 namespace hhadp::test {
 namespace {
 
-TransportOptions InProc(const std::string& run, TransportRole role) {
-  TransportOptions o;
-  o.vendor = "inproc";
-  o.run_id = run;
-  o.role = role;
-  return o;
-}
-
 template <class M>
 std::vector<M> TakeAll(Transport& t) {
   std::vector<M> out;
@@ -32,8 +24,8 @@ void ExpectRoundTrip(Transport& pub, Transport& sub, const M& m) {
 
 TEST(InProcTransport, EveryMessageTypeRoundTrips) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
-  auto b = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
+  auto b = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
   ExpectRoundTrip(*a, *b, MakeAnnouncement("r1", 1));
   ExpectRoundTrip(*a, *b, MakeWorkRequest("r1", 2));
   ExpectRoundTrip(*a, *b, MakeLease("r1", 3));
@@ -49,15 +41,15 @@ TEST(InProcTransport, EveryMessageTypeRoundTrips) {
 
 TEST(InProcTransport, PublisherReceivesItsOwnSamplesLikeDds) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
   a->publish(MakeControl("r1", 1));
   EXPECT_EQ(TakeAll<wire::Control>(*a).size(), 1u);
 }
 
 TEST(InProcTransport, OtherRunsAreInvisibleLikeAPartition) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
-  auto b = MakeInProcTransport(hub, InProc("r2", TransportRole::kObserver));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
+  auto b = MakeInProcTransport(hub, InProcOptions("r2", TransportRole::kObserver));
   a->publish(MakeControl("r1", 1));
   EXPECT_TRUE(TakeAll<wire::Control>(*b).empty());
   EXPECT_EQ(b->stats().rejected_foreign_run, 0u);  // never delivered, as across partitions
@@ -66,8 +58,8 @@ TEST(InProcTransport, OtherRunsAreInvisibleLikeAPartition) {
 
 TEST(InProcTransport, DropsAndCountsForeignRunIdAndSchema) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
-  auto b = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
+  auto b = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
   a->publish(MakeLease("someone-else", 1));  // partition r1, but stamped with another run
   auto bad_schema = MakeLease("r1", 2);
   bad_schema.schema_version = wire::kSchemaVersion + 1;
@@ -83,8 +75,8 @@ TEST(InProcTransport, DropsAndCountsForeignRunIdAndSchema) {
 
 TEST(InProcTransport, RolesReadOnlyTheirTopics) {
   auto hub = MakeInProcHub();
-  auto coordinator = MakeInProcTransport(hub, InProc("r1", TransportRole::kCoordinator));
-  auto worker = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  auto coordinator = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kCoordinator));
+  auto worker = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kWorker));
   coordinator->publish(MakeChunk("r1", 1));
   coordinator->publish(MakeLease("r1", 2));
   worker->publish(MakeObservations("r1", 3));
@@ -101,12 +93,12 @@ TEST(InProcTransport, RolesReadOnlyTheirTopics) {
 
 TEST(InProcTransport, LateJoinerGetsTransientLocalHistory) {
   auto hub = MakeInProcHub();
-  auto coordinator = MakeInProcTransport(hub, InProc("r1", TransportRole::kCoordinator));
+  auto coordinator = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kCoordinator));
   coordinator->publish(MakeAnnouncement("r1", 1));
   coordinator->publish(MakeAnnouncement("r1", 2));  // KEEP_LAST 1: replaces the first
   for (std::uint64_t v = 1; v <= 600; ++v) coordinator->publish(MakeChunk("r1", v, 8));
   coordinator->publish(MakeControl("r1", 9));  // volatile: not replayed
-  auto late = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  auto late = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kWorker));
   const auto ann = TakeAll<wire::RunAnnouncement>(*late);
   ASSERT_EQ(ann.size(), 1u);
   EXPECT_EQ(ann[0].coordinator_incarnation, 2u);
@@ -121,8 +113,8 @@ TEST(InProcTransport, LateJoinerGetsTransientLocalHistory) {
 // late joiner.
 TEST(InProcTransport, SenderIsThePublishingTransport) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kCoordinator));
-  auto b = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kCoordinator));
+  auto b = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kWorker));
   EXPECT_EQ(a->participant_id().size(), 32u);
   EXPECT_NE(a->participant_id(), b->participant_id());
   a->publish(MakeLease("r1", 1));
@@ -134,7 +126,7 @@ TEST(InProcTransport, SenderIsThePublishingTransport) {
   ASSERT_EQ(requests.size(), 1u);
   EXPECT_EQ(requests[0].sender, b->participant_id());
   a->publish(MakeAnnouncement("r1", 3));
-  auto late = MakeInProcTransport(hub, InProc("r1", TransportRole::kWorker));
+  auto late = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kWorker));
   const auto ann = TakeAll<wire::RunAnnouncement>(*late);
   ASSERT_EQ(ann.size(), 1u);
   EXPECT_EQ(ann[0].sender, a->participant_id());
@@ -143,8 +135,8 @@ TEST(InProcTransport, SenderIsThePublishingTransport) {
 
 TEST(InProcTransport, WaitWakesOnDataAndTimesOutOtherwise) {
   auto hub = MakeInProcHub();
-  auto a = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
-  auto b = MakeInProcTransport(hub, InProc("r1", TransportRole::kObserver));
+  auto a = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
+  auto b = MakeInProcTransport(hub, InProcOptions("r1", TransportRole::kObserver));
   const auto t0 = Clock::now();
   b->wait(100ms);
   EXPECT_GE(Clock::now() - t0, 90ms);
@@ -160,7 +152,7 @@ TEST(InProcTransport, WaitWakesOnDataAndTimesOutOtherwise) {
 }
 
 TEST(InProcTransport, MakeTransportGivesAPrivateHub) {
-  TransportOptions o = InProc("r1", TransportRole::kObserver);
+  TransportOptions o = InProcOptions("r1", TransportRole::kObserver);
   auto t = MakeTransport(o);
   t->publish(MakeControl("r1", 1));
   EXPECT_EQ(TakeAll<wire::Control>(*t).size(), 1u);
