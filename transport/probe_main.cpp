@@ -28,6 +28,10 @@
 //     "heard <Topic> <count>"; "forged <count>"; and last "heard <heartbeats>". With
 //     --stop-taking 1 it takes nothing more once it heard a first sample, so its KEEP_ALL
 //     readers fill up (a coordinator whose run is over).
+// After SIGINT or SIGTERM the probe has 10 s to end. If its counts are printed by then and
+// only the middleware's teardown has not returned, it prints "teardown_timeout" and exits
+// 0: the counts are what the tests read, and a vendor's teardown is not under test. If
+// the counts are not printed, it prints "stop_timeout" to stderr and exits 3.
 // ROLE: coordinator, worker, operator or observer (default; reads and writes everything).
 // Common options: --qos FILE --participant-file FILE --participant-profile NAME
 //   --cyclone-uri URI --security-dir DIR (make-certs.sh output; uses DIR/<name>/, or
@@ -59,6 +63,22 @@ using hhadp::transport_internal::Topic;
 std::atomic<bool> g_stop{false};
 void OnStop(int) {
   g_stop.store(true);
+}
+// Set once everything the mode reports is printed and flushed.
+std::atomic<bool> g_reported{false};
+
+// Bounds the end after a stop signal (see the header): a participant whose teardown
+// never returns must not outlive the test that signalled it.
+void StopWatchdog() {
+  while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::seconds(10));
+  if (g_reported.load()) {
+    std::printf("teardown_timeout\n");
+    std::fflush(stdout);
+    std::_Exit(0);
+  }
+  std::fprintf(stderr, "transport_probe: stop_timeout (still running 10 s after the signal)\n");
+  std::_Exit(3);
 }
 
 Args Parse(int argc, char** argv) {
@@ -151,6 +171,7 @@ int Echo(const Args& a, double seconds) {
   }
   // Let reliable samples still in flight reach the test before the writer goes.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  g_reported.store(true);
   return 0;
 }
 
@@ -281,8 +302,12 @@ void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
 }
 
 // Results, a request and a heartbeat that claim the worker id of each lease in `leases`.
+// Each publish may block up to a KEEP_ALL writer's max_blocking_time once the coordinator
+// stops acknowledging, and a round may forge for hundreds of leases: a stop signal ends
+// the round at the next lease.
 void Forge(hhadp::Transport& t, Chat& c, const std::vector<hhadp::wire::Lease>& leases) {
   for (const hhadp::wire::Lease& l : leases) {
+    if (g_stop.load()) return;
     hhadp::wire::ObservationBatch b;
     b.run_id = c.run;
     b.worker_id = l.worker_id;
@@ -375,6 +400,7 @@ int Chatter(const Args& a, double seconds) {
   while (Clock::now() < end && !heard_enough() && !g_stop.load()) {
     if (Clock::now() >= next) {
       for (Topic topic : publish) {
+        if (g_stop.load()) break;
         const hhadp::TransportStats before = t->stats();
         PublishOne(*t, topic, c);
         const hhadp::TransportStats after = t->stats();
@@ -421,6 +447,8 @@ int Chatter(const Args& a, double seconds) {
   }
   std::printf("forged %ld\n", c.forged);
   std::printf("heard %ld\n", c.heartbeats);
+  std::fflush(stdout);  // before the transport's teardown
+  g_reported.store(true);
   return 0;
 }
 
@@ -431,6 +459,7 @@ int main(int argc, char** argv) {
     const Args a = Parse(argc, argv);
     ::signal(SIGINT, OnStop);
     ::signal(SIGTERM, OnStop);
+    std::thread(StopWatchdog).detach();
     const double seconds = std::stod(Get(a, "seconds", "30"));
     const std::string mode = Get(a, "mode", "echo");
     if (mode == "echo") return Echo(a, seconds);
