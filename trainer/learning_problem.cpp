@@ -31,9 +31,7 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
              model_.scenario().trip.decision_step_s),
       aggregation_(aggregation, model_.scenario()),
       lookahead_(model_, lookahead),
-      controller_lookahead_(lookahead.controller_speed_margin_kmh > 0.0 &&
-                                    lookahead.controller_speed_margin_kmh !=
-                                        lookahead.speed_margin_kmh
+      controller_lookahead_(lookahead.ControllerDiffers()
                                 ? std::make_unique<Lookahead>(model_, lookahead.ForController())
                                 : nullptr),
       horizon_(model_.scenario().epochs()),

@@ -30,6 +30,10 @@ void LookaheadOptions::Validate() const {
          "must be in [0, 20]");
   if (!(arrival_margin_s >= 0.0 && arrival_margin_s <= 600.0))
     fail("lookahead_arrival_margin_s", arrival_margin_s, "must be in [0, 600]");
+  if (!(controller_arrival_margin_s == -1.0 ||
+        (controller_arrival_margin_s >= 0.0 && controller_arrival_margin_s <= 600.0)))
+    fail("lookahead_controller_arrival_margin_s", controller_arrival_margin_s,
+         "must be -1 (lookahead_arrival_margin_s) or in [0, 600]");
 }
 
 Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)

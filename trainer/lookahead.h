@@ -68,14 +68,24 @@ struct LookaheadOptions {
   bool arrival_least_dynamic_brake = false;
   // The online controller's overspeed margin (0: speed_margin_kmh); see ForController.
   double controller_speed_margin_kmh = 0.0;
-  void Validate() const;
-  // The options of the controller's guard: controller_speed_margin_kmh, if set, as the
-  // overspeed margin.
+  // The online controller's arrival margin (-1: arrival_margin_s). Training may need
+  // none, so that guided paths can follow a rule that arrives just before T, while the
+  // controller on the full train, which runs a little slower than the group model,
+  // keeps a few seconds in hand.
+  double controller_arrival_margin_s = -1.0;
+  void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
+  // The options of the controller's guard: the controller's margins, where set.
   LookaheadOptions ForController() const {
     LookaheadOptions o = *this;
     if (controller_speed_margin_kmh > 0.0) o.speed_margin_kmh = controller_speed_margin_kmh;
+    if (controller_arrival_margin_s >= 0.0) o.arrival_margin_s = controller_arrival_margin_s;
     return o;
-  }  // throws InputError naming the key (problem.lookahead_*)
+  }
+  // True when the controller's guard differs from the training one.
+  bool ControllerDiffers() const {
+    const LookaheadOptions c = ForController();
+    return c.speed_margin_kmh != speed_margin_kmh || c.arrival_margin_s != arrival_margin_s;
+  }
 
   // Keys of the training file's [problem] table.
   template <class A>
@@ -92,6 +102,7 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_until_clear", &until_clear));
     a->Visit(MakeNameValue("lookahead_arrival_least_dynamic_brake", &arrival_least_dynamic_brake));
     a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
+    a->Visit(MakeNameValue("lookahead_controller_arrival_margin_s", &controller_arrival_margin_s));
   }
 };
 

@@ -274,5 +274,22 @@ TEST(Lookahead, ASlowTotalRateIsNeverLessConservative) {
   EXPECT_GT(trap_differs, 0);
 }
 
+// The controller's arrival margin replaces the training one in the controller's guard
+// only; -1 keeps the training margin, anything else outside [0, 600] is refused.
+TEST(Lookahead, TheControllersArrivalMarginIsItsOwn) {
+  LookaheadOptions o;
+  o.arrival_margin_s = 0.0;
+  EXPECT_FALSE(o.ControllerDiffers());
+  o.controller_arrival_margin_s = 3.0;
+  EXPECT_TRUE(o.ControllerDiffers());
+  EXPECT_EQ(o.ForController().arrival_margin_s, 3.0);
+  EXPECT_EQ(o.arrival_margin_s, 0.0);
+  o.controller_arrival_margin_s = -2.0;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.controller_arrival_margin_s = -1.0;
+  EXPECT_NO_THROW(o.Validate());
+  EXPECT_EQ(o.ForController().arrival_margin_s, 0.0);
+}
+
 }  // namespace
 }  // namespace hhadp
