@@ -19,6 +19,7 @@ add_library(hhadp_trainer STATIC
   train_config.cpp
   table_io.cpp
   table_policy.cpp
+  rollout_policy.cpp
 )
 add_library(hhadp::trainer ALIAS hhadp_trainer)
 target_link_libraries(hhadp_trainer PUBLIC hhadp::common hhadp::transport nlohmann_json::nlohmann_json

@@ -12,6 +12,7 @@
 #include "common/group_model.h"
 #include "common/progress.h"
 #include "common/units.h"
+#include "trainer/rollout_policy.h"
 #include "trainer/rule_policies.h"
 #include "trainer/table_policy.h"
 
@@ -145,7 +146,8 @@ void RegisterBuiltinPolicies(PolicyFactory& factory) {
         return std::make_unique<SchedulePolicy>(LoadScheduleCsv(file, sc), "schedule");
       },
       "schedule:FILE");
-  RegisterTablePolicies(factory);  // adp:DIR, q:DIR (trainer/table_policy.h)
+  RegisterTablePolicies(factory);    // adp:DIR, q:DIR (trainer/table_policy.h)
+  RegisterRolloutPolicies(factory);  // rollout:DIR, rollout_rule:DIR (trainer/rollout_policy.h)
 }
 
 std::vector<std::string> SplitPolicySpecs(const std::string& list) {
