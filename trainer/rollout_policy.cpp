@@ -12,28 +12,39 @@
 
 namespace hhadp {
 
-RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, RolloutOptions options,
-                             std::string label)
+RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label)
     : problem_(problem),
       base_(base),
-      opt_(options),
       label_(std::move(label)),
       rules_(problem.rules()),
-      w_(VecN::Constant(
-          problem.model().groups(),
-          options.disturbance_fraction * problem.model().scenario().trip.disturbance_max_mps2)) {
-  if (!(opt_.disturbance_fraction >= 0.0 && opt_.disturbance_fraction <= 1.0))
-    throw InputError(fmt::format("rollout disturbance_fraction = {}: must be in [0, 1]",
-                                 opt_.disturbance_fraction));
+      w_(VecN::Zero(problem.model().groups())) {}
+
+bool RolloutPolicy::StepCost(const GroupState& s, RuleState& rs, const NotchAction& a,
+                             GroupState& next, double& cost_N2) const {
+  const GroupModel& m = problem_.model();
+  const Scenario& sc = m.scenario();
+  const double penalty_N2 = sc.trip.violation_penalty_N2;
+  if (rules_.Check(rs, a, s.time_s, s.speed_mps) != Rule::kNone) cost_N2 += penalty_N2;
+  rules_.Advance(rs, a, s.time_s);
+  const StepOutcome o = m.Step(s, a, w_, next);
+  cost_N2 += o.cost_N2;
+  if (o.min_speed_margin_mps < 0.0) cost_N2 += penalty_N2;
+  const double route_m = problem_.route_m();
+  if (next.distance_m >= route_m) {
+    const double frac = (route_m - s.distance_m) / std::max(1e-9, next.distance_m - s.distance_m);
+    if (s.time_s + frac * m.decision_step_s() > sc.trip.trip_time_s + 1e-9) cost_N2 += penalty_N2;
+    return true;
+  }
+  if (o.stalled) {
+    cost_N2 += problem_.LatenessCost_N2(next);
+    return true;
+  }
+  return false;
 }
 
 double RolloutPolicy::CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch) {
   const GroupModel& m = problem_.model();
-  const Scenario& sc = m.scenario();
-  const double route_m = problem_.route_m();
-  const double penalty_N2 = sc.trip.violation_penalty_N2;
-  const int cap = static_cast<int>(std::ceil(1.5 * sc.epochs()));
-  if (state.distance_m >= route_m) return 0.0;
+  const int cap = static_cast<int>(std::ceil(1.5 * m.scenario().epochs()));
   GroupState s = state;
   GroupState next = state;
   RuleState rs = rules;
@@ -41,50 +52,33 @@ double RolloutPolicy::CostToGo_N2(const GroupState& state, const RuleState& rule
   for (; epoch < cap; ++epoch) {
     rules_.Enumerate(rs, s.time_s, s.speed_mps, rollout_allowed_);
     const DecisionContext ctx{m, rules_, s, rs, epoch, rollout_allowed_};
-    const NotchAction a = base_.Decide(ctx);
-    if (rules_.Check(rs, a, s.time_s, s.speed_mps) != Rule::kNone) cost_N2 += penalty_N2;
-    rules_.Advance(rs, a, s.time_s);
-    const StepOutcome o = m.Step(s, a, w_, next);
-    cost_N2 += o.cost_N2;
-    if (o.min_speed_margin_mps < 0.0) cost_N2 += penalty_N2;
-    if (next.distance_m >= route_m) {
-      const double frac = (route_m - s.distance_m) / std::max(1e-9, next.distance_m - s.distance_m);
-      const double arrival_s = s.time_s + frac * m.decision_step_s();
-      if (arrival_s > sc.trip.trip_time_s + 1e-9) cost_N2 += penalty_N2;
-      return cost_N2;
-    }
-    if (o.stalled) break;
+    if (StepCost(s, rs, base_.Decide(ctx), next, cost_N2)) return cost_N2;
     s = next;
   }
   return cost_N2 + problem_.LatenessCost_N2(s);
 }
 
 NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
-  const GroupModel& m = problem_.model();
+  auto score = [&](const NotchAction& a) {
+    RuleState rs = ctx.rule_state;
+    GroupState post;
+    double cost_N2 = 0.0;
+    if (!StepCost(ctx.state, rs, a, post, cost_N2)) cost_N2 += CostToGo_N2(post, rs, ctx.epoch + 1);
+    return cost_N2;
+  };
   // The base's own action first: ties keep it, so the rollout is never worse on a
   // deterministic trip.
-  const NotchAction base_action = base_.Decide(ctx);
-  NotchAction best = base_action;
-  double best_score = std::numeric_limits<double>::infinity();
-  {
-    GroupState post;
-    const StepOutcome o = m.Predict(ctx.state, base_action, post);
-    m.ApplyDisturbance(w_, post);
-    RuleState rs = ctx.rule_state;
-    rules_.Advance(rs, base_action, ctx.state.time_s);
-    best_score = o.cost_N2 + CostToGo_N2(post, rs, ctx.epoch + 1);
-  }
+  NotchAction best = base_.Decide(ctx);
+  double best_score = score(best);
   problem_.EvaluateControllerCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_,
                                         candidates_);
   bool any_feasible = false;
   for (const Candidate& c : candidates_) any_feasible = any_feasible || c.feasible;
   for (const Candidate& c : candidates_) {
     if ((any_feasible && !c.feasible) || !ctx.Allows(c.action)) continue;
-    GroupState post = c.post;
-    m.ApplyDisturbance(w_, post);
-    const double score = c.step_cost_N2 + CostToGo_N2(post, c.rules, ctx.epoch + 1);
-    if (score < best_score) {
-      best_score = score;
+    const double s = score(c.action);
+    if (s < best_score) {
+      best_score = s;
       best = c.action;
     }
   }
@@ -99,7 +93,7 @@ void RegisterRolloutPolicies(PolicyFactory& factory) {
         : table_(dir, sc, Algorithm::kAdp, "adp"),
           rule_(LearnerBaseRule(table_.problem().model()), RulePolicyOptions{}),
           rollout_(table_.problem(), table_base ? static_cast<Policy&>(table_) : rule_,
-                   RolloutOptions{}, std::move(label)) {}
+                   std::move(label)) {}
     std::string name() const override { return rollout_.name(); }
     void Reset() override {
       table_.Reset();

@@ -3,16 +3,16 @@
 // Learning", 2020): one step of policy improvement over a base policy, computed online.
 // At each decision every candidate of the learning problem (the controller's candidates:
 // air notch × dynamic-brake choice, filtered by its guard) and the base's own action are
-// scored by the epoch cost plus the cost of running the base from the post-decision
-// state to the end of the trip on the group model, under a constant disturbance
-// (`disturbance_fraction` · w_max on every group; 0 on a calm trip). The lowest score
+// scored by the epoch cost plus the cost of running the base from the state it leads to
+// until the end of the trip on the group model, with w = 0. The lowest score
 // decides; ties keep the base's action. A speed-limit epoch, a broken rule or a late
 // arrival in a rollout costs violation_penalty_N2 each.
 //
 // On a deterministic trip of the group model the rollout costs at most what its base
 // costs: the base's action is always scored, and its score is the base's own cost-to-go
-// (docs/LEARNING.md "Rollout"). On the full train, or with a disturbance, it is an
-// estimate that the evaluation judges.
+// (docs/LEARNING.md "Rollout"). On the full train it is an estimate that the
+// evaluation judges. The policy specs refuse a scenario with a disturbance
+// (RegisterRolloutPolicies).
 #include <string>
 #include <vector>
 
@@ -23,27 +23,27 @@ namespace hhadp {
 
 class PolicyFactory;
 
-struct RolloutOptions {
-  double disturbance_fraction = 0.0;  // of w_max, on every group, in every rollout
-};
-
 class RolloutPolicy : public Policy {
  public:
   // `problem` gives the candidates and the model, `base` the policy improved on; both
   // must outlive the policy. `base` must decide from the context alone (rules and
   // table policies do).
-  RolloutPolicy(const LearningProblem& problem, Policy& base, RolloutOptions options,
-                std::string label);
+  RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label);
   std::string name() const override { return label_; }
   NotchAction Decide(const DecisionContext& ctx) override;
 
-  // The base's cost from (state, rules) at `epoch` to the end of the trip (kN² · 1e6).
+  // The base's cost from (state, rules) at `epoch` to the end of the trip, penalties
+  // included.
   double CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch);
 
  private:
+  // Adds the cost of one epoch of `a` from (s, rs) to `cost_N2`, penalties included;
+  // advances `rs` and writes the state to `next`. True once the trip is over (the
+  // route's end reached, or the train stalled).
+  bool StepCost(const GroupState& s, RuleState& rs, const NotchAction& a, GroupState& next,
+                double& cost_N2) const;
   const LearningProblem& problem_;
   Policy& base_;
-  RolloutOptions opt_;
   std::string label_;
   BrakeRules rules_;
   VecN w_;

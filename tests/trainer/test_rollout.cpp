@@ -42,7 +42,7 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   const ShortCase1Dp c;
   const LearningProblem p(c.scenario, c.config);
   RulePolicy base(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
-  RolloutPolicy rollout(p, base, RolloutOptions{}, "rollout");
+  RolloutPolicy rollout(p, base, "rollout");
   const TripSummary b = CalmTrip(p.model(), base);
   ASSERT_TRUE(b.arrived);
   ASSERT_TRUE(b.violations.empty());
