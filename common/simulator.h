@@ -1,6 +1,7 @@
 #pragma once
 // Runs whole trips: a policy in closed loop with a train model, the brake-rule
 // checker and the seeded disturbance stream; per-epoch records and a summary.
+#include <algorithm>
 #include <functional>
 #include <optional>
 #include <string>
@@ -80,6 +81,15 @@ struct TripOptions {
 // Sequential epochs of one path cost O(1) each (a per-thread cursor).
 VecN DrawDisturbance(const Scenario& scenario, int groups, std::uint64_t seed,
                      std::uint64_t path_id, int epoch);
+
+// When the lead reaches `route_m` during the epoch of `step_s` from `before` to `after`
+// (after.distance_m >= route_m), interpolated linearly in distance.
+inline double ArrivalTime_s(const GroupState& before, const GroupState& after, double route_m,
+                            double step_s) {
+  const double frac =
+      (route_m - before.distance_m) / std::max(1e-9, after.distance_m - before.distance_m);
+  return before.time_s + frac * step_s;
+}
 
 TripSummary RunTrip(const GroupModel& model, Policy& policy, const TripOptions& options);
 TripSummary RunTripFull(const FullModel& full, const GroupModel& group_view_model, Policy& policy,

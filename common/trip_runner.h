@@ -97,8 +97,7 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
     state = next;
     if (after.distance_m >= route) {
       sum.arrived = true;
-      const double frac = (route - d0) / std::max(1e-9, after.distance_m - d0);
-      sum.arrival_time_s = view.time_s + frac * sc.trip.decision_step_s;
+      sum.arrival_time_s = ArrivalTime_s(view, after, route, sc.trip.decision_step_s);
       break;
     }
     if (o.stalled) break;

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/error.h"
+#include "common/simulator.h"
 #include "trainer/evaluation.h"
 #include "trainer/rule_policies.h"
 #include "trainer/table_policy.h"
@@ -31,8 +32,8 @@ bool RolloutPolicy::StepCost(const GroupState& s, RuleState& rs, const NotchActi
   if (o.min_speed_margin_mps < 0.0) cost_N2 += penalty_N2;
   const double route_m = problem_.route_m();
   if (next.distance_m >= route_m) {
-    const double frac = (route_m - s.distance_m) / std::max(1e-9, next.distance_m - s.distance_m);
-    if (s.time_s + frac * m.decision_step_s() > sc.trip.trip_time_s + 1e-9) cost_N2 += penalty_N2;
+    if (ArrivalTime_s(s, next, route_m, m.decision_step_s()) > sc.trip.trip_time_s + 1e-9)
+      cost_N2 += penalty_N2;
     return true;
   }
   if (o.stalled) {
@@ -44,7 +45,9 @@ bool RolloutPolicy::StepCost(const GroupState& s, RuleState& rs, const NotchActi
 
 double RolloutPolicy::CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch) {
   const GroupModel& m = problem_.model();
-  const int cap = static_cast<int>(std::ceil(1.5 * m.scenario().epochs()));
+  // As long as the simulator runs a trip.
+  const int cap =
+      static_cast<int>(std::ceil(TripOptions{}.time_cap_factor * m.scenario().epochs()));
   GroupState s = state;
   GroupState next = state;
   RuleState rs = rules;
@@ -70,12 +73,11 @@ NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
   // deterministic trip.
   NotchAction best = base_.Decide(ctx);
   double best_score = score(best);
+  // Already filtered: only feasible candidates where any is, guard-safe ones where any is.
   problem_.EvaluateControllerCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_,
                                         candidates_);
-  bool any_feasible = false;
-  for (const Candidate& c : candidates_) any_feasible = any_feasible || c.feasible;
   for (const Candidate& c : candidates_) {
-    if ((any_feasible && !c.feasible) || !ctx.Allows(c.action)) continue;
+    if (!ctx.Allows(c.action)) continue;
     const double s = score(c.action);
     if (s < best_score) {
       best_score = s;
