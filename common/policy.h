@@ -10,6 +10,9 @@
 
 namespace hhadp {
 
+class FullModel;
+struct FullState;
+
 struct DecisionContext {
   const GroupModel& model;  // the group-level model (look-ahead, limits)
   const BrakeRules& rules;
@@ -17,6 +20,10 @@ struct DecisionContext {
   const RuleState& rule_state;
   int epoch = 0;
   const std::vector<NotchAction>& allowed;  // legal joint actions now (never empty)
+  // On a trip of the 220-vehicle model: that model and the train's full state (what a
+  // controller with the whole train's state could use); null on the group model.
+  const FullModel* full_model = nullptr;
+  const FullState* full_state = nullptr;
 
   // Whether `a`'s notches are among the legal ones (the rules judge notches only).
   bool Allows(const NotchAction& a) const {

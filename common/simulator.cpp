@@ -79,6 +79,7 @@ class GroupSim {
     return m_.Step(s, a, w, next, sub ? &sub->substeps : nullptr);
   }
   GroupState View(const GroupState& s) const { return s; }
+  void Expose(const GroupState&, DecisionContext&) const {}
   void Record(const GroupState& s, EpochRecord& rec) const {
     const GroupForces f = m_.Forces(s);
     for (int g = 0; g < m_.groups(); ++g) {

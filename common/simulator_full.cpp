@@ -17,6 +17,10 @@ class FullSim {
     return m_.Step(s, a, w, next);
   }
   GroupState View(const FullState& s) const { return m_.GroupView(s); }
+  void Expose(const FullState& s, DecisionContext& ctx) const {
+    ctx.full_model = &m_;
+    ctx.full_state = &s;
+  }
   void Record(const FullState& s, EpochRecord& rec) const {
     const GroupState g = m_.GroupView(s);
     const auto& sc = m_.scenario();

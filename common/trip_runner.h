@@ -13,7 +13,8 @@ namespace hhadp::detail {
 
 // Adapter concept: State; State Initial(); StepOutcome Step(const State&, const
 // NotchAction&, const VecN&, State&, SummaryForSubsteps*); GroupState View(const State&);
-// void Record(const State&, EpochRecord&); const char* name().
+// void Record(const State&, EpochRecord&); const char* name(); void Expose(const State&,
+// DecisionContext&) (what of the plant the policy may see beyond the group view).
 template <class Sim>
 TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const TripOptions& opt) {
   const Scenario& sc = gm.scenario();
@@ -40,7 +41,8 @@ TripSummary RunTripLoop(Sim& sim, const GroupModel& gm, Policy& policy, const Tr
   for (int epoch = 0; epoch < max_epochs; ++epoch) {
     const GroupState view = sim.View(state);
     rules.Enumerate(rs, view.time_s, view.speed_mps, allowed);
-    const DecisionContext ctx{gm, rules, view, rs, epoch, allowed};
+    DecisionContext ctx{gm, rules, view, rs, epoch, allowed};
+    sim.Expose(state, ctx);
     const NotchAction a = policy.Decide(ctx);
     int bad_group = -1;
     const Rule r = rules.Check(rs, a, view.time_s, view.speed_mps, &bad_group);

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/error.h"
+#include "common/full_model.h"
 #include "common/simulator.h"
 #include "trainer/evaluation.h"
 #include "trainer/rule_policies.h"
@@ -13,72 +14,119 @@
 
 namespace hhadp {
 
-RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label)
+namespace {
+
+// The models a rollout runs on: their state, step and group view (what the base sees).
+struct GroupPlant {
+  using State = GroupState;
+  const GroupModel& model;
+  StepOutcome Step(const State& s, const NotchAction& a, const VecN& w, State& next) const {
+    return model.Step(s, a, w, next);
+  }
+  const GroupState& View(const State& s, GroupState&) const { return s; }
+};
+
+struct FullPlant {
+  using State = FullState;
+  const FullModel& model;
+  StepOutcome Step(const State& s, const NotchAction& a, const VecN& w, State& next) const {
+    return model.Step(s, a, w, next);
+  }
+  const GroupState& View(const State& s, GroupState& buffer) const {
+    buffer = model.GroupView(s);
+    return buffer;
+  }
+};
+
+}  // namespace
+
+RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label,
+                             RolloutModel model)
     : problem_(problem),
       base_(base),
       label_(std::move(label)),
+      model_(model),
       rules_(problem.rules()),
       w_(VecN::Zero(problem.model().groups())) {}
 
-bool RolloutPolicy::StepCost(const GroupState& s, RuleState& rs, const NotchAction& a,
-                             GroupState& next, double& cost_N2) const {
+template <class Plant>
+bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s, RuleState& rs,
+                             const NotchAction& a, typename Plant::State& next,
+                             RolloutScore& score) const {
   const GroupModel& m = problem_.model();
   const Scenario& sc = m.scenario();
-  const double penalty_N2 = sc.trip.violation_penalty_N2;
-  if (rules_.Check(rs, a, s.time_s, s.speed_mps) != Rule::kNone) cost_N2 += penalty_N2;
-  rules_.Advance(rs, a, s.time_s);
-  const StepOutcome o = m.Step(s, a, w_, next);
-  cost_N2 += o.cost_N2;
-  if (o.min_speed_margin_mps < 0.0) cost_N2 += penalty_N2;
+  GroupState s_buffer, next_buffer;
+  const GroupState& sv = plant.View(s, s_buffer);
+  if (rules_.Check(rs, a, sv.time_s, sv.speed_mps) != Rule::kNone) ++score.violations;
+  rules_.Advance(rs, a, sv.time_s);
+  const StepOutcome o = plant.Step(s, a, w_, next);
+  score.cost_N2 += o.cost_N2;
+  if (o.min_speed_margin_mps < 0.0) ++score.violations;
+  const GroupState& nv = plant.View(next, next_buffer);
   const double route_m = problem_.route_m();
-  if (next.distance_m >= route_m) {
-    if (ArrivalTime_s(s, next, route_m, m.decision_step_s()) > sc.trip.trip_time_s + 1e-9)
-      cost_N2 += penalty_N2;
+  if (nv.distance_m >= route_m) {
+    const double late_s = ArrivalTime_s(sv, nv, route_m, m.decision_step_s()) - sc.trip.trip_time_s;
+    if (late_s > 1e-9) {
+      ++score.violations;
+      score.late_s += late_s;
+    }
     return true;
   }
   if (o.stalled) {
-    cost_N2 += problem_.LatenessCost_N2(next);
+    score.NotArrived(route_m - nv.distance_m);
     return true;
   }
   return false;
 }
 
-double RolloutPolicy::CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch) {
+template <class Plant>
+RolloutScore RolloutPolicy::CostToGoOn(const Plant& plant, const typename Plant::State& state,
+                                       const RuleState& rules, int epoch) {
   const GroupModel& m = problem_.model();
   // As long as the simulator runs a trip.
   const int cap =
       static_cast<int>(std::ceil(TripOptions{}.time_cap_factor * m.scenario().epochs()));
-  GroupState s = state;
-  GroupState next = state;
+  typename Plant::State s = state;
+  typename Plant::State next = state;
+  GroupState buffer;
   RuleState rs = rules;
-  double cost_N2 = 0.0;
+  RolloutScore score;
   for (; epoch < cap; ++epoch) {
-    rules_.Enumerate(rs, s.time_s, s.speed_mps, rollout_allowed_);
-    const DecisionContext ctx{m, rules_, s, rs, epoch, rollout_allowed_};
-    if (StepCost(s, rs, base_.Decide(ctx), next, cost_N2)) return cost_N2;
-    s = next;
+    const GroupState& view = plant.View(s, buffer);
+    rules_.Enumerate(rs, view.time_s, view.speed_mps, rollout_allowed_);
+    const DecisionContext ctx{m, rules_, view, rs, epoch, rollout_allowed_};
+    if (StepCost(plant, s, rs, base_.Decide(ctx), next, score)) return score;
+    std::swap(s, next);
   }
-  return cost_N2 + problem_.LatenessCost_N2(s);
+  score.NotArrived(problem_.route_m() - plant.View(s, buffer).distance_m);
+  return score;
 }
 
-NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
+double RolloutPolicy::CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch) {
+  const RolloutScore score = CostToGoOn(GroupPlant{problem_.model()}, state, rules, epoch);
+  return score.cost_N2 + score.violations * problem_.model().scenario().trip.violation_penalty_N2;
+}
+
+template <class Plant>
+NotchAction RolloutPolicy::DecideOn(const Plant& plant, const typename Plant::State& now,
+                                    const DecisionContext& ctx) {
+  typename Plant::State post = now;
   auto score = [&](const NotchAction& a) {
     RuleState rs = ctx.rule_state;
-    GroupState post;
-    double cost_N2 = 0.0;
-    if (!StepCost(ctx.state, rs, a, post, cost_N2)) cost_N2 += CostToGo_N2(post, rs, ctx.epoch + 1);
-    return cost_N2;
+    RolloutScore sc;
+    if (!StepCost(plant, now, rs, a, post, sc)) sc += CostToGoOn(plant, post, rs, ctx.epoch + 1);
+    return sc;
   };
   // The base's own action first: ties keep it, so the rollout is never worse on a
-  // deterministic trip.
+  // deterministic trip of the plant.
   NotchAction best = base_.Decide(ctx);
-  double best_score = score(best);
+  RolloutScore best_score = score(best);
   // Already filtered: only feasible candidates where any is, guard-safe ones where any is.
   problem_.EvaluateControllerCandidates(ctx.state, ctx.rule_state, ctx.epoch, allowed_,
                                         candidates_);
   for (const Candidate& c : candidates_) {
     if (!ctx.Allows(c.action)) continue;
-    const double s = score(c.action);
+    const RolloutScore s = score(c.action);
     if (s < best_score) {
       best_score = s;
       best = c.action;
@@ -87,15 +135,25 @@ NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
   return best;
 }
 
+NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
+  if (model_ == RolloutModel::kGroup) return DecideOn(GroupPlant{problem_.model()}, ctx.state, ctx);
+  if (ctx.full_model == nullptr || ctx.full_state == nullptr)
+    throw InputError(fmt::format(
+        "policy '{}': rolls out on the full model and drives only its trips (--model full)",
+        label_));
+  return DecideOn(FullPlant{*ctx.full_model}, *ctx.full_state, ctx);
+}
+
 void RegisterRolloutPolicies(PolicyFactory& factory) {
   // Owns the loaded table (its problem and, for "rollout:DIR", the base policy).
   class Loaded : public Policy {
    public:
-    Loaded(const std::string& dir, const Scenario& sc, bool table_base, std::string label)
+    Loaded(const std::string& dir, const Scenario& sc, bool table_base, RolloutModel model,
+           std::string label)
         : table_(dir, sc, Algorithm::kAdp, "adp"),
           rule_(LearnerBaseRule(table_.problem().model()), RulePolicyOptions{}),
           rollout_(table_.problem(), table_base ? static_cast<Policy&>(table_) : rule_,
-                   std::move(label)) {}
+                   std::move(label), model) {}
     std::string name() const override { return rollout_.name(); }
     void Reset() override {
       table_.Reset();
@@ -108,24 +166,29 @@ void RegisterRolloutPolicies(PolicyFactory& factory) {
     RulePolicy rule_;
     RolloutPolicy rollout_;
   };
-  auto maker = [](bool table_base, const char* name) {
-    return
-        [table_base, name](const std::string& dir, const Scenario& sc) -> std::unique_ptr<Policy> {
-          if (dir.empty()) throw InputError(fmt::format("policy '{}': give {}:DIR", name, name));
-          // With a disturbance the rollouts' one assumed disturbance underestimates the
-          // worst case, and the rollout ran over the limits (docs/RESULTS.md "Rollout").
-          if (sc.trip.disturbance_max_mps2 > 0.0)
-            throw InputError(
-                fmt::format("policy '{}:{}': a rollout needs a scenario without disturbance "
-                            "(case.disturbance_max_mps2 = {} m/s^2 here)",
-                            name, dir, sc.trip.disturbance_max_mps2));
-          return std::make_unique<Loaded>(dir, sc, table_base, name);
-        };
+  auto maker = [](bool table_base, RolloutModel model, const char* name) {
+    return [table_base, model, name](const std::string& dir,
+                                     const Scenario& sc) -> std::unique_ptr<Policy> {
+      if (dir.empty()) throw InputError(fmt::format("policy '{}': give {}:DIR", name, name));
+      // With a disturbance the rollouts' one assumed disturbance underestimates the
+      // worst case, and the rollout ran over the limits (docs/RESULTS.md "Rollout").
+      if (sc.trip.disturbance_max_mps2 > 0.0)
+        throw InputError(
+            fmt::format("policy '{}:{}': a rollout needs a scenario without disturbance "
+                        "(case.disturbance_max_mps2 = {} m/s^2 here)",
+                        name, dir, sc.trip.disturbance_max_mps2));
+      return std::make_unique<Loaded>(dir, sc, table_base, model, name);
+    };
   };
-  factory.Register("rollout", maker(true, "rollout"),
+  factory.Register("rollout", maker(true, RolloutModel::kGroup, "rollout"),
                    "rollout:DIR  rollout over the ADP table of DIR (its policy as the base)");
-  factory.Register("rollout_rule", maker(false, "rollout_rule"),
+  factory.Register("rollout_rule", maker(false, RolloutModel::kGroup, "rollout_rule"),
                    "rollout_rule:DIR  rollout over the table's base rule, with DIR's choices");
+  factory.Register("rollout_full", maker(true, RolloutModel::kFull, "rollout_full"),
+                   "rollout_full:DIR  rollout:DIR rolling out on the full model (--model full)");
+  factory.Register(
+      "rollout_rule_full", maker(false, RolloutModel::kFull, "rollout_rule_full"),
+      "rollout_rule_full:DIR  rollout_rule:DIR rolling out on the full model (--model full)");
 }
 
 }  // namespace hhadp

@@ -4,13 +4,15 @@
 // At each decision every candidate of the learning problem (the controller's candidates:
 // air notch × dynamic-brake choice, filtered by its guard) and the base's own action are
 // scored by the epoch cost plus the cost of running the base from the state it leads to
-// until the end of the trip on the group model, with w = 0. The lowest score
-// decides; ties keep the base's action. A speed-limit epoch, a broken rule or a late
-// arrival in a rollout costs violation_penalty_N2 each.
+// until the end of the trip, with w = 0: on the group model, or (RolloutModel::kFull) on
+// the 220-vehicle model from the full train's state. The lowest score decides; ties
+// keep the base's action. Scores compare lexicographically: fewer violations (a
+// speed-limit epoch, a broken rule, a late arrival) first, then less lateness, then
+// less cost, so no penalty scale can trade a violation for force.
 //
-// On a deterministic trip of the group model the rollout costs at most what its base
-// costs: the base's action is always scored, and its score is the base's own cost-to-go
-// (docs/LEARNING.md "Rollout"). On the full train it is an estimate that the
+// On a deterministic trip of the model it rolls out on, the rollout costs at most what
+// its base costs: the base's action is always scored, and its score is the base's own
+// cost-to-go (docs/LEARNING.md "Rollout"). Elsewhere it is an estimate that the
 // evaluation judges. The policy specs refuse a scenario with a disturbance
 // (RegisterRolloutPolicies).
 #include <string>
@@ -23,28 +25,65 @@ namespace hhadp {
 
 class PolicyFactory;
 
+// What a rollout scores: violations, then lateness, then the trip cost.
+struct RolloutScore {
+  int violations = 0;    // speed-limit epochs, broken rules, a late or missed arrival
+  double late_s = 0.0;   // past T; a missed arrival counts 1e6 s plus its remaining metres
+  double cost_N2 = 0.0;  // Σ C_t
+  void NotArrived(double remaining_m) {
+    ++violations;
+    late_s += 1e6 + remaining_m;
+  }
+  RolloutScore& operator+=(const RolloutScore& o) {
+    violations += o.violations;
+    late_s += o.late_s;
+    cost_N2 += o.cost_N2;
+    return *this;
+  }
+  bool operator<(const RolloutScore& o) const {
+    if (violations != o.violations) return violations < o.violations;
+    if (late_s != o.late_s) return late_s < o.late_s;
+    return cost_N2 < o.cost_N2;
+  }
+};
+
+// The model the rollouts run on. kFull needs the full train's state in the decision
+// context (a trip of the full model) and refuses to decide without it.
+enum class RolloutModel { kGroup, kFull };
+
 class RolloutPolicy : public Policy {
  public:
   // `problem` gives the candidates and the model, `base` the policy improved on; both
   // must outlive the policy. `base` must decide from the context alone (rules and
   // table policies do).
-  RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label);
+  RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label,
+                RolloutModel model = RolloutModel::kGroup);
   std::string name() const override { return label_; }
   NotchAction Decide(const DecisionContext& ctx) override;
 
-  // The base's cost from (state, rules) at `epoch` to the end of the trip, penalties
-  // included.
+  // The base's cost on the group model from (state, rules) at `epoch` to the end of
+  // the trip, violation_penalty_N2 per violation included.
   double CostToGo_N2(const GroupState& state, const RuleState& rules, int epoch);
 
  private:
-  // Adds the cost of one epoch of `a` from (s, rs) to `cost_N2`, penalties included;
-  // advances `rs` and writes the state to `next`. True once the trip is over (the
-  // route's end reached, or the train stalled).
-  bool StepCost(const GroupState& s, RuleState& rs, const NotchAction& a, GroupState& next,
-                double& cost_N2) const;
+  // Decide with rollouts on `plant` (trainer/rollout_policy.cpp) from its state `now`.
+  template <class Plant>
+  NotchAction DecideOn(const Plant& plant, const typename Plant::State& now,
+                       const DecisionContext& ctx);
+  // The base's cost on `plant` from `state` at `epoch` to the end of the trip.
+  template <class Plant>
+  RolloutScore CostToGoOn(const Plant& plant, const typename Plant::State& state,
+                          const RuleState& rules, int epoch);
+  // Adds one epoch of `a` from (s, rs) to `score`; advances `rs` and writes the state
+  // to `next`. True once the trip is over (the route's end reached, or the train
+  // stalled).
+  template <class Plant>
+  bool StepCost(const Plant& plant, const typename Plant::State& s, RuleState& rs,
+                const NotchAction& a, typename Plant::State& next, RolloutScore& score) const;
   const LearningProblem& problem_;
   Policy& base_;
   std::string label_;
+  RolloutModel model_;
   BrakeRules rules_;
   VecN w_;
   std::vector<NotchAction> allowed_;  // of the decision
@@ -54,7 +93,9 @@ class RolloutPolicy : public Policy {
 
 // Adds "rollout:DIR" (the table of `hhadp train --out DIR` as the base) and
 // "rollout_rule:DIR" (the table's base rule, LearnerBaseRule, with DIR's candidates),
-// for scenarios without disturbance only (InputError otherwise).
+// rolling out on the group model, and "rollout_full:DIR", "rollout_rule_full:DIR", the
+// same rolling out on the full model (evaluate --model full only); for scenarios
+// without disturbance only (InputError otherwise).
 void RegisterRolloutPolicies(PolicyFactory& factory);
 
 }  // namespace hhadp
