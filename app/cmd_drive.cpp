@@ -2,9 +2,11 @@
 // one trip in closed loop with the simulator: at every decision epoch the action is
 // looked up from the table (TablePolicy: greedy over the legal candidates whose cells
 // were visited in training); a state outside the table falls back to LCS and is
-// counted (docs/LEARNING.md "Driving with a table").
+// counted (docs/LEARNING.md "Driving with a table"). `--controller rollout` improves
+// the table online by rollouts on the model it drives (trainer/rollout_policy.h).
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -22,7 +24,7 @@ namespace hhadp::cli {
 
 RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
   struct Opts {
-    std::string policy, scenario, model = "group", out;
+    std::string policy, scenario, model = "group", controller = "table", out;
     std::uint64_t seed = 0, path_id = kEvaluationPathBase;
     bool no_plots = false;
   };
@@ -35,6 +37,9 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
       "controlled dynamic brake: a fallback, counted and reported).\n"
       "The table must have been learned for this scenario (hash) with its train.toml.\n"
       "Writes DIR/trajectory.csv and the plots trajectory.png, couplers.png (+ .svg).\n"
+      "With --controller rollout each decision scores the table's candidates by running the\n"
+      "table to the end of the trip from each (docs/LEARNING.md \"Rollout\"): seconds per\n"
+      "decision on the full model.\n"
       "Example:\n"
       "  hhadp drive --policy runs/case1 --scenario scenarios/case1.toml --model full --out "
       "drive1");
@@ -44,6 +49,10 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
       ->required()
       ->check(CLI::ExistingFile);
   sub->add_option("--model", o->model, "Train model")->check(CLI::IsMember({"group", "full"}));
+  sub->add_option("--controller", o->controller,
+                  "table: the table's greedy action; rollout: one step of policy improvement "
+                  "over it, rolling out on the --model driven (calm scenarios only)")
+      ->check(CLI::IsMember({"table", "rollout"}));
   sub->add_option("--seed", o->seed, "Disturbance seed (default: the scenario's case.seed)");
   sub->add_option("--path-id", o->path_id,
                   "Disturbance path id (default 2^40: the first held-out evaluation path)");
@@ -54,15 +63,22 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
     namespace fs = std::filesystem;
     Scenario sc = LoadScenario(o->scenario);
     if (sub->count("--seed")) sc.trip.seed = o->seed;
-    LoadedTablePolicy policy(o->policy, sc, std::nullopt);
+    // The rollout first: a scenario it refuses is named before the table is loaded.
+    std::unique_ptr<Policy> rollout;
+    if (o->controller == "rollout")
+      rollout = PolicyFactory::Global().Make(
+          fmt::format("{}:{}", o->model == "full" ? "rollout_full" : "rollout", o->policy), sc);
+    LoadedTablePolicy table(o->policy, sc, std::nullopt);
+    Policy& policy = rollout ? *rollout : static_cast<Policy&>(table);
     const fs::path out =
         o->out.empty() ? fs::path(o->policy) / ("drive_" + o->model) : fs::path(o->out);
     if (g.dry_run) {
       nlohmann::ordered_json j;
       j["command"] = "drive";
       j["policy"] = {{"dir", o->policy},
-                     {"algorithm", ToString(policy.algorithm())},
-                     {"visited_cells", policy.table().touched()}};
+                     {"algorithm", ToString(table.algorithm())},
+                     {"visited_cells", table.table().touched()}};
+      j["controller"] = o->controller;
       j["scenario"] = {{"path", o->scenario}, {"name", sc.name}, {"hash", sc.hash}};
       j["model"] = o->model;
       j["seed"] = sc.trip.seed;
@@ -88,18 +104,24 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
     WriteTrajectoryCsv(csv.string(), s, sc);
     std::cout << fmt::format("scenario               {} ({})\n", sc.name, sc.hash.substr(0, 12));
     std::cout << fmt::format("policy                 {} ({} table, {} visited cells)\n", o->policy,
-                             ToString(policy.algorithm()), policy.table().touched());
+                             ToString(table.algorithm()), table.table().touched());
     std::cout << FormatSummary(s);
-    std::cout << fmt::format("fallbacks              {} of {} decisions (LCS decided)\n",
-                             s.fallbacks, s.epochs);
+    if (rollout)
+      std::cout << fmt::format("controller             rollout over the table on the {} model\n",
+                               o->model);
+    else
+      std::cout << fmt::format("fallbacks              {} of {} decisions (LCS decided)\n",
+                               s.fallbacks, s.epochs);
     if (!o->no_plots) {
       report::PlotOptions po;
       po.out_dir = out.string();
       po.scenario_name = sc.name;
       auto attempt = [&](report::PlotKind kind, const std::string& stem, const std::string& what) {
         po.stem = stem;
-        po.title =
-            fmt::format("{} — {} table driving ({} model): {}", sc.name, s.policy, o->model, what);
+        po.title = fmt::format("{} — {} driving ({} model): {}", sc.name,
+                               rollout ? fmt::format("{} over the {} table", s.policy, table.name())
+                                       : s.policy + " table",
+                               o->model, what);
         try {
           report::MakePlot(kind, {csv.string()}, &sc, po);
         } catch (const std::exception& e) {

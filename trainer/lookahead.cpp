@@ -34,6 +34,8 @@ void LookaheadOptions::Validate() const {
         (controller_arrival_margin_s >= 0.0 && controller_arrival_margin_s <= 600.0)))
     fail("lookahead_controller_arrival_margin_s", controller_arrival_margin_s,
          "must be -1 (lookahead_arrival_margin_s) or in [0, 600]");
+  if (!(rollout_speed_margin_kmh >= 0.0 && rollout_speed_margin_kmh <= 20.0))
+    fail("rollout_speed_margin_kmh", rollout_speed_margin_kmh, "must be in [0, 20]");
 }
 
 Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)

@@ -73,6 +73,9 @@ struct LookaheadOptions {
   // controller on the full train, which runs a little slower than the group model,
   // keeps a few seconds in hand.
   double controller_arrival_margin_s = -1.0;
+  // A rollout controller (trainer/rollout_policy.h) plans against the speed limits
+  // lowered by this much: its rollouts run the model it is judged by up to the limits.
+  double rollout_speed_margin_kmh = 1.0;
   void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
   // The options of the controller's guard: the controller's margins, where set.
   LookaheadOptions ForController() const {
@@ -103,6 +106,7 @@ struct LookaheadOptions {
     a->Visit(MakeNameValue("lookahead_arrival_least_dynamic_brake", &arrival_least_dynamic_brake));
     a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
     a->Visit(MakeNameValue("lookahead_controller_arrival_margin_s", &controller_arrival_margin_s));
+    a->Visit(MakeNameValue("rollout_speed_margin_kmh", &rollout_speed_margin_kmh));
   }
 };
 

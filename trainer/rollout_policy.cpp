@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "common/full_model.h"
 #include "common/simulator.h"
+#include "common/units.h"
 #include "trainer/evaluation.h"
 #include "trainer/rule_policies.h"
 #include "trainer/table_policy.h"
@@ -47,7 +48,9 @@ RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::
       label_(std::move(label)),
       model_(model),
       rules_(problem.rules()),
-      w_(VecN::Zero(problem.model().groups())) {}
+      w_(VecN::Zero(problem.model().groups())),
+      speed_margin_mps_(
+          kmh_to_mps(problem.controller_lookahead().options().rollout_speed_margin_kmh)) {}
 
 template <class Plant>
 bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s, RuleState& rs,
@@ -61,7 +64,10 @@ bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s,
   rules_.Advance(rs, a, sv.time_s);
   const StepOutcome o = plant.Step(s, a, w_, next);
   score.cost_N2 += o.cost_N2;
-  if (o.min_speed_margin_mps < 0.0) ++score.violations;
+  if (o.min_speed_margin_mps < 0.0)
+    ++score.violations;
+  else if (o.min_speed_margin_mps < speed_margin_mps_)
+    ++score.near_limit;
   const GroupState& nv = plant.View(next, next_buffer);
   const double route_m = problem_.route_m();
   if (nv.distance_m >= route_m) {

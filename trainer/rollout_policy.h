@@ -6,9 +6,10 @@
 // scored by the epoch cost plus the cost of running the base from the state it leads to
 // until the end of the trip, with w = 0: on the group model, or (RolloutModel::kFull) on
 // the 220-vehicle model from the full train's state. The lowest score decides; ties
-// keep the base's action. Scores compare lexicographically: fewer violations (a
-// speed-limit epoch, a broken rule, a late arrival) first, then less lateness, then
-// less cost, so no penalty scale can trade a violation for force.
+// keep the base's action. Scores compare lexicographically: fewer violations (an epoch
+// over a speed limit, a broken rule, a late arrival) first, then less lateness, then
+// fewer epochs within [problem] rollout_speed_margin_kmh of a limit, then less cost, so
+// no penalty scale can trade a violation, or the margin, for force.
 //
 // On a deterministic trip of the model it rolls out on, the rollout costs at most what
 // its base costs: the base's action is always scored, and its score is the base's own
@@ -27,8 +28,9 @@ class PolicyFactory;
 
 // What a rollout scores: violations, then lateness, then the trip cost.
 struct RolloutScore {
-  int violations = 0;    // speed-limit epochs, broken rules, a late or missed arrival
+  int violations = 0;    // epochs over a limit, broken rules, a late or missed arrival
   double late_s = 0.0;   // past T; a missed arrival counts 1e6 s plus its remaining metres
+  int near_limit = 0;    // epochs within rollout_speed_margin_kmh of a limit, not over it
   double cost_N2 = 0.0;  // Σ C_t
   void NotArrived(double remaining_m) {
     ++violations;
@@ -37,12 +39,14 @@ struct RolloutScore {
   RolloutScore& operator+=(const RolloutScore& o) {
     violations += o.violations;
     late_s += o.late_s;
+    near_limit += o.near_limit;
     cost_N2 += o.cost_N2;
     return *this;
   }
   bool operator<(const RolloutScore& o) const {
     if (violations != o.violations) return violations < o.violations;
     if (late_s != o.late_s) return late_s < o.late_s;
+    if (near_limit != o.near_limit) return near_limit < o.near_limit;
     return cost_N2 < o.cost_N2;
   }
 };
@@ -86,6 +90,7 @@ class RolloutPolicy : public Policy {
   RolloutModel model_;
   BrakeRules rules_;
   VecN w_;
+  double speed_margin_mps_;           // [problem] rollout_speed_margin_kmh
   std::vector<NotchAction> allowed_;  // of the decision
   std::vector<NotchAction> rollout_allowed_;
   std::vector<Candidate> candidates_;

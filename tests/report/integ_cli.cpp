@@ -259,6 +259,42 @@ TEST(Cli, DryRunRejectsBadInputWithExit2) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// `drive --controller rollout`: the table improved online by rollouts on the model it
+// drives; on a calm trip of that model it costs no more than the table's own drive. A
+// scenario with a disturbance is refused with one line, exit 2.
+TEST(Cli, DriveWithARolloutControllerCostsNoMoreThanTheTable) {
+  const std::string case1 = kScenarios + "case1.toml";
+  const fs::path dir = Temp("drive_rollout");
+  const auto trained = Hhadp({"--quiet", "train", "--scenario", case1, "--workers", "0",
+                              "--iterations", "500", "--no-plots", "--out", (dir / "t").string()});
+  ASSERT_EQ(trained.exit_code, 0) << trained.output;
+  auto objective = [](const std::string& out) {
+    const std::string key = "objective";
+    const size_t at = out.find(key);
+    return at == std::string::npos
+               ? -1.0
+               : std::stod(out.substr(out.find_first_not_of(' ', at + key.size())));
+  };
+  const auto table = Hhadp({"--quiet", "drive", "--policy", (dir / "t").string(), "--scenario",
+                            case1, "--no-plots", "--out", (dir / "d0").string()});
+  ASSERT_EQ(table.exit_code, 0) << table.output;
+  const auto rollout =
+      Hhadp({"--quiet", "drive", "--policy", (dir / "t").string(), "--scenario", case1,
+             "--controller", "rollout", "--no-plots", "--out", (dir / "d1").string()});
+  ASSERT_EQ(rollout.exit_code, 0) << rollout.output;
+  EXPECT_TRUE(Has(rollout.output, "rollout over the table on the group model")) << rollout.output;
+  EXPECT_TRUE(Has(rollout.output, "rule violations        0")) << rollout.output;
+  EXPECT_TRUE(fs::exists(dir / "d1" / "trajectory.csv"));
+  ASSERT_GT(objective(table.output), 0.0) << table.output;
+  EXPECT_LE(objective(rollout.output), objective(table.output) * (1.0 + 1e-6));
+  const auto windy = Hhadp({"drive", "--policy", (dir / "t").string(), "--scenario",
+                            kScenarios + "case2.toml", "--controller", "rollout", "--dry-run"});
+  EXPECT_EQ(windy.exit_code, 2) << windy.output;
+  EXPECT_EQ(Lines(windy.output), 1) << windy.output;
+  EXPECT_TRUE(Has(windy.output, "without disturbance")) << windy.output;
+  fs::remove_all(dir);
+}
+
 // Progress is on stderr; in a pipe it is plain lines, --quiet and --log-level warn
 // silence it, --log-level debug adds debug lines.
 TEST(Cli, ProgressFollowsQuietAndLogLevel) {

@@ -6,6 +6,7 @@
 #include "common/error.h"
 #include "common/full_model.h"
 #include "common/simulator.h"
+#include "common/units.h"
 #include "trainer/evaluation.h"
 #include "trainer/learning_problem.h"
 #include "trainer/rollout_policy.h"
@@ -56,6 +57,19 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   EXPECT_LT(r.objective_N2, 0.99 * b.objective_N2);
 }
 
+// The rollout plans against the limits lowered by rollout_speed_margin_kmh: where its
+// base keeps that margin, so does the rollout's trip.
+TEST(Rollout, KeepsItsSpeedMarginWhereItsBaseDoes) {
+  const ShortCase1Dp c;
+  const double margin_kmh = c.config.lookahead.rollout_speed_margin_kmh;
+  ASSERT_GT(margin_kmh, 0.0);
+  const LearningProblem p(c.scenario, c.config);
+  RulePolicy base(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
+  RolloutPolicy rollout(p, base, "rollout");
+  ASSERT_GE(CalmTrip(p.model(), base).min_speed_margin_mps, kmh_to_mps(margin_kmh));
+  EXPECT_GE(CalmTrip(p.model(), rollout).min_speed_margin_mps, kmh_to_mps(margin_kmh));
+}
+
 // Rolling out on the full model from the full train's state: on a deterministic trip of
 // the full model the rollout is never worse than its base there, and here it is better.
 // A 1.5 km cut with three of the file's dynamic-brake choices, short for the sanitizer.
@@ -83,8 +97,8 @@ TEST(Rollout, OnTheFullModelCostsNoMoreThanItsBaseThereAndHereLess) {
   EXPECT_THROW(CalmTrip(p.model(), rollout), InputError);
 }
 
-// A rollout never buys force with a violation or with lateness, whatever the scenario's
-// penalty: violations first, then lateness, then cost.
+// A rollout never buys force with a violation, lateness or its speed margin, whatever
+// the scenario's penalty: violations first, then lateness, then the margin, then cost.
 TEST(Rollout, ScoresPutViolationsThenLatenessBeforeCost) {
   RolloutScore legal, late, later, missed;
   legal.cost_N2 = 1e20;
@@ -101,6 +115,11 @@ TEST(Rollout, ScoresPutViolationsThenLatenessBeforeCost) {
   RolloutScore cheaper = legal;
   cheaper.cost_N2 = 1.0;
   EXPECT_LT(cheaper, legal);
+  // The margin ranks below lateness: never late for a few epochs clear of a limit.
+  RolloutScore close_but_on_time = legal;
+  close_but_on_time.near_limit = 50;
+  EXPECT_LT(close_but_on_time, late);
+  EXPECT_LT(legal, close_but_on_time);
 }
 
 // With a penalty far below the trip's cost a summed score would buy force with
