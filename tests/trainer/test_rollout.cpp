@@ -55,19 +55,12 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   EXPECT_TRUE(r.violations.empty()) << r.violations.front().detail;
   EXPECT_LE(r.objective_N2, b.objective_N2 * (1.0 + 1e-9));
   EXPECT_LT(r.objective_N2, 0.99 * b.objective_N2);
-}
-
-// The rollout plans against the limits lowered by rollout_speed_margin_kmh: where its
-// base keeps that margin, so does the rollout's trip.
-TEST(Rollout, KeepsItsSpeedMarginWhereItsBaseDoes) {
-  const ShortCase1Dp c;
-  const double margin_kmh = c.config.lookahead.rollout_speed_margin_kmh;
-  ASSERT_GT(margin_kmh, 0.0);
-  const LearningProblem p(c.scenario, c.config);
-  RulePolicy base(RuleKind::kLcsFenceDamped, RulePolicyOptions{});
-  RolloutPolicy rollout(p, base, "rollout");
-  ASSERT_GE(CalmTrip(p.model(), base).min_speed_margin_mps, kmh_to_mps(margin_kmh));
-  EXPECT_GE(CalmTrip(p.model(), rollout).min_speed_margin_mps, kmh_to_mps(margin_kmh));
+  // It plans against the limits lowered by rollout_speed_margin_kmh: where its base
+  // keeps that margin, so does the rollout's trip.
+  const double margin_mps = kmh_to_mps(c.config.lookahead.rollout_speed_margin_kmh);
+  ASSERT_GT(margin_mps, 0.0);
+  ASSERT_GE(b.min_speed_margin_mps, margin_mps);
+  EXPECT_GE(r.min_speed_margin_mps, margin_mps);
 }
 
 // Rolling out on the full model from the full train's state: on a deterministic trip of
