@@ -99,9 +99,9 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
       for (const char* f : {"evaluation.md", "evaluation.csv", "runs.csv"})
         writes.push_back((out / f).string());
       for (size_t i = 0; i < specs.size(); ++i) {
-        policies.push_back({{"spec", specs[i]},
-                            {"label", labels[i]},
-                            {"policy", PolicyFactory::Global().Make(specs[i], sc)->name()}});
+        const auto policy = PolicyFactory::Global().Make(specs[i], sc);
+        CheckPolicyModel(*policy, specs[i], eo.model);
+        policies.push_back({{"spec", specs[i]}, {"label", labels[i]}, {"policy", policy->name()}});
         writes.push_back((out / ("trajectory_" + labels[i] + ".csv")).string());
       }
       nlohmann::ordered_json j;

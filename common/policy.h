@@ -54,6 +54,9 @@ class Policy {
   virtual NotchAction Decide(const DecisionContext& ctx) = 0;
   // Decisions that fell back to a default rule (a state outside a table).
   virtual long fallbacks() const { return 0; }
+  // True for a policy that decides from the full train's state (DecisionContext::
+  // full_state) and so drives only trips of the full model.
+  virtual bool needs_full_model() const { return false; }
 };
 
 // A fixed notch schedule: one action per epoch (the last one repeats).

@@ -236,6 +236,14 @@ MethodStatistics Summarize(const std::string& method, const std::string& spec,
   return m;
 }
 
+void CheckPolicyModel(const Policy& policy, const std::string& spec, EvaluationModel model) {
+  if (model == EvaluationModel::kGroup && policy.needs_full_model())
+    throw InputError(fmt::format(
+        "policy '{}': decides from the full train's state and drives only trips of the full "
+        "model (--model full)",
+        spec));
+}
+
 EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::string>& specs,
                           const PolicyFactory& factory, const EvaluationOptions& options,
                           Progress* progress) {
@@ -243,7 +251,10 @@ EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::strin
   if (specs.empty()) throw InputError("evaluate: no policies given");
   // Build every policy first, so a bad spec fails before any trip runs.
   std::vector<std::unique_ptr<Policy>> policies;
-  for (const auto& spec : specs) policies.push_back(factory.Make(spec, scenario));
+  for (const auto& spec : specs) {
+    policies.push_back(factory.Make(spec, scenario));
+    CheckPolicyModel(*policies.back(), spec, options.model);
+  }
   const std::vector<std::string> labels = PolicyLabels(specs);
   const GroupModel group_model(scenario);
   std::unique_ptr<FullModel> full;

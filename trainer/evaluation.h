@@ -130,6 +130,10 @@ struct EvaluationResult {
 MethodStatistics Summarize(const std::string& method, const std::string& spec,
                            const std::vector<EvaluationRun>& runs, double trip_time_s);
 
+// InputError naming `spec` when `policy` cannot drive trips of `model` (a policy that
+// needs the full train's state, on the group model).
+void CheckPolicyModel(const Policy& policy, const std::string& spec, EvaluationModel model);
+
 // Runs every spec on options.runs disturbance paths. `progress` (may be null) is
 // updated after every trip with its objective in kN².
 EvaluationResult Evaluate(const Scenario& scenario, const std::vector<std::string>& specs,

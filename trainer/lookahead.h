@@ -73,10 +73,11 @@ struct LookaheadOptions {
   // controller on the full train, which runs a little slower than the group model,
   // keeps a few seconds in hand.
   double controller_arrival_margin_s = -1.0;
-  // A rollout controller (trainer/rollout_policy.h) plans against the speed limits
-  // lowered by this much: its rollouts run the model it is judged by up to the limits.
+  // A rollout controller (trainer/rollout_policy.h) ranks the epochs within this much of
+  // a speed limit after lateness and before cost: rollouts on the model that judges
+  // the trip would otherwise run up to the limits.
   double rollout_speed_margin_kmh = 1.0;
-  void Validate() const;  // throws InputError naming the key (problem.lookahead_*)
+  void Validate() const;  // throws InputError naming the key (problem.<key>)
   // The options of the controller's guard: the controller's margins, where set.
   LookaheadOptions ForController() const {
     LookaheadOptions o = *this;

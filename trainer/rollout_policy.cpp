@@ -166,6 +166,7 @@ void RegisterRolloutPolicies(PolicyFactory& factory) {
       rollout_.Reset();
     }
     NotchAction Decide(const DecisionContext& ctx) override { return rollout_.Decide(ctx); }
+    bool needs_full_model() const override { return rollout_.needs_full_model(); }
 
    private:
     LoadedTablePolicy table_;

@@ -11,11 +11,12 @@
 // fewer epochs within [problem] rollout_speed_margin_kmh of a limit, then less cost, so
 // no penalty scale can trade a violation, or the margin, for force.
 //
-// On a deterministic trip of the model it rolls out on, the rollout costs at most what
-// its base costs: the base's action is always scored, and its score is the base's own
-// cost-to-go (docs/LEARNING.md "Rollout"). Elsewhere it is an estimate that the
-// evaluation judges. The policy specs refuse a scenario with a disturbance
-// (RegisterRolloutPolicies).
+// On a deterministic trip of the model it rolls out on, the rollout's trip scores no
+// worse than its base's: the base's action is always scored, and its score is the
+// base's own cost-to-go (docs/LEARNING.md "Rollout"). So it costs no more than its base
+// where the base keeps the margin, and may spend force to keep it where the base does
+// not. On any other trip it is an estimate that the evaluation judges. The policy specs refuse a
+// scenario with a disturbance (RegisterRolloutPolicies).
 #include <string>
 #include <vector>
 
@@ -26,18 +27,21 @@ namespace hhadp {
 
 class PolicyFactory;
 
-// What a rollout scores: violations, then lateness, then the trip cost.
+// What a rollout scores, in rank order: violations, a missed arrival's shortfall,
+// lateness, epochs near a limit, the trip cost.
 struct RolloutScore {
   int violations = 0;    // epochs over a limit, broken rules, a late or missed arrival
-  double late_s = 0.0;   // past T; a missed arrival counts 1e6 s plus its remaining metres
+  double short_m = 0.0;  // of the route, where the trip ended without arriving
+  double late_s = 0.0;   // arrival past T
   int near_limit = 0;    // epochs within rollout_speed_margin_kmh of a limit, not over it
   double cost_N2 = 0.0;  // Σ C_t
   void NotArrived(double remaining_m) {
     ++violations;
-    late_s += 1e6 + remaining_m;
+    short_m += remaining_m;
   }
   RolloutScore& operator+=(const RolloutScore& o) {
     violations += o.violations;
+    short_m += o.short_m;
     late_s += o.late_s;
     near_limit += o.near_limit;
     cost_N2 += o.cost_N2;
@@ -45,6 +49,7 @@ struct RolloutScore {
   }
   bool operator<(const RolloutScore& o) const {
     if (violations != o.violations) return violations < o.violations;
+    if (short_m != o.short_m) return short_m < o.short_m;
     if (late_s != o.late_s) return late_s < o.late_s;
     if (near_limit != o.near_limit) return near_limit < o.near_limit;
     return cost_N2 < o.cost_N2;
@@ -64,6 +69,7 @@ class RolloutPolicy : public Policy {
                 RolloutModel model = RolloutModel::kGroup);
   std::string name() const override { return label_; }
   NotchAction Decide(const DecisionContext& ctx) override;
+  bool needs_full_model() const override { return model_ == RolloutModel::kFull; }
 
   // The base's cost on the group model from (state, rules) at `epoch` to the end of
   // the trip, violation_penalty_N2 per violation included.

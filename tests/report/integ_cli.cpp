@@ -260,38 +260,53 @@ TEST(Cli, DryRunRejectsBadInputWithExit2) {
 }
 
 // `drive --controller rollout`: the table improved online by rollouts on the model it
-// drives; on a calm trip of that model it costs no more than the table's own drive. A
-// scenario with a disturbance is refused with one line, exit 2.
+// drives; on a calm trip of that model, where the table keeps the rollout's speed
+// margin, it costs no more than the table's own drive. A scenario with a disturbance is
+// refused with one line, exit 2, and so is a full-model rollout on the group model.
 TEST(Cli, DriveWithARolloutControllerCostsNoMoreThanTheTable) {
   const std::string case1 = kScenarios + "case1.toml";
   const fs::path dir = Temp("drive_rollout");
+  const std::string table_dir = (dir / "t").string();
   const auto trained = Hhadp({"--quiet", "train", "--scenario", case1, "--workers", "0",
-                              "--iterations", "500", "--no-plots", "--out", (dir / "t").string()});
+                              "--iterations", "500", "--no-plots", "--out", table_dir});
   ASSERT_EQ(trained.exit_code, 0) << trained.output;
-  auto objective = [](const std::string& out) {
-    const std::string key = "objective";
+  // The number after `key` in a drive summary, -1 if absent.
+  auto number = [](const std::string& out, const std::string& key) {
     const size_t at = out.find(key);
     return at == std::string::npos
                ? -1.0
                : std::stod(out.substr(out.find_first_not_of(' ', at + key.size())));
   };
-  const auto table = Hhadp({"--quiet", "drive", "--policy", (dir / "t").string(), "--scenario",
-                            case1, "--no-plots", "--out", (dir / "d0").string()});
+  const auto table = Hhadp({"--quiet", "drive", "--policy", table_dir, "--scenario", case1,
+                            "--no-plots", "--out", (dir / "d0").string()});
   ASSERT_EQ(table.exit_code, 0) << table.output;
   const auto rollout =
-      Hhadp({"--quiet", "drive", "--policy", (dir / "t").string(), "--scenario", case1,
-             "--controller", "rollout", "--no-plots", "--out", (dir / "d1").string()});
+      Hhadp({"--quiet", "drive", "--policy", table_dir, "--scenario", case1, "--controller",
+             "rollout", "--no-plots", "--out", (dir / "d1").string()});
   ASSERT_EQ(rollout.exit_code, 0) << rollout.output;
   EXPECT_TRUE(Has(rollout.output, "rollout over the table on the group model")) << rollout.output;
   EXPECT_TRUE(Has(rollout.output, "rule violations        0")) << rollout.output;
   EXPECT_TRUE(fs::exists(dir / "d1" / "trajectory.csv"));
-  ASSERT_GT(objective(table.output), 0.0) << table.output;
-  EXPECT_LE(objective(rollout.output), objective(table.output) * (1.0 + 1e-6));
-  const auto windy = Hhadp({"drive", "--policy", (dir / "t").string(), "--scenario",
-                            kScenarios + "case2.toml", "--controller", "rollout", "--dry-run"});
+  ASSERT_GE(number(table.output, "speed-limit margin"), 1.0) << table.output;
+  ASSERT_GT(number(table.output, "objective"), 0.0) << table.output;
+  ASSERT_GT(number(rollout.output, "objective"), 0.0) << rollout.output;
+  EXPECT_LE(number(rollout.output, "objective"), number(table.output, "objective") * (1.0 + 1e-6));
+  const auto windy = Hhadp({"drive", "--policy", table_dir, "--scenario", kScenarios + "case2.toml",
+                            "--controller", "rollout", "--dry-run"});
   EXPECT_EQ(windy.exit_code, 2) << windy.output;
   EXPECT_EQ(Lines(windy.output), 1) << windy.output;
   EXPECT_TRUE(Has(windy.output, "without disturbance")) << windy.output;
+  for (const bool dry : {true, false}) {
+    std::vector<std::string> args = {
+        "evaluate", "--scenario", case1,        "--policies", "lcs,rollout_full:" + table_dir,
+        "--model",  "group",      "--no-plots", "--out",      (dir / "e").string()};
+    if (dry) args.push_back("--dry-run");
+    const auto group = Hhadp(args);
+    EXPECT_EQ(group.exit_code, 2) << group.output;
+    EXPECT_EQ(Lines(group.output), 1) << group.output;
+    EXPECT_TRUE(Has(group.output, "--model full")) << group.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "e" / "runs.csv"));
   fs::remove_all(dir);
 }
 

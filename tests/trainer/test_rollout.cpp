@@ -37,9 +37,10 @@ TripSummary CalmTrip(const GroupModel& model, Policy& policy) {
   return RunTrip(model, policy, o);
 }
 
-// On a deterministic trip of the group model the rollout is never worse than its base
-// (the base's action is always scored, with the base's own cost-to-go), and here it is
-// better; the cost-to-go from the start is the base's trip as the simulator runs it.
+// On a deterministic trip of the group model, where its base keeps the speed margin, the
+// rollout costs no more than its base (the base's action is always scored, with the
+// base's own cost-to-go), and here it costs less; the cost-to-go from the start is the base's trip
+// as the simulator runs it.
 TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   const ShortCase1Dp c;
   const LearningProblem p(c.scenario, c.config);
@@ -64,7 +65,8 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
 }
 
 // Rolling out on the full model from the full train's state: on a deterministic trip of
-// the full model the rollout is never worse than its base there, and here it is better.
+// the full model, where its base keeps the speed margin, the rollout costs no more than
+// the base there, and here it costs less.
 // A 1.5 km cut with three of the file's dynamic-brake choices, short for the sanitizer.
 TEST(Rollout, OnTheFullModelCostsNoMoreThanItsBaseThereAndHereLess) {
   ShortCase1Dp c;
@@ -81,6 +83,8 @@ TEST(Rollout, OnTheFullModelCostsNoMoreThanItsBaseThereAndHereLess) {
   const TripSummary b = RunTripFull(full, p.model(), base, o);
   ASSERT_TRUE(b.arrived);
   ASSERT_TRUE(b.violations.empty()) << b.violations.front().detail;
+  // The base keeps the rollout's speed margin, so the rollout need not spend force on it.
+  ASSERT_GE(b.min_speed_margin_mps, kmh_to_mps(c.config.lookahead.rollout_speed_margin_kmh));
   const TripSummary r = RunTripFull(full, p.model(), rollout, o);
   EXPECT_TRUE(r.arrived);
   EXPECT_TRUE(r.violations.empty()) << r.violations.front().detail;
