@@ -6,7 +6,7 @@
 // the table online by rollouts on the model it drives (trainer/rollout_policy.h).
 #include <filesystem>
 #include <iostream>
-#include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -18,6 +18,7 @@
 #include "common/simulator.h"
 #include "report/plots.h"
 #include "trainer/evaluation.h"
+#include "trainer/rollout_policy.h"
 #include "trainer/table_policy.h"
 
 namespace hhadp::cli {
@@ -64,13 +65,17 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
     namespace fs = std::filesystem;
     Scenario sc = LoadScenario(o->scenario);
     if (sub->count("--seed")) sc.trip.seed = o->seed;
-    // The rollout first: a scenario it refuses is named before the table is loaded.
-    std::unique_ptr<Policy> rollout;
-    if (o->controller == "rollout")
-      rollout = PolicyFactory::Global().Make(
-          fmt::format("{}:{}", o->model == "full" ? "rollout_full" : "rollout", o->policy), sc);
-    LoadedTablePolicy table(o->policy, sc, std::nullopt);
-    Policy& policy = rollout ? *rollout : static_cast<Policy&>(table);
+    // The rollout (rollout:DIR, or rollout_full:DIR on the full model) over the table.
+    const bool use_rollout = o->controller == "rollout";
+    const char* rollout_name = o->model == "full" ? "rollout_full" : "rollout";
+    if (use_rollout) CheckRolloutScenario(sc, fmt::format("{}:{}", rollout_name, o->policy));
+    LoadedTablePolicy table(o->policy, sc,
+                            use_rollout ? std::optional(Algorithm::kAdp) : std::nullopt);
+    std::optional<RolloutPolicy> rollout;
+    if (use_rollout)
+      rollout.emplace(table.problem(), table, rollout_name,
+                      o->model == "full" ? RolloutModel::kFull : RolloutModel::kGroup);
+    Policy& policy = rollout ? static_cast<Policy&>(*rollout) : table;
     const fs::path out =
         o->out.empty() ? fs::path(o->policy) / ("drive_" + o->model) : fs::path(o->out);
     if (g.dry_run) {

@@ -147,7 +147,7 @@ void RegisterBuiltinPolicies(PolicyFactory& factory) {
       },
       "schedule:FILE");
   RegisterTablePolicies(factory);    // adp:DIR, q:DIR (trainer/table_policy.h)
-  RegisterRolloutPolicies(factory);  // rollout:DIR, rollout_rule:DIR (trainer/rollout_policy.h)
+  RegisterRolloutPolicies(factory);  // rollout[_rule][_full]:DIR (trainer/rollout_policy.h)
 }
 
 std::vector<std::string> SplitPolicySpecs(const std::string& list) {

@@ -24,7 +24,7 @@ struct GroupPlant {
   StepOutcome Step(const State& s, const NotchAction& a, const VecN& w, State& next) const {
     return model.Step(s, a, w, next);
   }
-  const GroupState& View(const State& s, GroupState&) const { return s; }
+  GroupState View(const State& s) const { return s; }
 };
 
 struct FullPlant {
@@ -33,10 +33,7 @@ struct FullPlant {
   StepOutcome Step(const State& s, const NotchAction& a, const VecN& w, State& next) const {
     return model.Step(s, a, w, next);
   }
-  const GroupState& View(const State& s, GroupState& buffer) const {
-    buffer = model.GroupView(s);
-    return buffer;
-  }
+  GroupState View(const State& s) const { return model.GroupView(s); }
 };
 
 }  // namespace
@@ -53,13 +50,12 @@ RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::
           kmh_to_mps(problem.controller_lookahead().options().rollout_speed_margin_kmh)) {}
 
 template <class Plant>
-bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s, RuleState& rs,
-                             const NotchAction& a, typename Plant::State& next,
+bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s,
+                             const GroupState& sv, RuleState& rs, const NotchAction& a,
+                             typename Plant::State& next, GroupState& nv,
                              RolloutScore& score) const {
   const GroupModel& m = problem_.model();
   const Scenario& sc = m.scenario();
-  GroupState s_buffer, next_buffer;
-  const GroupState& sv = plant.View(s, s_buffer);
   if (rules_.Check(rs, a, sv.time_s, sv.speed_mps) != Rule::kNone) ++score.violations;
   rules_.Advance(rs, a, sv.time_s);
   const StepOutcome o = plant.Step(s, a, w_, next);
@@ -68,7 +64,7 @@ bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s,
     ++score.violations;
   else if (o.min_speed_margin_mps < speed_margin_mps_)
     ++score.near_limit;
-  const GroupState& nv = plant.View(next, next_buffer);
+  nv = plant.View(next);
   const double route_m = problem_.route_m();
   if (nv.distance_m >= route_m) {
     const double late_s = ArrivalTime_s(sv, nv, route_m, m.decision_step_s()) - sc.trip.trip_time_s;
@@ -94,17 +90,18 @@ RolloutScore RolloutPolicy::CostToGoOn(const Plant& plant, const typename Plant:
       static_cast<int>(std::ceil(TripOptions{}.time_cap_factor * m.scenario().epochs()));
   typename Plant::State s = state;
   typename Plant::State next = state;
-  GroupState buffer;
+  GroupState view = plant.View(s);
+  GroupState next_view;
   RuleState rs = rules;
   RolloutScore score;
   for (; epoch < cap; ++epoch) {
-    const GroupState& view = plant.View(s, buffer);
     rules_.Enumerate(rs, view.time_s, view.speed_mps, rollout_allowed_);
     const DecisionContext ctx{m, rules_, view, rs, epoch, rollout_allowed_};
-    if (StepCost(plant, s, rs, base_.Decide(ctx), next, score)) return score;
+    if (StepCost(plant, s, view, rs, base_.Decide(ctx), next, next_view, score)) return score;
     std::swap(s, next);
+    std::swap(view, next_view);
   }
-  score.NotArrived(problem_.route_m() - plant.View(s, buffer).distance_m);
+  score.NotArrived(problem_.route_m() - view.distance_m);
   return score;
 }
 
@@ -117,14 +114,16 @@ template <class Plant>
 NotchAction RolloutPolicy::DecideOn(const Plant& plant, const typename Plant::State& now,
                                     const DecisionContext& ctx) {
   typename Plant::State post = now;
+  GroupState post_view;
   auto score = [&](const NotchAction& a) {
     RuleState rs = ctx.rule_state;
     RolloutScore sc;
-    if (!StepCost(plant, now, rs, a, post, sc)) sc += CostToGoOn(plant, post, rs, ctx.epoch + 1);
+    if (!StepCost(plant, now, ctx.state, rs, a, post, post_view, sc))
+      sc += CostToGoOn(plant, post, rs, ctx.epoch + 1);
     return sc;
   };
-  // The base's own action first: ties keep it, so the rollout is never worse on a
-  // deterministic trip of the plant.
+  // The base's own action first: ties keep it, so the rollout never scores worse than
+  // its base on a deterministic trip of the plant.
   NotchAction best = base_.Decide(ctx);
   RolloutScore best_score = score(best);
   // Already filtered: only feasible candidates where any is, guard-safe ones where any is.
@@ -144,10 +143,16 @@ NotchAction RolloutPolicy::DecideOn(const Plant& plant, const typename Plant::St
 NotchAction RolloutPolicy::Decide(const DecisionContext& ctx) {
   if (model_ == RolloutModel::kGroup) return DecideOn(GroupPlant{problem_.model()}, ctx.state, ctx);
   if (ctx.full_model == nullptr || ctx.full_state == nullptr)
-    throw InputError(fmt::format(
-        "policy '{}': rolls out on the full model and drives only its trips (--model full)",
-        label_));
+    CheckPolicyModel(*this, label_, EvaluationModel::kGroup);  // throws: no full state here
   return DecideOn(FullPlant{*ctx.full_model}, *ctx.full_state, ctx);
+}
+
+void CheckRolloutScenario(const Scenario& scenario, const std::string& spec) {
+  if (scenario.trip.disturbance_max_mps2 > 0.0)
+    throw InputError(
+        fmt::format("policy '{}': a rollout needs a scenario without disturbance "
+                    "(case.disturbance_max_mps2 = {} m/s^2 here)",
+                    spec, scenario.trip.disturbance_max_mps2));
 }
 
 void RegisterRolloutPolicies(PolicyFactory& factory) {
@@ -161,10 +166,7 @@ void RegisterRolloutPolicies(PolicyFactory& factory) {
           rollout_(table_.problem(), table_base ? static_cast<Policy&>(table_) : rule_,
                    std::move(label), model) {}
     std::string name() const override { return rollout_.name(); }
-    void Reset() override {
-      table_.Reset();
-      rollout_.Reset();
-    }
+    void Reset() override { rollout_.Reset(); }
     NotchAction Decide(const DecisionContext& ctx) override { return rollout_.Decide(ctx); }
     bool needs_full_model() const override { return rollout_.needs_full_model(); }
 
@@ -177,13 +179,7 @@ void RegisterRolloutPolicies(PolicyFactory& factory) {
     return [table_base, model, name](const std::string& dir,
                                      const Scenario& sc) -> std::unique_ptr<Policy> {
       if (dir.empty()) throw InputError(fmt::format("policy '{}': give {}:DIR", name, name));
-      // With a disturbance the rollouts' one assumed disturbance underestimates the
-      // worst case, and the rollout ran over the limits (docs/RESULTS.md "Rollout").
-      if (sc.trip.disturbance_max_mps2 > 0.0)
-        throw InputError(
-            fmt::format("policy '{}:{}': a rollout needs a scenario without disturbance "
-                        "(case.disturbance_max_mps2 = {} m/s^2 here)",
-                        name, dir, sc.trip.disturbance_max_mps2));
+      CheckRolloutScenario(sc, fmt::format("{}:{}", name, dir));
       return std::make_unique<Loaded>(dir, sc, table_base, model, name);
     };
   };

@@ -68,6 +68,7 @@ class RolloutPolicy : public Policy {
   RolloutPolicy(const LearningProblem& problem, Policy& base, std::string label,
                 RolloutModel model = RolloutModel::kGroup);
   std::string name() const override { return label_; }
+  void Reset() override { base_.Reset(); }
   NotchAction Decide(const DecisionContext& ctx) override;
   bool needs_full_model() const override { return model_ == RolloutModel::kFull; }
 
@@ -84,12 +85,13 @@ class RolloutPolicy : public Policy {
   template <class Plant>
   RolloutScore CostToGoOn(const Plant& plant, const typename Plant::State& state,
                           const RuleState& rules, int epoch);
-  // Adds one epoch of `a` from (s, rs) to `score`; advances `rs` and writes the state
-  // to `next`. True once the trip is over (the route's end reached, or the train
-  // stalled).
+  // Adds one epoch of `a` from (s, rs) to `score`, `sv` being s's group view; advances
+  // `rs` and writes the state to `next` and its view to `nv`. True once the trip is over
+  // (the route's end reached, or the train stalled).
   template <class Plant>
-  bool StepCost(const Plant& plant, const typename Plant::State& s, RuleState& rs,
-                const NotchAction& a, typename Plant::State& next, RolloutScore& score) const;
+  bool StepCost(const Plant& plant, const typename Plant::State& s, const GroupState& sv,
+                RuleState& rs, const NotchAction& a, typename Plant::State& next, GroupState& nv,
+                RolloutScore& score) const;
   const LearningProblem& problem_;
   Policy& base_;
   std::string label_;
@@ -101,6 +103,10 @@ class RolloutPolicy : public Policy {
   std::vector<NotchAction> rollout_allowed_;
   std::vector<Candidate> candidates_;
 };
+
+// InputError naming `spec` for a scenario a rollout refuses: one with a disturbance,
+// which the rollouts' one assumed disturbance underestimates (docs/RESULTS.md "Rollout").
+void CheckRolloutScenario(const Scenario& scenario, const std::string& spec);
 
 // Adds "rollout:DIR" (the table of `hhadp train --out DIR` as the base) and
 // "rollout_rule:DIR" (the table's base rule, LearnerBaseRule, with DIR's candidates),

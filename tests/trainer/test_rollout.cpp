@@ -56,7 +56,7 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   EXPECT_TRUE(r.violations.empty()) << r.violations.front().detail;
   EXPECT_LE(r.objective_N2, b.objective_N2 * (1.0 + 1e-9));
   EXPECT_LT(r.objective_N2, 0.99 * b.objective_N2);
-  // It plans against the limits lowered by rollout_speed_margin_kmh: where its base
+  // Epochs within rollout_speed_margin_kmh of a limit rank before cost: where its base
   // keeps that margin, so does the rollout's trip.
   const double margin_mps = kmh_to_mps(c.config.lookahead.rollout_speed_margin_kmh);
   ASSERT_GT(margin_mps, 0.0);
