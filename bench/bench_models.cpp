@@ -1,5 +1,6 @@
 // Speed of the train models (docs/PERFORMANCE.md "Train models"):
-//   group model decision steps per second (Step and Predict, Case 1 and Case 2);
+//   group model decision steps per second (Step and Predict, Case 1 and Case 2; a
+//   Case 2 DP choice predicted in full or shared);
 //   full 220-vehicle model, whole trips (Case 1: 550 s = 275 decision steps) per step size
 //   (the stage matrix is factorized by KLU / CHOLMOD once, in the constructor, untimed
 //   there; the construction itself is BM_FullModelBuild);
@@ -90,6 +91,36 @@ void BM_GroupPredict(benchmark::State& bench) {
   bench.SetItemsProcessed(bench.iterations());
 }
 BENCHMARK(BM_GroupPredict)->ArgName("case")->Arg(1)->Arg(2);
+
+// Case 2 DP (controlled dynamic brake, all couplers): one dynamic-brake choice of an
+// air action predicted in full (variant = 0) or from the traced prediction of another
+// choice (variant = 1, GroupModel::PredictVariant; the trace is untimed), the two ways
+// of [aggregation] dynamic_brake_prediction.
+void BM_DpChoicePredict(benchmark::State& bench) {
+  const bool variant = bench.range(0) != 0;
+  const Scenario sc = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case2_dp.toml");
+  const GroupModel model(sc);
+  auto schedule = Schedule(2, sc.epochs());
+  const double f_max = sc.train.rheostatic_brake_max_N;
+  for (auto& a : schedule) a.dynamic_brake_N.fill(0.4 * f_max);
+  const auto states = TripStates(model, schedule);
+  std::vector<NotchAction> other = schedule;
+  for (auto& a : other) a.dynamic_brake_N.fill(0.45 * f_max);
+  std::vector<GroupModel::PredictionTrace> traces(states.size());
+  GroupState next;
+  for (size_t k = 0; k < states.size(); ++k)
+    model.Predict(states[k], schedule[k], next, &traces[k]);
+  size_t k = 0;
+  for (auto _ : bench) {
+    const StepOutcome out = variant ? model.PredictVariant(traces[k], other[k], next)
+                                    : model.Predict(states[k], other[k], next);
+    benchmark::DoNotOptimize(out);
+    benchmark::DoNotOptimize(next);
+    if (++k == states.size()) k = 0;
+  }
+  bench.SetItemsProcessed(bench.iterations());
+}
+BENCHMARK(BM_DpChoicePredict)->ArgName("variant")->Arg(0)->Arg(1);
 
 // The floor: a minimal straight-line decision step of the same work as the group
 // model's Step (4 groups; exact zero-order-hold coupler dynamics with first-order-hold

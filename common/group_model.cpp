@@ -51,14 +51,20 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
     const double group_m = tp.group_mass_kg();
     const double braked = mass_[0].braked_mass_kg;
     const double loco_braked = bp.locomotive_air_brake ? tp.locomotive_mass_kg : 0.0;
+    Eigen::Matrix4d q = Eigen::Matrix4d::Zero();
     for (int j = 1; j <= tp.wagons_per_group; ++j) {
       const double front_m = tp.locomotive_mass_kg + (j - 1) * tp.wagon_mass_kg;
       const double front_braked = loco_braked + (j - 1) * tp.wagon_mass_kg;
       const double r = front_m / group_m;
       const double b_share = braked > 0.0 ? front_braked / braked : 0.0;
-      internal_rows_.emplace_back(-1.0 + r, -b_share + r, 1.0 - r, r);
-      internal_q_ += internal_rows_.back() * internal_rows_.back().transpose();
+      const Eigen::Vector4d row(-1.0 + r, -b_share + r, 1.0 - r, r);
+      q += row * row.transpose();
+      for (int i = 0; i < 4; ++i) internal_ends_[j == 1 ? 0 : 1][i] = row(i);
     }
+    if (tp.wagons_per_group == 1) internal_ends_[1] = internal_ends_[0];
+    size_t k = 0;
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) internal_q_[k++] = (i == j ? 1.0 : 2.0) * q(i, j);
   }
 
   // Continuous-time linear part, Eq (18): z = [l_1..l_{n-1}, v_1..v_n, s].
@@ -246,15 +252,14 @@ double GroupModel::DynamicBrakeAt_N(const GroupState& state, int g, double comma
                             state.speed_mps[gi], tau_s);
 }
 
-double GroupModel::InternalCouplerSquares_N2(double db_N, double air_N, double ahead_N,
-                                             double behind_N, double& peak_N) const {
-  const Eigen::Vector4d x(db_N, air_N, ahead_N, behind_N);
-  // T_j is affine in j, so the largest internal force sits at the first or last row.
-  if (!internal_rows_.empty()) {
-    peak_N = std::max(peak_N, std::abs(internal_rows_.front().dot(x)));
-    peak_N = std::max(peak_N, std::abs(internal_rows_.back().dot(x)));
-  }
-  return x.dot(internal_q_ * x);
+std::array<double, kMaxGroups> GroupModel::DynamicBrakeTargets(const GroupState& state,
+                                                               const NotchAction& action) const {
+  std::array<double, kMaxGroups> target{};
+  if (controlled_db_)
+    for (int g = 0; g < n_; ++g)
+      target[g] =
+          DynamicBrakeTarget_N(scenario_.train, action.dynamic_brake_N[g], state.speed_mps[g]);
+  return target;
 }
 
 GroupForces GroupModel::Forces(const GroupState& s) const {
@@ -271,12 +276,12 @@ GroupForces GroupModel::Forces(const GroupState& s) const {
 
 StepOutcome GroupModel::Step(const GroupState& state, const NotchAction& action, const VecN& w,
                              GroupState& next, std::vector<SubstepSample>* trace) const {
-  return Integrate(state, action, w, next, trace);
+  return Integrate(state, action, w, next, trace, nullptr);
 }
 
 StepOutcome GroupModel::Predict(const GroupState& state, const NotchAction& action,
-                                GroupState& next) const {
-  return Integrate(state, action, VecN::Zero(n_), next, nullptr);
+                                GroupState& next, PredictionTrace* trace) const {
+  return Integrate(state, action, VecN::Zero(n_), next, nullptr, trace);
 }
 
 void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
@@ -286,19 +291,70 @@ void GroupModel::ApplyDisturbance(const VecN& w, GroupState& predicted) const {
 }
 
 StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
-                                  GroupState& next, std::vector<SubstepSample>* trace) const {
+                                  GroupState& next, std::vector<SubstepSample>* trace,
+                                  PredictionTrace* prediction) const {
   // Fixed-size kernels per group count (1..kMaxGroups): the products and loops unroll.
   constexpr auto kernels = []<std::size_t... I>(std::index_sequence<I...>) {
     return std::array{&GroupModel::IntegrateN<static_cast<int>(I) + 1>...};
   };
   static constexpr auto kKernels = kernels(std::make_index_sequence<kMaxGroups>{});
-  return (this->*kKernels[static_cast<std::size_t>(n_ - 1)])(state, action, w, next, trace);
+  return (this->*kKernels[static_cast<std::size_t>(n_ - 1)])(state, action, w, next, trace,
+                                                             prediction);
+}
+
+StepOutcome GroupModel::PredictVariant(const PredictionTrace& trace, const NotchAction& action,
+                                       GroupState& next) const {
+  if (!trace.valid_ || trace.model_ != this || !controlled_db_ ||
+      !action.SameNotches(trace.action_, n_))
+    return Predict(trace.start_, action, next);
+  constexpr auto kernels = []<std::size_t... I>(std::index_sequence<I...>) {
+    return std::array{&GroupModel::VariantN<static_cast<int>(I) + 1>...};
+  };
+  static constexpr auto kKernels = kernels(std::make_index_sequence<kMaxGroups>{});
+  return (this->*kKernels[static_cast<std::size_t>(n_ - 1)])(trace, action, next);
+}
+
+template <int N, class Z>
+void GroupModel::SubstepEnd(const Z& z, const std::array<double, kMaxGroups>& air_N,
+                            const std::array<double, kMaxGroups>& db_N, double h_s,
+                            StepOutcome& out, GroupState& next,
+                            std::array<double, kMaxGroups>& f) const {
+  double sum = 0.0;
+  double peak = out.peak_coupler_force_N;
+  for (int i = 0; i < N - 1; ++i) {
+    f[i] = k_ * z(i) + d_ * (z(N - 1 + i) - z(N + i));
+    sum += f[i] * f[i];
+    peak = std::max(peak, std::abs(f[i]));
+    next.elongation_m[i] = z(i);
+  }
+  if (all_couplers_) {
+    for (int g = 0; g < N; ++g)
+      sum += InternalCouplerSquares_N2(db_N[g], air_N[g], g > 0 ? f[g - 1] : 0.0,
+                                       g + 1 < N ? f[g] : 0.0, peak);
+  }
+  out.cost_N2 += sum / counted_couplers_ * (h_s / dt_);
+  out.peak_coupler_force_N = peak;
+  next.distance_m = z(2 * N - 1);
+  // Speeds and the speed margin over each group's span.
+  const double lead_head = train_length_m_ + next.distance_m;
+  double stretch = 0.0;
+  for (int g = 0; g < N; ++g) {
+    const double v = z(N - 1 + g);
+    next.speed_mps[g] = v;
+    if (g > 0) stretch += z(g - 1);
+    const double head = lead_head - mass_[g].head_offset_m - stretch;
+    out.max_speed_mps = std::max(out.max_speed_mps, v);
+    out.min_speed_margin_mps = std::min(
+        out.min_speed_margin_mps, track_.min_speed_limit_mps(head - mass_[g].length_m, head) - v);
+    if (v <= 0.0) out.stalled = true;
+  }
 }
 
 template <int N>
 StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& action,
                                    const VecN& w, GroupState& next,
-                                   std::vector<SubstepSample>* trace) const {
+                                   std::vector<SubstepSample>* trace,
+                                   PredictionTrace* prediction) const {
   using Z = Eigen::Matrix<double, 2 * N, 1>;
   using U = Eigen::Matrix<double, N, 1>;
   using Phi = Eigen::Map<const Eigen::Matrix<double, 2 * N, 2 * N>>;
@@ -317,10 +373,20 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
   }
   next.dynamic_brake_option = controlled_db_ ? action.dynamic_brake_option : 0;
   // The dynamic brake ramps from the state's force towards its command (rate limit).
+  const auto db_target = DynamicBrakeTargets(state, action);
   auto dynamic_brake = [&](double t_s, std::array<double, kMaxGroups>& db) {
     for (int g = 0; g < N; ++g)
-      db[g] = DynamicBrakeAt_N(state, g, action.dynamic_brake_N[g], t_s - t0);
+      db[g] = controlled_db_ ? DynamicBrakeRampTo_N(scenario_.train, state.dynamic_brake_N[g],
+                                                    db_target[g], t_s - t0)
+                             : mass_[g].rheostatic_N;
   };
+  if (prediction) {
+    prediction->model_ = this;
+    prediction->start_ = state;
+    prediction->action_ = action;
+    prediction->count_ = 0;
+    prediction->valid_ = true;
+  }
 
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
@@ -328,7 +394,7 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
   PackTo(next, z);
   Z z_est;
   U u0, u1;
-  std::array<double, kMaxGroups> level0{}, level1{};
+  std::array<double, kMaxGroups> level0{}, level1{}, air{};
   // At the step's start: the state's force, or F_max in "max" mode whatever the state
   // says (states built outside the model).
   std::array<double, kMaxGroups> db0{}, db1{};
@@ -358,9 +424,11 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
             uniform ? ch.level_after_factor(apply_factor_, release_factor_)
                     : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
       }
+      const double sub_t0 = cur + p * D.h_s;
+      const double sub_t1 = cur + (p + 1) * D.h_s;
       if (controlled_db_) {
-        dynamic_brake(cur + p * D.h_s, db0);
-        dynamic_brake(cur + (p + 1) * D.h_s, db1);
+        dynamic_brake(sub_t0, db0);
+        dynamic_brake(sub_t1, db1);
       }
       Inputs(z, level0, db0, w, u0);
       // Predictor: exact response with the inputs held; corrector: first-order hold
@@ -371,51 +439,79 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
       z = z_est;
       z.noalias() += gamma1.lazyProduct(u1 - u0);
       for (int g = 0; g < N; ++g) next.brake[g].level = level1[g];
+      if (all_couplers_)
+        for (int g = 0; g < N; ++g)
+          air[g] = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(N - 1 + g), level1[g]);
 
-      // Coupler forces, cost and the state at the sub-step's end.
       std::array<double, kMaxGroups> f{};
-      double sum = 0.0;
-      double peak = out.peak_coupler_force_N;
-      for (int i = 0; i < N - 1; ++i) {
-        f[i] = k_ * z(i) + d_ * (z(N - 1 + i) - z(N + i));
-        sum += f[i] * f[i];
-        peak = std::max(peak, std::abs(f[i]));
-        next.elongation_m[i] = z(i);
-      }
-      if (all_couplers_) {
-        for (int g = 0; g < N; ++g) {
-          const double air = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(N - 1 + g), level1[g]);
-          sum += InternalCouplerSquares_N2(db1[g], air, g > 0 ? f[g - 1] : 0.0,
-                                           g + 1 < N ? f[g] : 0.0, peak);
-        }
-      }
-      out.cost_N2 += sum / counted_couplers_ * (D.h_s / dt_);
-      out.peak_coupler_force_N = peak;
-      next.time_s = cur + (p + 1) * D.h_s;
-      next.distance_m = z(2 * N - 1);
-      // Speeds and the speed margin over each group's span.
-      const double lead_head = train_length_m_ + next.distance_m;
-      double stretch = 0.0;
-      for (int g = 0; g < N; ++g) {
-        const double v = z(N - 1 + g);
-        next.speed_mps[g] = v;
-        if (g > 0) stretch += z(g - 1);
-        const double head = lead_head - mass_[g].head_offset_m - stretch;
-        out.max_speed_mps = std::max(out.max_speed_mps, v);
-        out.min_speed_margin_mps =
-            std::min(out.min_speed_margin_mps,
-                     track_.min_speed_limit_mps(head - mass_[g].length_m, head) - v);
-        if (v <= 0.0) out.stalled = true;
-      }
+      SubstepEnd<N>(z, air, db1, D.h_s, out, next, f);
+      next.time_s = sub_t1;
       if (trace) {
         SubstepSample smp{next.time_s, next.distance_m, next.speed_mps, {}};
         for (int i = 0; i < N - 1; ++i) smp.coupler_N[i] = f[i];
         trace->push_back(smp);
       }
+      if (prediction && prediction->valid_) {
+        if (&D == &scratch || prediction->count_ == PredictionTrace::kCapacity) {
+          prediction->valid_ = false;
+        } else {
+          auto& st = prediction->substeps_[static_cast<size_t>(prediction->count_++)];
+          st.discretization = &D;
+          st.t0_s = sub_t0;
+          st.t1_s = sub_t1;
+          for (int j = 0; j < 2 * N; ++j) st.z[j] = z(j);
+          st.air_N = air;
+          st.db0_N = db0;
+          st.db1_N = db1;
+        }
+      }
     }
     cur = seg_end;
   }
   next.time_s = t_end;
+  next.dynamic_brake_N = db1;
+  if (prediction) prediction->next_ = next;
+  return out;
+}
+
+template <int N>
+StepOutcome GroupModel::VariantN(const PredictionTrace& trace, const NotchAction& action,
+                                 GroupState& next) const {
+  using Z = Eigen::Matrix<double, 2 * N, 1>;
+  using U = Eigen::Matrix<double, N, 1>;
+  using Phi = Eigen::Map<const Eigen::Matrix<double, 2 * N, 2 * N>>;
+  using Gamma = Eigen::Map<const Eigen::Matrix<double, 2 * N, N>>;
+  const GroupState& state = trace.start_;
+  next = trace.next_;
+  next.dynamic_brake_option = action.dynamic_brake_option;
+  StepOutcome out;
+  out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
+  // dz: this action's state minus the traced one. The inputs differ by the dynamic
+  // brake only (u = −D + forces of the traced sub-step), so Δu = D_traced − D.
+  Z dz = Z::Zero();
+  Z z;
+  U du0, du1;
+  std::array<double, kMaxGroups> db1{};
+  const auto target = DynamicBrakeTargets(state, action);
+  const auto& tp = scenario_.train;
+  for (int e = 0; e < trace.count_; ++e) {
+    const auto& st = trace.substeps_[static_cast<size_t>(e)];
+    const Discretization& D = *st.discretization;
+    for (int g = 0; g < N; ++g) {
+      const double from = state.dynamic_brake_N[g];
+      du0(g) = st.db0_N[g] - DynamicBrakeRampTo_N(tp, from, target[g], st.t0_s - state.time_s);
+      db1[g] = DynamicBrakeRampTo_N(tp, from, target[g], st.t1_s - state.time_s);
+      du1(g) = st.db1_N[g] - db1[g];
+    }
+    Z dz_est;
+    dz_est.noalias() = Phi(D.phi.data()).lazyProduct(dz);
+    dz_est.noalias() += Gamma(D.gamma0.data()).lazyProduct(du0);
+    dz = dz_est;
+    dz.noalias() += Gamma(D.gamma1.data()).lazyProduct(du1 - du0);
+    z = Eigen::Map<const Z>(st.z.data()) + dz;
+    std::array<double, kMaxGroups> f{};
+    SubstepEnd<N>(z, st.air_N, db1, D.h_s, out, next, f);
+  }
   next.dynamic_brake_N = db1;
   return out;
 }

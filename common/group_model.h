@@ -5,7 +5,9 @@
 // enter as inputs that vary linearly over each sub-step, with sub-step boundaries at
 // every brake activation. The model is immutable; Step() is a pure function of
 // (model, state, action, disturbance), so many paths run side by side.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -98,8 +100,43 @@ struct SubstepSample {
 };
 
 class GroupModel {
+ private:
+  struct Discretization {
+    MatZZ phi;     // e^{Ā h}
+    MatZN gamma0;  // ∫ e^{Āτ} dτ B̄            (input held at its start value)
+    MatZN gamma1;  // (1/h)∫ e^{Ā(h−τ)} τ dτ B̄  (input ramp to its end value)
+    double h_s = 0.0;
+  };
+
  public:
   explicit GroupModel(const Scenario& scenario);
+
+  // The sub-steps of one prediction (Predict with a trace), from which PredictVariant
+  // derives the predictions of actions with the same air notches and other
+  // dynamic-brake commands. Large (tens of kB): keep one per thread and reuse it.
+  class PredictionTrace {
+   public:
+    // False when the prediction left the epoch's sub-step grid (a command off it):
+    // PredictVariant then predicts in full, as it does for another model's trace.
+    bool valid() const { return valid_; }
+
+   private:
+    friend class GroupModel;
+    struct Substep {
+      const Discretization* discretization;
+      double t0_s, t1_s;                            // its start and end
+      std::array<double, kMaxDim> z;                // state at its end
+      std::array<double, kMaxGroups> air_N;         // air brake at its end (all_couplers)
+      std::array<double, kMaxGroups> db0_N, db1_N;  // dynamic brake at start and end
+    };
+    static constexpr int kCapacity = 96;
+    std::array<Substep, kCapacity> substeps_;
+    int count_ = 0;
+    bool valid_ = false;
+    const GroupModel* model_ = nullptr;
+    GroupState start_, next_;
+    NotchAction action_;
+  };
 
   int groups() const { return n_; }
   int dim() const { return dim_; }
@@ -125,11 +162,29 @@ class GroupModel {
   // (clipped to the envelope at the state's speed), `tau_s` into the step: the rate
   // limit's ramp. "max" mode: F_max.
   double DynamicBrakeAt_N(const GroupState& state, int g, double command_N, double tau_s) const;
+  // Each locomotive's command clipped to its envelope at the state's speed (controlled
+  // dynamic brake; zeros in "max" mode).
+  std::array<double, kMaxGroups> DynamicBrakeTargets(const GroupState& state,
+                                                     const NotchAction& action) const;
   // Sum over the couplers inside group g (rigid, quasi-static; MODEL.md §9) of f² and
   // their largest |f|, for dynamic brake D, air brake B and the inter-group tensions
   // ahead and behind.
   double InternalCouplerSquares_N2(double db_N, double air_N, double ahead_N, double behind_N,
-                                   double& peak_N) const;
+                                   double& peak_N) const {
+    const std::array<double, 4> x{db_N, air_N, ahead_N, behind_N};
+    // T_j is affine in j, so the largest internal force sits at the first or last row.
+    double front = 0.0, back = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      front += internal_ends_[0][i] * x[i];
+      back += internal_ends_[1][i] * x[i];
+    }
+    peak_N = std::max(peak_N, std::max(std::abs(front), std::abs(back)));
+    // xᵀ Q x over Q's upper triangle (off-diagonal terms doubled in internal_q_).
+    const auto& q = internal_q_;
+    return x[0] * (q[0] * x[0] + q[1] * x[1] + q[2] * x[2] + q[3] * x[3]) +
+           x[1] * (q[4] * x[1] + q[5] * x[2] + q[6] * x[3]) + x[2] * (q[7] * x[2] + q[8] * x[3]) +
+           x[3] * q[9] * x[3];
+  }
   double decision_step_s() const { return dt_; }
 
   GroupState InitialState() const;
@@ -138,8 +193,19 @@ class GroupModel {
   // disturbance w (per group, m/s²). `trace` (optional) receives every sub-step end.
   StepOutcome Step(const GroupState& state, const NotchAction& action, const VecN& w,
                    GroupState& next, std::vector<SubstepSample>* trace = nullptr) const;
-  // Eq (22): the post-decision state is the w = 0 step.
-  StepOutcome Predict(const GroupState& state, const NotchAction& action, GroupState& next) const;
+  // Eq (22): the post-decision state is the w = 0 step; `trace` (optional) keeps its
+  // sub-steps for PredictVariant.
+  StepOutcome Predict(const GroupState& state, const NotchAction& action, GroupState& next,
+                      PredictionTrace* trace = nullptr) const;
+  // The prediction of `action`, which has the traced action's air notches and its own
+  // dynamic-brake commands (controlled dynamic brake): the traced sub-steps plus the
+  // exact response of the linear coupler and speed dynamics to the difference in
+  // dynamic-brake force, with the speed- and position-dependent forces (running
+  // resistance, grade, curve, air-brake friction) those of the traced sub-steps
+  // (docs/LEARNING.md "Shared predictions"). The traced action's own commands give the
+  // traced prediction exactly.
+  StepOutcome PredictVariant(const PredictionTrace& trace, const NotchAction& action,
+                             GroupState& next) const;
   // Eq (23) made explicit: add the disturbance's effect to a prediction.
   void ApplyDisturbance(const VecN& w, GroupState& predicted) const;
   const MatZN& disturbance_map() const { return disturbance_map_; }
@@ -156,12 +222,6 @@ class GroupModel {
   const MatZZ& continuous_A() const { return A_; }
 
  private:
-  struct Discretization {
-    MatZZ phi;     // e^{Ā h}
-    MatZN gamma0;  // ∫ e^{Āτ} dτ B̄            (input held at its start value)
-    MatZN gamma1;  // (1/h)∫ e^{Ā(h−τ)} τ dτ B̄  (input ramp to its end value)
-    double h_s = 0.0;
-  };
   Discretization Discretize(double h_s) const;
   void BuildModes();
   const Discretization& DiscretizationFor(double h_s, Discretization& scratch) const;
@@ -177,11 +237,24 @@ class GroupModel {
   void Inputs(const Z& z, const std::array<double, kMaxGroups>& level,
               const std::array<double, kMaxGroups>& db_N, const VecN& w, U& u) const;
   StepOutcome Integrate(const GroupState& state, const NotchAction& action, const VecN& w,
-                        GroupState& next, std::vector<SubstepSample>* trace) const;
+                        GroupState& next, std::vector<SubstepSample>* trace,
+                        PredictionTrace* prediction) const;
   // The step for N groups with fixed-size vectors (Integrate dispatches on n_).
   template <int N>
   StepOutcome IntegrateN(const GroupState& state, const NotchAction& action, const VecN& w,
-                         GroupState& next, std::vector<SubstepSample>* trace) const;
+                         GroupState& next, std::vector<SubstepSample>* trace,
+                         PredictionTrace* prediction) const;
+  template <int N>
+  StepOutcome VariantN(const PredictionTrace& trace, const NotchAction& action,
+                       GroupState& next) const;
+  // The end of a sub-step of h_s at packed state z, with air brake `air_N` (read only
+  // for all_couplers) and dynamic brake `db_N`: its coupler forces `f`, its share of
+  // the cost, the peak force, speed margins and stalling in `out`, and z's elongations,
+  // speeds and distance in `next`.
+  template <int N, class Z>
+  void SubstepEnd(const Z& z, const std::array<double, kMaxGroups>& air_N,
+                  const std::array<double, kMaxGroups>& db_N, double h_s, StepOutcome& out,
+                  GroupState& next, std::array<double, kMaxGroups>& f) const;
 
   Scenario scenario_;
   double train_length_m_ = 0.0;  // cached: every force evaluation needs it
@@ -198,10 +271,11 @@ class GroupModel {
   bool controlled_db_ = false;
   bool all_couplers_ = false;
   int counted_couplers_ = 1;
-  // Internal couplers of a rigid group: T_j = a_j · (D, B, T_ahead, T_behind) and the
-  // quadratic form Q = Σ_j a_j a_jᵀ.
-  std::vector<Eigen::Vector4d> internal_rows_;
-  Eigen::Matrix4d internal_q_ = Eigen::Matrix4d::Zero();
+  // Internal couplers of a rigid group: T_j = a_j · (D, B, T_ahead, T_behind), the first
+  // and last rows a_j, and the quadratic form Q = Σ_j a_j a_jᵀ as its upper triangle
+  // row by row, off-diagonal entries doubled.
+  std::array<std::array<double, 4>, 2> internal_ends_{};
+  std::array<double, 10> internal_q_{};
   MatZZ A_;
   MatZN B_;
   Discretization uniform_;                            // h = Δt / substeps

@@ -256,5 +256,78 @@ TEST(DistributedPowerScenarios, BadKeysAreOneLineErrors) {
   EXPECT_NO_THROW(ParseScenario(base + "[train]\ngroup_coupling = \"equivalent\"\n", "t"));
 }
 
+// The dynamic-brake choices that share an air action, predicted from one traced
+// prediction (GroupModel::PredictVariant) and each in full, along a Case 2 DP trip
+// that releases, applies and holds the air brake: the traced commands give the traced
+// prediction exactly, the others stay within a small fraction of what the choices
+// change.
+TEST(SharedPrediction, VariantsMatchFullPredictionsAlongATrip) {
+  const Scenario s = LoadScenario(test::SourcePath("scenarios/case2_dp.toml"));
+  const GroupModel m(s);
+  const int n = m.groups();
+  const double f_max = s.train.rheostatic_brake_max_N;
+  const std::vector<double> levels = {0.0, 0.35, 0.4, 0.45, 0.7, 1.0};
+  auto action = [&](int notch, size_t k) {
+    NotchAction a;
+    a.notch.fill(static_cast<std::uint8_t>(notch));
+    for (int g = 0; g < n; ++g)  // per-locomotive offsets, as a fence gives
+      a.dynamic_brake_N[g] = std::max(0.0, levels[k] * f_max + (g - 1.5) * 15e3);
+    a.dynamic_brake_option = static_cast<std::uint8_t>(k);
+    return a;
+  };
+  GroupModel::PredictionTrace trace;
+  GroupState x = m.InitialState();
+  double speed_err = 0.0, speed_spread = 0.0, force_err = 0.0, force_spread = 0.0;
+  double cost_err = 0.0, margin_err = 0.0;
+  int compared = 0;
+  for (int t = 0; t < 300 && x.distance_m < s.trip.route_length_m; ++t) {
+    const int notch = (t / 35) % 3 == 1 ? 1 : 0;  // 70 s applied out of every 210 s
+    const size_t traced = static_cast<size_t>(t) % levels.size();
+    GroupState ref, variant;
+    const StepOutcome ro = m.Predict(x, action(notch, traced), ref, &trace);
+    ASSERT_TRUE(trace.valid());
+    const StepOutcome same = m.PredictVariant(trace, action(notch, traced), variant);
+    EXPECT_EQ(same.cost_N2, ro.cost_N2);
+    EXPECT_EQ(variant.speed_mps, ref.speed_mps);
+    EXPECT_EQ(variant.elongation_m, ref.elongation_m);
+    EXPECT_EQ(variant.dynamic_brake_N, ref.dynamic_brake_N);
+    std::vector<GroupState> full(levels.size());
+    for (size_t k = 0; k < levels.size(); ++k) {
+      const NotchAction a = action(notch, k);
+      const StepOutcome fo = m.Predict(x, a, full[k]);
+      const StepOutcome vo = m.PredictVariant(trace, a, variant);
+      EXPECT_EQ(variant.dynamic_brake_N, full[k].dynamic_brake_N);
+      EXPECT_EQ(variant.dynamic_brake_option, k);
+      EXPECT_EQ(variant.brake[0].level, full[k].brake[0].level);
+      for (int g = 0; g < n; ++g) {
+        speed_err = std::max(speed_err, std::abs(variant.speed_mps[g] - full[k].speed_mps[g]));
+        speed_spread = std::max(speed_spread, std::abs(full[k].speed_mps[g] - ref.speed_mps[g]));
+      }
+      for (int i = 0; i + 1 < n; ++i) {
+        force_err = std::max(force_err,
+                             std::abs(m.CouplerForce_N(variant, i) - m.CouplerForce_N(full[k], i)));
+        force_spread = std::max(force_spread,
+                                std::abs(m.CouplerForce_N(full[k], i) - m.CouplerForce_N(ref, i)));
+      }
+      cost_err = std::max(cost_err, std::abs(vo.cost_N2 - fo.cost_N2) / fo.cost_N2);
+      margin_err =
+          std::max(margin_err, std::abs(vo.min_speed_margin_mps - fo.min_speed_margin_mps));
+      EXPECT_EQ(vo.stalled, fo.stalled);
+      ++compared;
+    }
+    // Hold the speed with the choices: strongest above 65 km/h, weakest below 55.
+    const double v_kmh = mps_to_kmh(x.speed_mps[0]);
+    x = full[v_kmh > 65.0 ? 5 : v_kmh < 55.0 ? 1 : 3];
+    m.ApplyDisturbance(DrawDisturbance(s, n, 1, 0, t), x);
+  }
+  // What is neglected, the speed difference's effect on resistance and air-brake
+  // friction, is second order: bounds about ten times this trip's (docs/LEARNING.md).
+  EXPECT_LT(speed_err, 5e-3 * speed_spread);
+  EXPECT_LT(force_err, 5e-3 * force_spread);
+  EXPECT_LT(cost_err, 2e-4);
+  EXPECT_LT(margin_err, 2e-4);
+  EXPECT_GT(compared, 1000);
+}
+
 }  // namespace
 }  // namespace hhadp
