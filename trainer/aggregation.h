@@ -51,6 +51,15 @@ constexpr const auto& EnumNames(Feature) {
   return kFeatureNames;
 }
 
+// How LearningProblem predicts the dynamic-brake choices that share an air action:
+// each in full, or one in full and the others from it (GroupModel::PredictVariant).
+enum class DynamicBrakePrediction { kExact, kShared };
+inline constexpr EnumNameTable<DynamicBrakePrediction, 2> kDynamicBrakePredictionNames{
+    {{DynamicBrakePrediction::kExact, "exact"}, {DynamicBrakePrediction::kShared, "shared"}}};
+constexpr const auto& EnumNames(DynamicBrakePrediction) {
+  return kDynamicBrakePredictionNames;
+}
+
 // Per-group notch/timer axes of AggregationConfig::per_group_rules.
 enum class PerGroupRules { kAuto, kYes, kNo };
 inline constexpr EnumNameTable<PerGroupRules, 3> kPerGroupRulesNames{
@@ -99,6 +108,10 @@ struct AggregationConfig {
   // inside the groups, which the group model counts quasi-statically; the split between
   // the locomotives (fence and damper) is not limited.
   double dynamic_brake_level_rate_per_s = 0.0;
+  // "shared": per air action, the choice in force (or the first) is predicted in full
+  // and the others from its sub-steps by the linear response to their difference in
+  // dynamic-brake force (docs/LEARNING.md "Shared predictions"); "exact": each in full.
+  DynamicBrakePrediction dynamic_brake_prediction = DynamicBrakePrediction::kExact;
 
   void Validate(const std::string& where) const;  // throws InputError naming the key
 
@@ -123,6 +136,7 @@ struct AggregationConfig {
     a->Visit(HHADP_NVP(tie_groups));
     a->Visit(HHADP_NVP(dynamic_brake_levels));
     a->Visit(HHADP_NVP(dynamic_brake_level_rate_per_s));
+    a->Visit(HHADP_NVP(dynamic_brake_prediction));
   }
 };
 

@@ -160,11 +160,24 @@ void LearningProblem::Evaluate(const GroupState& s, const RuleState& rs, int epo
   double gain = 0.0;
   for (int g = 0; g < n; ++g) gain = std::max(gain, worst_gain_mps_[static_cast<size_t>(g)]);
   const bool last_epoch = epoch + 1 >= horizon_;
+  // Shared predictions: ExpandDynamicBrake lays the choices of each air action out in
+  // one block of K; the choice in force (or the first) is traced, the others follow it.
+  const auto k_options = static_cast<size_t>(std::max(1, db_options_));
+  const bool shared = db_options_ > 1 && aggregation_.config().dynamic_brake_prediction ==
+                                             DynamicBrakePrediction::kShared;
+  const size_t traced = s.dynamic_brake_option < k_options ? s.dynamic_brake_option : 0;
+  thread_local GroupModel::PredictionTrace trace;  // large: one per thread, reused
   size_t feasible = 0;
-  for (size_t i = 0; i < allowed.size(); ++i) {
+  for (size_t j = 0; j < allowed.size(); ++j) {
+    // Within each block, the traced choice first.
+    const size_t block = j - j % k_options;
+    const size_t k = j % k_options;
+    const size_t i = !shared ? j : block + (k == 0 ? traced : (k <= traced ? k - 1 : k));
     Candidate& c = out[i];
     c.action = allowed[i];
-    const StepOutcome o = model_.Predict(s, c.action, c.post);  // Eq (22)
+    const StepOutcome o = !shared               ? model_.Predict(s, c.action, c.post)  // Eq (22)
+                          : i == block + traced ? model_.Predict(s, c.action, c.post, &trace)
+                                                : model_.PredictVariant(trace, c.action, c.post);
     c.rules = rs;
     rules_.Advance(c.rules, c.action, s.time_s);
     c.terminal = c.post.distance_m >= route_m_;

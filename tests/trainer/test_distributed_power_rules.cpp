@@ -293,5 +293,52 @@ TEST(DynamicBrakeLearner, ALevelRateLimitsHowFastTheTotalMoves) {
   EXPECT_THROW(agg.Validate("t"), InputError);
 }
 
+// dynamic_brake_prediction = "shared" (the shipped Case 2 DP file): the same candidates
+// in the same order as "exact", the choice in force predicted exactly, the others
+// within a small fraction of what the choices change, along a path.
+TEST(DynamicBrakeLearner, SharedPredictionsGiveTheExactCandidatesClosely) {
+  const Scenario s = Load("case2_dp.toml");
+  const TrainConfig shipped =
+      LoadTrainConfig(std::string(HHADP_SOURCE_DIR) + "/scenarios/train/case2_dp.train.toml", s);
+  ASSERT_EQ(shipped.aggregation.dynamic_brake_prediction, DynamicBrakePrediction::kShared);
+  TrainConfig exact_config = shipped;
+  exact_config.aggregation.dynamic_brake_prediction = DynamicBrakePrediction::kExact;
+  const LearningProblem shared(s, shipped), exact(s, exact_config);
+  std::vector<NotchAction> allowed;
+  std::vector<Candidate> a, b;
+  GroupState x = exact.model().InitialState();
+  RuleState rs;
+  int epochs = 0, same_cells = 0, cells = 0;
+  double cost_err = 0.0, speed_err = 0.0;
+  for (int t = 0; t < exact.horizon_epochs() && x.distance_m < exact.route_m(); ++t) {
+    shared.EvaluateCandidates(x, rs, t, allowed, a, /*with_lookahead=*/false);
+    exact.EvaluateCandidates(x, rs, t, allowed, b, /*with_lookahead=*/false);
+    ASSERT_EQ(a.size(), b.size()) << "epoch " << t;
+    for (size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].action, b[i].action);
+      if (a[i].action.dynamic_brake_option == x.dynamic_brake_option) {
+        EXPECT_EQ(a[i].step_cost_N2, b[i].step_cost_N2);
+        EXPECT_EQ(a[i].post.speed_mps, b[i].post.speed_mps);
+      }
+      cost_err = std::max(cost_err, std::abs(a[i].step_cost_N2 / b[i].step_cost_N2 - 1.0));
+      for (int g = 0; g < 4; ++g)
+        speed_err = std::max(speed_err, std::abs(a[i].post.speed_mps[g] - b[i].post.speed_mps[g]));
+      same_cells += a[i].cell == b[i].cell ? 1 : 0;
+      ++cells;
+    }
+    ++epochs;
+    // On along the choices in turn, with the air notch of the first candidate.
+    const Candidate& next = b[static_cast<size_t>(t) % b.size()];
+    if (next.terminal) break;
+    x = next.post;
+    rs = next.rules;
+    exact.model().ApplyDisturbance(exact.Disturbance(1, 0, t), x);
+  }
+  EXPECT_GT(epochs, 100);
+  EXPECT_LT(cost_err, 1e-3);
+  EXPECT_LT(speed_err, 1e-4);
+  EXPECT_GT(same_cells, 0.99 * cells);
+}
+
 }  // namespace
 }  // namespace hhadp
