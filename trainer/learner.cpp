@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -100,8 +101,9 @@ struct Workspace {
   std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
   std::vector<char> visited;      // candidate's cell visited (or terminal); visited_first
   std::vector<size_t> kept;       // indices the look-ahead filter keeps
-  std::vector<Lookahead::Verdict> verdicts;  // full verdicts when no candidate is safe
-  std::vector<char> fallback;                // candidates kept when none is safe
+  std::vector<Lookahead::Verdict> verdicts;       // full verdicts when no candidate is safe
+  std::vector<char> fallback;                     // candidates kept when none is safe
+  std::vector<std::pair<double, size_t>> by_gap;  // guided step: candidates by gap
   // This decision's actions and candidates: the two above, or a memo entry's.
   const std::vector<NotchAction>* actions = &allowed;
   const std::vector<Candidate>* cand = &candidates;
@@ -111,6 +113,7 @@ struct Workspace {
     score.reserve(81);
     safe.reserve(81);
     kept.reserve(81);
+    by_gap.reserve(81);
   }
   Workspace(const Workspace&) = delete;  // the views point into this one
   Workspace& operator=(const Workspace&) = delete;
@@ -198,6 +201,24 @@ class LazyGuard {
     for (size_t i = 0; i < ws_.cand->size(); ++i)
       if (Safe(i)) return true;
     return false;
+  }
+  // The kept candidate that `in` accepts with the least gap(i), the first on ties, or n
+  // (= none): Kept() asked lazily, the candidates nearest first.
+  template <class In, class Gap>
+  size_t NearestKept(In&& in, Gap&& gap) {
+    const size_t n = ws_.cand->size();
+    auto& order = ws_.by_gap;
+    order.clear();
+    for (size_t i = 0; i < n; ++i)
+      if (in(i)) order.emplace_back(gap(i), i);
+    std::sort(order.begin(), order.end());
+    for (const auto& [g, i] : order)
+      if (Safe(i)) return i;
+    if (!applies_ || AnySafe()) return n;  // the kept ones are the safe ones
+    const std::vector<char>& keep = Fallback();
+    for (const auto& [g, i] : order)
+      if (keep[i]) return i;
+    return n;
   }
   const std::vector<size_t>& Kept() {
     auto& k = ws_.kept;
@@ -318,18 +339,18 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
       const DecisionContext ctx{model, problem.rules(), s, rs, t, *ws.actions};
       const NotchAction a = guide->Decide(ctx);
       // The guide's notches, with the dynamic-brake choice nearest its commands.
-      double nearest = INFINITY;
-      for (const size_t i : guard.Kept()) {
-        if (!cand[i].action.SameNotches(a, model.groups())) continue;
-        double gap = 0.0;
-        for (int g = 0; g < model.groups(); ++g)
-          gap += std::abs(cand[i].action.dynamic_brake_N[g] - a.dynamic_brake_N[g]);
-        if (gap < nearest) {
-          nearest = gap;
-          chosen = i;
-        }
+      const size_t nearest = guard.NearestKept(
+          [&](size_t i) { return cand[i].action.SameNotches(a, model.groups()); },
+          [&](size_t i) {
+            double gap = 0.0;
+            for (int g = 0; g < model.groups(); ++g)
+              gap += std::abs(cand[i].action.dynamic_brake_N[g] - a.dynamic_brake_N[g]);
+            return gap;
+          });
+      if (nearest < cand.size()) {
+        chosen = nearest;
+        ++r.guided_steps;
       }
-      if (nearest < INFINITY) ++r.guided_steps;
     } else if (cand.size() > 1) {
       // Exploration: with probability η a uniformly random action among the kept
       // candidates (legal, feasible if any is, look-ahead safe if any is).

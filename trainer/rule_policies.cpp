@@ -1,6 +1,7 @@
 #include "trainer/rule_policies.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -75,18 +76,29 @@ void FenceCommands(const FenceFrame& f, double base_N, bool keep_total, NotchAct
     fill(0.0);
     return;
   }
-  // Σ clip(t_i + λ) rises monotonically with λ: bisect for the wanted total.
+  // S(λ) = Σ clip(t_i + λ, 0, top_i) is piecewise linear and nondecreasing, with kinks
+  // at −t_i and top_i − t_i: the least λ with S(λ) = want lies on the first piece that
+  // reaches it.
   const double want = std::min(n * base_N, f.top_sum_N);
-  double lo = -2.0 * f.f_max_N - 1.0, hi = 2.0 * f.f_max_N + 1.0;
+  std::array<double, 2 * kMaxGroups> kink{};
   for (int g = 0; g < n; ++g) {
-    lo = std::min(lo, -target[g] - 1.0);
-    hi = std::max(hi, f.top_N[g] - target[g] + 1.0);
+    kink[2 * g] = -target[g];
+    kink[2 * g + 1] = f.top_N[g] - target[g];
   }
-  for (int it = 0; it < 60 && hi - lo > 1e-3; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (fill(mid) < want ? lo : hi) = mid;
+  std::sort(kink.begin(), kink.begin() + 2 * n);
+  double lambda = kink[0];
+  double below = fill(kink[0]);
+  for (int j = 1; j < 2 * n && below < want; ++j) {
+    const double above = fill(kink[j]);
+    if (above >= want) {
+      lambda = kink[j - 1] + (kink[j] - kink[j - 1]) * (want - below) / (above - below);
+      below = want;
+    } else {
+      lambda = kink[j];
+      below = above;
+    }
   }
-  fill(hi);
+  fill(lambda);
 }
 
 void FenceCommands(const GroupModel& model, const GroupState& state, double base_N,
@@ -153,7 +165,8 @@ void RulePolicy::DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, Notch
 }
 
 double RulePolicy::PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others,
-                                  int first, double first_s, int then, double horizon_s) const {
+                                  int first, double first_s, int then, double horizon_s,
+                                  double threshold_mps) const {
   const GroupModel& m = ctx.model;
   const auto& sc = m.scenario();
   const double dt = m.decision_step_s();
@@ -174,6 +187,7 @@ double RulePolicy::PlanMargin_mps(const DecisionContext& ctx, int g, const Notch
       if (kind_ == RuleKind::kIcs && j != g) continue;
       margin = std::min(margin, m.SpeedLimit_mps(next, j) - next.speed_mps[static_cast<size_t>(j)]);
     }
+    if (margin < threshold_mps) break;  // the comparison with the threshold is decided
     s = next;
     if (next.distance_m >= sc.trip.route_length_m) break;
   }
@@ -193,8 +207,9 @@ int RulePolicy::GroupDecision(const DecisionContext& ctx, int g, const NotchActi
 
   if (rs.notch == 0) {
     // Apply now if waiting one more epoch before applying would be too late.
-    if (allowed(1) && PlanMargin_mps(ctx, g, others, 0, dt, 1, dt + opt_.lookahead_s) <
-                          kmh_to_mps(opt_.apply_margin_kmh))
+    const double apply_mps = kmh_to_mps(opt_.apply_margin_kmh);
+    if (allowed(1) &&
+        PlanMargin_mps(ctx, g, others, 0, dt, 1, dt + opt_.lookahead_s, apply_mps) < apply_mps)
       return 1;
     return 0;
   }
@@ -205,14 +220,15 @@ int RulePolicy::GroupDecision(const DecisionContext& ctx, int g, const NotchActi
     // build-up has turned the speed around, stays under the limits.
     const double reapply_s = sc.rules.air_filled_time_s;
     const double horizon_s = reapply_s + m.brake_delay_s(g) + 2.0 * sc.brake.apply_time_constant_s;
-    if (PlanMargin_mps(ctx, g, others, 0, reapply_s, 1, horizon_s) >=
-        kmh_to_mps(opt_.release_margin_kmh))
+    const double release_mps = kmh_to_mps(opt_.release_margin_kmh);
+    if (PlanMargin_mps(ctx, g, others, 0, reapply_s, 1, horizon_s, release_mps) >= release_mps)
       return 0;
   }
   const int deeper = rs.notch + 1;
+  const double deepen_mps = kmh_to_mps(opt_.deepen_margin_kmh);
   if (deeper < notches && allowed(deeper) &&
-      PlanMargin_mps(ctx, g, others, rs.notch, opt_.lookahead_s, rs.notch, opt_.lookahead_s) <
-          kmh_to_mps(opt_.deepen_margin_kmh))
+      PlanMargin_mps(ctx, g, others, rs.notch, opt_.lookahead_s, rs.notch, opt_.lookahead_s,
+                     deepen_mps) < deepen_mps)
     return deeper;
   return rs.notch;
 }

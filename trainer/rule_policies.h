@@ -112,9 +112,10 @@ class RulePolicy : public Policy {
   // Lowest predicted margin (m/s) of the watched groups (LCS: all; ICS: group g) under
   // the worst-case disturbance when the controlled groups (LCS: all; ICS: g) follow
   // notch `first` for `first_s` seconds and then `then`, the others `others`, over
-  // `horizon_s` seconds.
+  // `horizon_s` seconds. The plan stops once the margin is below `threshold_mps`: the
+  // caller only compares it with that threshold.
   double PlanMargin_mps(const DecisionContext& ctx, int g, const NotchAction& others, int first,
-                        double first_s, int then, double horizon_s) const;
+                        double first_s, int then, double horizon_s, double threshold_mps) const;
   static void DynamicBrakeOf(RuleKind kind, const DecisionContext& ctx, NotchAction& action);
   RuleKind kind_;
   RulePolicyOptions opt_;
