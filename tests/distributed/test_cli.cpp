@@ -162,7 +162,9 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
   // Domain <= 230 as the permissions require.
   const int domain = UniqueDomain();
   const std::string run = UniqueRun("sectrain");
-  constexpr int kIterations = 3000;
+  // Long enough that both workers have joined, and are stopped below, before one of
+  // them alone could finish the run: a secured handshake can take seconds.
+  constexpr int kIterations = 20000;
   std::vector<std::string> argv = {kHhadp,           "train",
                                    "--scenario",     kCase1,
                                    "--workers",      "2",
