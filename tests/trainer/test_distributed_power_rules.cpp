@@ -2,6 +2,7 @@
 // docs/LEARNING.md "Distributed power").
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 #include <string>
 
@@ -66,6 +67,36 @@ TEST(DynamicBrakeRules, FenceOffsetsEachLocomotiveByItsGroupsLineForce) {
   NotchAction full;
   FenceCommands(m, x, f_max, {}, true, full);
   for (int g = 0; g < 4; ++g) EXPECT_NEAR(full.dynamic_brake_N[g], f_max, 1.0);
+}
+
+// With keep_total the commands are clip(t_i + λ, 0, top_i) with one shift λ and their
+// sum the wanted total, also where some clip at 0 or at their envelope.
+TEST(DynamicBrakeRules, KeptTotalsAreExactWhereTheEnvelopesClip) {
+  FenceFrame f;
+  f.groups = 4;
+  f.f_max_N = 323e3;
+  f.line_N = {-90e3, 40e3, 10e3, 120e3};
+  f.damper_N = {5e3, -20e3, 10e3, 5e3};
+  for (int g = 0; g < 4; ++g) f.mean_line_N += f.line_N[g] / 4;
+  f.top_N = {323e3, 200e3, 323e3, 150e3};
+  for (int g = 0; g < 4; ++g) f.top_sum_N += f.top_N[g];
+  for (const double base : {0.0, 20e3, 60e3, 120e3, 200e3, 240e3, 249e3, 323e3}) {
+    NotchAction a;
+    FenceCommands(f, base, /*keep_total=*/true, a);
+    double sum = 0.0, shift = NAN;
+    for (int g = 0; g < 4; ++g) {
+      const double d = a.dynamic_brake_N[g];
+      EXPECT_GE(d, 0.0);
+      EXPECT_LE(d, f.top_N[g]);
+      sum += d;
+      const double target = base + f.line_N[g] - f.mean_line_N + f.damper_N[g];
+      if (d > 0.0 && d < f.top_N[g]) {  // unclipped: all share one shift
+        if (std::isnan(shift)) shift = d - target;
+        EXPECT_NEAR(d - target, shift, 1e-6) << base;
+      }
+    }
+    EXPECT_NEAR(sum, std::min(4 * base, f.top_sum_N), 1e-6) << base;
+  }
 }
 
 // The modal damper pushes on its own mode only: no net force, none on the other modes,
