@@ -38,18 +38,18 @@ inline double AirBrakeForce_N(const BrakeParams& b, double braked_mass_kg, doubl
          braked_mass_kg * kGravity_mps2;
 }
 
-// Dynamic-brake force `tau_s` into a step that starts at `from_N` with command
-// `command_N` (MODEL.md §9): the command clipped to [0, envelope(v)] and reached at
-// most at train.dynamic_brake_rate_N_per_s.
+// The dynamic brake's target under command `command_N`: clipped to [0, envelope(v)].
 inline double DynamicBrakeTarget_N(const TrainParams& p, double command_N, double speed_mps) {
   return std::clamp(command_N, 0.0, p.dynamic_brake_envelope_N(speed_mps));
 }
-// The ramp to a target that DynamicBrakeTarget_N gave.
+// Dynamic-brake force `tau_s` into a step that starts at `from_N`, moving towards
+// `target_N` (DynamicBrakeTarget_N) at most at train.dynamic_brake_rate_N_per_s.
 inline double DynamicBrakeRampTo_N(const TrainParams& p, double from_N, double target_N,
                                    double tau_s) {
   const double reach = p.dynamic_brake_rate_N_per_s * tau_s;
   return from_N + std::clamp(target_N - from_N, -reach, reach);
 }
+// The same from the command (MODEL.md §9): its target at speed v, reached at that rate.
 inline double DynamicBrakeRamp_N(const TrainParams& p, double from_N, double command_N,
                                  double speed_mps, double tau_s) {
   return DynamicBrakeRampTo_N(p, from_N, DynamicBrakeTarget_N(p, command_N, speed_mps), tau_s);

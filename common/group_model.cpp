@@ -304,6 +304,7 @@ StepOutcome GroupModel::Integrate(const GroupState& state, const NotchAction& ac
 
 StepOutcome GroupModel::PredictVariant(const PredictionTrace& trace, const NotchAction& action,
                                        GroupState& next) const {
+  HHADP_CHECK(trace.model_ != nullptr, "PredictVariant needs a trace that Predict filled");
   if (!trace.valid_ || trace.model_ != this || !controlled_db_ ||
       !action.SameNotches(trace.action_, n_))
     return Predict(trace.start_, action, next);
