@@ -180,9 +180,8 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
   // Long enough that w2 alone cannot finish during the three 3 s stops below, with a
   // margin: a late result must reach the coordinator before the last path is applied.
   // One worker applies up to ≈ 1500 Case 1 paths/s, so the stops (≥ 10 s in all) can
-  // take ≈ 15,000 paths. The run must also outlast the wait for w1 to be caught inside
-  // a path, which is slower when other tests share the cores.
-  r.iterations = 60000;
+  // take ≈ 15,000 paths; 9000 were too few once the group step got faster.
+  r.iterations = 30000;
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
   r.worker_timeout_s = 1.0;
