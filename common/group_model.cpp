@@ -244,14 +244,6 @@ double GroupModel::CouplerForce_N(const GroupState& s, int i) const {
   return k_ * s.elongation_m[i] + d_ * (s.speed_mps[i] - s.speed_mps[i + 1]);
 }
 
-double GroupModel::DynamicBrakeAt_N(const GroupState& state, int g, double command_N,
-                                    double tau_s) const {
-  const auto gi = static_cast<size_t>(g);
-  if (!controlled_db_) return mass_[gi].rheostatic_N;
-  return DynamicBrakeRamp_N(scenario_.train, state.dynamic_brake_N[gi], command_N,
-                            state.speed_mps[gi], tau_s);
-}
-
 std::array<double, kMaxGroups> GroupModel::DynamicBrakeTargets(const GroupState& state,
                                                                const NotchAction& action) const {
   std::array<double, kMaxGroups> target{};
@@ -376,10 +368,7 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
   // The dynamic brake ramps from the state's force towards its command (rate limit).
   const auto db_target = DynamicBrakeTargets(state, action);
   auto dynamic_brake = [&](double t_s, std::array<double, kMaxGroups>& db) {
-    for (int g = 0; g < N; ++g)
-      db[g] = controlled_db_ ? DynamicBrakeRampTo_N(scenario_.train, state.dynamic_brake_N[g],
-                                                    db_target[g], t_s - t0)
-                             : mass_[g].rheostatic_N;
+    for (int g = 0; g < N; ++g) db[g] = DynamicBrakeAt_N(state, db_target, g, t_s - t0);
   };
   if (prediction) {
     prediction->model_ = this;
@@ -494,14 +483,12 @@ StepOutcome GroupModel::VariantN(const PredictionTrace& trace, const NotchAction
   U du0, du1;
   std::array<double, kMaxGroups> db1{};
   const auto target = DynamicBrakeTargets(state, action);
-  const auto& tp = scenario_.train;
   for (int e = 0; e < trace.count_; ++e) {
     const auto& st = trace.substeps_[static_cast<size_t>(e)];
     const Discretization& D = *st.discretization;
     for (int g = 0; g < N; ++g) {
-      const double from = state.dynamic_brake_N[g];
-      du0(g) = st.db0_N[g] - DynamicBrakeRampTo_N(tp, from, target[g], st.t0_s - state.time_s);
-      db1[g] = DynamicBrakeRampTo_N(tp, from, target[g], st.t1_s - state.time_s);
+      du0(g) = st.db0_N[g] - DynamicBrakeAt_N(state, target, g, st.t0_s - state.time_s);
+      db1[g] = DynamicBrakeAt_N(state, target, g, st.t1_s - state.time_s);
       du1(g) = st.db1_N[g] - db1[g];
     }
     Z dz_est;

@@ -158,14 +158,19 @@ class GroupModel {
     double omega_radps = 0.0;
   };
   const std::vector<Mode>& modes() const { return modes_; }
-  // Dynamic-brake force of group g over a step from `state` under command `command_N`
-  // (clipped to the envelope at the state's speed), `tau_s` into the step: the rate
-  // limit's ramp. "max" mode: F_max.
-  double DynamicBrakeAt_N(const GroupState& state, int g, double command_N, double tau_s) const;
   // Each locomotive's command clipped to its envelope at the state's speed (controlled
   // dynamic brake; zeros in "max" mode).
   std::array<double, kMaxGroups> DynamicBrakeTargets(const GroupState& state,
                                                      const NotchAction& action) const;
+  // Dynamic-brake force of group g over a step from `state` towards `target`
+  // (DynamicBrakeTargets), `tau_s` into the step: the rate limit's ramp. "max" mode:
+  // F_max.
+  double DynamicBrakeAt_N(const GroupState& state, const std::array<double, kMaxGroups>& target,
+                          int g, double tau_s) const {
+    const auto gi = static_cast<size_t>(g);
+    if (!controlled_db_) return mass_[gi].rheostatic_N;
+    return DynamicBrakeRampTo_N(scenario_.train, state.dynamic_brake_N[gi], target[gi], tau_s);
+  }
   // Sum over the couplers inside group g (rigid, quasi-static; MODEL.md §9) of f² and
   // their largest |f|, for dynamic brake D, air brake B and the inter-group tensions
   // ahead and behind.
