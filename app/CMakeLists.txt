@@ -15,7 +15,7 @@ add_library(hhadp_app STATIC
 add_library(hhadp::app ALIAS hhadp_app)
 target_include_directories(hhadp_app PUBLIC ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(hhadp_app
-  PUBLIC hhadp::report hhadp::worker hhadp::trainer hhadp::common CLI11::CLI11
+  PUBLIC hhadp::report hhadp::worker hhadp::distributed hhadp::policies hhadp::learning hhadp::common CLI11::CLI11
          nlohmann_json::nlohmann_json
   PRIVATE hhadp_flags)
 target_compile_definitions(hhadp_app PRIVATE HHADP_SOURCE_DIR_STR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,5 @@
 // `hhadp dp`: the exact dynamic program over the aggregated model on a small instance
-// (MODEL.md §7, trainer/exact_dp.h), optionally against Algorithm 1 trained on the
+// (MODEL.md §7, trainer/learning/exact_dp.h), optionally against Algorithm 1 trained on the
 // same aggregated MDP: the oracle that shows whether the learner finds the optimum.
 #include <chrono>
 #include <filesystem>
@@ -12,9 +12,9 @@
 #include "app/cli.h"
 #include "common/error.h"
 #include "common/scenario.h"
-#include "trainer/exact_dp.h"
-#include "trainer/learner.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/exact_dp.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/train_config.h"
 
 namespace hhadp::cli {
 

@@ -3,7 +3,7 @@
 // looked up from the table (TablePolicy: greedy over the legal candidates whose cells
 // were visited in training); a state outside the table falls back to LCS and is
 // counted (docs/LEARNING.md "Driving with a table"). `--controller rollout` improves
-// the table online by rollouts on the model it drives (trainer/rollout_policy.h).
+// the table online by rollouts on the model it drives (trainer/policies/rollout_policy.h).
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -17,9 +17,9 @@
 #include "common/scenario.h"
 #include "common/simulator.h"
 #include "report/plots.h"
-#include "trainer/evaluation.h"
-#include "trainer/rollout_policy.h"
-#include "trainer/table_policy.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/rollout_policy.h"
+#include "trainer/policies/table_policy.h"
 
 namespace hhadp::cli {
 

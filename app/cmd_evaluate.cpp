@@ -13,7 +13,8 @@
 #include "common/scenario.h"
 #include "report/gnuplot.h"
 #include "report/plots.h"
-#include "trainer/evaluation.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/registry.h"
 
 namespace hhadp::cli {
 namespace {
@@ -66,7 +67,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
       "and the plots distribution.png, trajectory_<method>.png, couplers_<method>.png.\n"
       "Example:\n"
       "  hhadp evaluate --scenario scenarios/case2.toml --policies lcs,ics --runs 100 --out eval",
-      fmt::join(PolicyFactory::Global().Usages(), ", ")));
+      fmt::join(StandardPolicies().Usages(), ", ")));
   sub->add_option("--scenario", o->scenario, "Scenario TOML file")
       ->required()
       ->check(CLI::ExistingFile);
@@ -99,7 +100,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
       for (const char* f : {"evaluation.md", "evaluation.csv", "runs.csv"})
         writes.push_back((out / f).string());
       for (size_t i = 0; i < specs.size(); ++i) {
-        const auto policy = PolicyFactory::Global().Make(specs[i], sc);
+        const auto policy = StandardPolicies().Make(specs[i], sc);
         CheckPolicyModel(*policy, specs[i], eo.model);
         policies.push_back({{"spec", specs[i]}, {"label", labels[i]}, {"policy", policy->name()}});
         writes.push_back((out / ("trajectory_" + labels[i] + ".csv")).string());
@@ -134,7 +135,7 @@ RunFn SetupEvaluate(CLI::App& app, GlobalOptions& g) {
     logging::Debug(fmt::format("evaluate: {} policies x {} runs, seed {}, {} model, out {}",
                                specs.size(), eo.runs, eo.seed, o->model, out.string()));
     Progress progress(popt);
-    const EvaluationResult res = Evaluate(sc, specs, PolicyFactory::Global(), eo, &progress);
+    const EvaluationResult res = Evaluate(sc, specs, StandardPolicies(), eo, &progress);
     progress.Finish();
 
     const std::string md = FormatEvaluationMarkdown(res);

@@ -8,8 +8,8 @@
 #include "app/cli.h"
 #include "common/error.h"
 #include "common/scenario.h"
-#include "trainer/table_io.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/table_io.h"
+#include "trainer/learning/train_config.h"
 
 namespace hhadp::cli {
 namespace {

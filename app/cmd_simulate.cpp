@@ -8,9 +8,9 @@
 #include "common/error.h"
 #include "common/full_model.h"
 #include "common/group_model.h"
+#include "common/rule_policies.h"
 #include "common/scenario.h"
 #include "common/simulator.h"
-#include "trainer/rule_policies.h"
 
 namespace hhadp::cli {
 

@@ -7,7 +7,7 @@
 #include "app/cli.h"
 #include "common/error.h"
 #include "common/scenario.h"
-#include "trainer/rule_tuning.h"
+#include "trainer/policies/rule_tuning.h"
 
 namespace hhadp::cli {
 

@@ -22,8 +22,8 @@
 #include "common/progress.h"
 #include "common/version.h"
 #include "report/training_products.h"
-#include "trainer/greedy_check.h"
-#include "trainer/table_io.h"
+#include "trainer/learning/table_io.h"
+#include "trainer/policies/greedy_check.h"
 #include "worker/worker.h"
 
 namespace hhadp::cli {

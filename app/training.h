@@ -20,8 +20,8 @@
 #include "common/enum_names.h"
 #include "common/name_value.h"
 #include "common/scenario.h"
-#include "trainer/coordinator.h"
-#include "trainer/train_config.h"
+#include "trainer/distributed/coordinator.h"
+#include "trainer/learning/train_config.h"
 #include "transport/transport.h"
 #include "worker/worker.h"
 

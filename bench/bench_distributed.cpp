@@ -42,10 +42,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/child_process.h"
-#include "trainer/coordinator.h"
-#include "trainer/learner.h"
-#include "trainer/train_config.h"
-#include "trainer/value_table.h"
+#include "trainer/distributed/coordinator.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/learning/value_table.h"
 #include "transport/transport.h"
 
 namespace hhadp::bench {

@@ -15,7 +15,7 @@
 #include <random>
 #include <vector>
 
-#include "trainer/value_table.h"
+#include "trainer/learning/value_table.h"
 
 namespace hhadp {
 namespace {

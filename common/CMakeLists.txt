@@ -12,6 +12,7 @@ add_library(hhadp_common STATIC
   steep.cpp
   progress.cpp
   full_model.cpp
+  rule_policies.cpp
 )
 add_library(hhadp::common ALIAS hhadp_common)
 target_include_directories(hhadp_common PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)

@@ -209,7 +209,7 @@ struct CaseParams {
   }
 };
 
-// Settings of the dynamic-brake rules (trainer/rule_policies.h, MODEL.md §9), tuned
+// Settings of the dynamic-brake rules (common/rule_policies.h, MODEL.md §9), tuned
 // per scenario (docs/RESULTS.md "Distributed power" has how).
 struct BaselineParams {
   // lcs_fence: D_i = clip(b + L_i − mean L), b = this fraction of F_max.

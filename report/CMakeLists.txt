@@ -9,5 +9,5 @@ add_library(hhadp_report STATIC
 )
 add_library(hhadp::report ALIAS hhadp_report)
 target_link_libraries(hhadp_report
-  PUBLIC hhadp::trainer hhadp::common
+  PUBLIC hhadp::policies hhadp::learning hhadp::common
   PRIVATE hhadp_flags fmt::fmt nlohmann_json::nlohmann_json)

@@ -15,7 +15,7 @@
 #include "common/simulator.h"
 #include "common/version.h"
 #include "report/plots.h"
-#include "trainer/table_io.h"
+#include "trainer/learning/table_io.h"
 
 namespace hhadp {
 namespace {

@@ -2,11 +2,11 @@
 // The products of a training run (docs/LEARNING.md "Training products"), written the
 // same way whatever executed the run (serial, local workers, a coordinator):
 //
-//   value_table.h5        the final table (HDF5, self-describing; trainer/table_io.h)
+//   value_table.h5        the final table (HDF5, self-describing; trainer/learning/table_io.h)
 //   value_table.csv       the same as CSV (ProductOptions::csv)
 //   policy.csv            greedy action per pre-decision cell met in the greedy trips
 //   convergence.csv       iteration,objective_kN2,moving_average_kN2 (one row per path)
-//   greedy_checks.csv one row per convergence test (trainer/convergence.h)
+//   greedy_checks.csv one row per convergence test (trainer/policies/convergence.h)
 //   greedy_trajectory.csv greedy trip 0 on the group model (docs/FORMATS.md columns)
 //   train.toml            the resolved training configuration (flags included)
 //   summary.json          scenario (name, hash, path, trip time, notches), aggregation,
@@ -24,11 +24,11 @@
 #include <nlohmann/json.hpp>
 
 #include "common/scenario.h"
-#include "trainer/convergence.h"
-#include "trainer/greedy_check.h"
-#include "trainer/learning_problem.h"
-#include "trainer/train_config.h"
-#include "trainer/value_table.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/learning/value_table.h"
+#include "trainer/policies/convergence.h"
+#include "trainer/policies/greedy_check.h"
 
 namespace hhadp {
 

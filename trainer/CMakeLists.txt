@@ -1,26 +1,11 @@
-add_library(hhadp_trainer STATIC
-  rule_policies.cpp
-  rule_tuning.cpp
-  evaluation.cpp
-  aggregation.cpp
-  value_table.cpp
-  learning_problem.cpp
-  lookahead.cpp
-  learner.cpp
-  decision_memo.cpp
-  exact_dp.cpp
-  lease_book.cpp
-  coordinator.cpp
-  checkpoint.cpp
-  path_schedule.cpp
-  table_sync.cpp
-  convergence.cpp
-  greedy_check.cpp
-  train_config.cpp
-  table_io.cpp
-  table_policy.cpp
-  rollout_policy.cpp
-)
-add_library(hhadp::trainer ALIAS hhadp_trainer)
-target_link_libraries(hhadp_trainer PUBLIC hhadp::common hhadp::transport nlohmann_json::nlohmann_json
-                      PRIVATE hhadp_flags hhadp_toml hdf5::hdf5 OpenSSL::Crypto)
+# The trainer in three layers, each a library; dependencies point down only:
+#   distributed/  coordinator, leases, path schedule, table sync, checkpoints
+#   policies/     policies by name, learned-table and rollout policies, evaluation,
+#                 rule tuning, greedy checks and the convergence test
+#   learning/     the learning problem, aggregation, value table, learners, look-ahead,
+#                 decision memo, exact DP, training configuration, table files
+# distributed/ and policies/ build on learning/; learning/ on common/ (the rules
+# among it); distributed/ also on transport/.
+add_subdirectory(learning)
+add_subdirectory(policies)
+add_subdirectory(distributed)

@@ -18,9 +18,9 @@
 #include "common/error.h"
 #include "common/progress.h"
 #include "common/scenario.h"
-#include "trainer/decision_memo.h"
-#include "trainer/learning_problem.h"
-#include "trainer/table_sync.h"
+#include "trainer/distributed/table_sync.h"
+#include "trainer/learning/decision_memo.h"
+#include "trainer/learning/learning_problem.h"
 
 namespace hhadp {
 

@@ -12,10 +12,10 @@
 #include <vector>
 
 #include "common/name_value.h"
-#include "trainer/learner.h"
-#include "trainer/learning_problem.h"
-#include "trainer/table_sync.h"
-#include "trainer/train_config.h"
+#include "trainer/distributed/table_sync.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/train_config.h"
 #include "transport/transport.h"
 
 namespace hhadp {
@@ -96,7 +96,7 @@ struct WorkerSummary {
   double simulate_cpu_s = 0.0;
   double local_apply_cpu_s = 0.0;
   double thread_cpu_s = 0.0;
-  // The decision memo of the run joined last (trainer/decision_memo.h).
+  // The decision memo of the run joined last (trainer/learning/decision_memo.h).
   std::uint64_t decision_memo_lookups = 0;
   std::uint64_t decision_memo_hits = 0;
   std::uint64_t decision_memo_bytes = 0;

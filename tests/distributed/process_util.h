@@ -20,9 +20,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "trainer/learner.h"
-#include "trainer/table_io.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/table_io.h"
+#include "trainer/learning/train_config.h"
 
 #include "tests/support/process.h"
 #include "tests/support/unique_ids.h"

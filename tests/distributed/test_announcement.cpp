@@ -12,8 +12,8 @@
 #include "common/error.h"
 #include "common/json_archive.h"
 #include "common/toml_archive.h"
-#include "trainer/coordinator.h"
-#include "trainer/train_config.h"
+#include "trainer/distributed/coordinator.h"
+#include "trainer/learning/train_config.h"
 #include "worker/worker.h"
 
 namespace hhadp {

@@ -1,7 +1,7 @@
-// The worker's assembly of table chunks (trainer/table_sync.h ChunkAssembler).
+// The worker's assembly of table chunks (trainer/distributed/table_sync.h ChunkAssembler).
 #include <gtest/gtest.h>
 
-#include "trainer/table_sync.h"
+#include "trainer/distributed/table_sync.h"
 
 namespace hhadp {
 namespace {

@@ -10,7 +10,7 @@
 #include "common/error.h"
 #include "common/scenario.h"
 #include "tests/support/fuzz.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/train_config.h"
 #include "worker/worker.h"
 
 namespace hhadp {

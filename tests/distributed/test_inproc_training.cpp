@@ -15,8 +15,8 @@
 
 #include <fmt/format.h>
 
-#include "trainer/coordinator.h"
-#include "trainer/train_config.h"
+#include "trainer/distributed/coordinator.h"
+#include "trainer/learning/train_config.h"
 #include "worker/worker.h"
 
 namespace hhadp {

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "trainer/lease_book.h"
+#include "trainer/distributed/lease_book.h"
 
 namespace hhadp {
 namespace {
@@ -83,7 +83,7 @@ TEST(LeaseBook, DroppedWorkerPathsGoBack) {
 
 #include <nlohmann/json.hpp>
 
-#include "trainer/train_config.h"
+#include "trainer/learning/train_config.h"
 
 namespace hhadp {
 namespace {

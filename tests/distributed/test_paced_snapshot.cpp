@@ -1,9 +1,9 @@
-// PacedSnapshot (trainer/coordinator.h): a large snapshot goes out in windows, the
+// PacedSnapshot (trainer/distributed/coordinator.h): a large snapshot goes out in windows, the
 // next one only when the transport reports the chunks acknowledged or the window
 // timed out; every chunk arrives once, in order.
 #include <gtest/gtest.h>
 
-#include "trainer/coordinator.h"
+#include "trainer/distributed/coordinator.h"
 
 namespace hhadp {
 namespace {

@@ -15,7 +15,7 @@
 
 #include "report/csv_table.h"
 #include "report/gnuplot.h"
-#include "trainer/convergence.h"
+#include "trainer/policies/convergence.h"
 
 namespace hhadp::report {
 namespace {

@@ -11,12 +11,12 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "common/rule_policies.h"
 #include "common/scenario.h"
 #include "common/simulator.h"
 #include "report/gnuplot.h"
 #include "report/html_report.h"
 #include "report/plots.h"
-#include "trainer/rule_policies.h"
 
 namespace hhadp::report {
 namespace {

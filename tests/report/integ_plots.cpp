@@ -5,11 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include "common/rule_policies.h"
 #include "common/scenario.h"
 #include "common/simulator.h"
 #include "report/gnuplot.h"
 #include "report/plots.h"
-#include "trainer/rule_policies.h"
 
 namespace hhadp::report {
 namespace {

@@ -11,9 +11,10 @@
 #include "common/units.h"
 #include "report/training_products.h"
 #include "tests/trainer/small_instance.h"
-#include "trainer/evaluation.h"
-#include "trainer/table_policy.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/registry.h"
+#include "trainer/policies/table_policy.h"
 
 namespace hhadp {
 namespace {
@@ -78,10 +79,10 @@ TEST(TrainingProducts, WritesEveryFileWithTheSummaryFields) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("learned for scenario"), std::string::npos) << e.what();
   }
-  const auto policy = PolicyFactory::Global().Make("adp:" + dir.string(), sc);
+  const auto policy = StandardPolicies().Make("adp:" + dir.string(), sc);
   EXPECT_EQ(policy->name(), "adp");
-  EXPECT_THROW(PolicyFactory::Global().Make("adp:" + (dir / "nope").string(), sc), InputError);
-  EXPECT_THROW(PolicyFactory::Global().Make("q:", sc), InputError);
+  EXPECT_THROW(StandardPolicies().Make("adp:" + (dir / "nope").string(), sc), InputError);
+  EXPECT_THROW(StandardPolicies().Make("q:", sc), InputError);
 }
 
 TEST(TrainingProducts, ConvergenceCsvMovingAverageIsTrailing) {

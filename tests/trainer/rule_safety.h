@@ -2,9 +2,9 @@
 // LCS/ICS on Case 2 over many disturbance seeds: zero speed-limit violations, on time.
 #include <gtest/gtest.h>
 
+#include "common/rule_policies.h"
 #include "common/scenario.h"
 #include "common/simulator.h"
-#include "trainer/rule_policies.h"
 
 namespace hhadp::testing {
 

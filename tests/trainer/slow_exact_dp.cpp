@@ -2,8 +2,8 @@
 #include <gtest/gtest.h>
 
 #include "tests/trainer/small_instance.h"
-#include "trainer/exact_dp.h"
-#include "trainer/learner.h"
+#include "trainer/learning/exact_dp.h"
+#include "trainer/learning/learner.h"
 
 namespace hhadp {
 namespace {

@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/scenario.h"
-#include "trainer/aggregation.h"
+#include "trainer/learning/aggregation.h"
 
 namespace hhadp::testing {
 

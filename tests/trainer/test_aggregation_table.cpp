@@ -9,8 +9,8 @@
 #include "common/error.h"
 #include "common/units.h"
 #include "tests/trainer/small_instance.h"
-#include "trainer/aggregation.h"
-#include "trainer/value_table.h"
+#include "trainer/learning/aggregation.h"
+#include "trainer/learning/value_table.h"
 
 namespace hhadp {
 namespace {

@@ -1,4 +1,4 @@
-// The coordinator's checkpoint file (trainer/checkpoint.h): whole or refused, never
+// The coordinator's checkpoint file (trainer/distributed/checkpoint.h): whole or refused, never
 // half-read; a failed write leaves the previous checkpoint as it was.
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <iterator>
 
 #include "common/error.h"
-#include "trainer/checkpoint.h"
+#include "trainer/distributed/checkpoint.h"
 
 namespace hhadp {
 namespace {

@@ -5,10 +5,10 @@
 #include <string>
 
 #include "common/error.h"
-#include "trainer/convergence.h"
-#include "trainer/learner.h"
-#include "trainer/learning_problem.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/policies/convergence.h"
 
 namespace hhadp {
 namespace {

@@ -4,8 +4,8 @@
 #include <gtest/gtest.h>
 
 #include "tests/trainer/small_instance.h"
-#include "trainer/decision_memo.h"
-#include "trainer/learner.h"
+#include "trainer/learning/decision_memo.h"
+#include "trainer/learning/learner.h"
 
 namespace hhadp {
 namespace {

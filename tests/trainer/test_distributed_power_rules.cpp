@@ -8,16 +8,17 @@
 
 #include "common/error.h"
 #include "common/full_model.h"
+#include "common/rule_policies.h"
 #include "common/simulator.h"
-#include "trainer/aggregation.h"
-#include "trainer/evaluation.h"
-#include "trainer/greedy_check.h"
-#include "trainer/learner.h"
-#include "trainer/learning_problem.h"
-#include "trainer/rule_policies.h"
-#include "trainer/rule_tuning.h"
-#include "trainer/train_config.h"
-#include "trainer/value_table.h"
+#include "trainer/learning/aggregation.h"
+#include "trainer/learning/learner.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/learning/value_table.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/greedy_check.h"
+#include "trainer/policies/registry.h"
+#include "trainer/policies/rule_tuning.h"
 
 namespace hhadp {
 namespace {
@@ -141,7 +142,7 @@ TEST(DynamicBrakeRules, DampedFenceCutsTheDisturbancesPart) {
   o.runs = 2;
   o.keep_first_trajectory = false;
   const auto stats = [&](const char* rule) {
-    return Evaluate(s, {rule}, PolicyFactory::Global(), o).methods.front();
+    return Evaluate(s, {rule}, StandardPolicies(), o).methods.front();
   };
   const auto fence = stats("lcs_fence");
   const auto damped = stats("lcs_fence_damped");

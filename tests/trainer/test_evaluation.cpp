@@ -1,4 +1,4 @@
-#include "trainer/evaluation.h"
+#include "trainer/policies/evaluation.h"
 
 #include <filesystem>
 #include <fstream>
@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
-#include "report/csv_table.h"
+#include "trainer/policies/registry.h"
 
 namespace hhadp {
 namespace {
@@ -24,7 +24,7 @@ class ReleasePolicy : public Policy {
 
 TEST(PolicyFactory, BuiltinsAndUnknownSpec) {
   const Scenario sc = Case("case1.toml");
-  const PolicyFactory& f = PolicyFactory::Global();
+  const PolicyFactory f = StandardPolicies();
   EXPECT_EQ(f.Make("lcs", sc)->name(), "lcs");
   EXPECT_EQ(f.Make("ics", sc)->name(), "ics");
   try {
@@ -45,14 +45,14 @@ TEST(PolicyFactory, BuiltinsAndUnknownSpec) {
 
 TEST(PolicyFactory, SchedulePolicyFromFile) {
   const Scenario sc = Case("case1.toml");
-  const auto p = PolicyFactory::Global().Make(
+  const auto p = StandardPolicies().Make(
       std::string("schedule:") + HHADP_SOURCE_DIR + "/scenarios/case1_schedule.csv", sc);
   EXPECT_EQ(p->name(), "schedule");
 }
 
 TEST(PolicyFactory, LearnersRegisterNewPrefixes) {
   PolicyFactory f;
-  RegisterBuiltinPolicies(f);
+  RegisterRulePolicies(f);
   std::string seen;
   f.Register(
       "const",
@@ -82,9 +82,9 @@ TEST(Evaluation, ModelChoice) {
   EvaluationOptions o;
   o.runs = 1;
   o.model = EvaluationModel::kFull;
-  const EvaluationResult full = Evaluate(Case("case1.toml"), {"lcs"}, PolicyFactory::Global(), o);
+  const EvaluationResult full = Evaluate(Case("case1.toml"), {"lcs"}, StandardPolicies(), o);
   o.model = EvaluationModel::kGroup;
-  const EvaluationResult group = Evaluate(Case("case1.toml"), {"lcs"}, PolicyFactory::Global(), o);
+  const EvaluationResult group = Evaluate(Case("case1.toml"), {"lcs"}, StandardPolicies(), o);
   ASSERT_EQ(full.methods.size(), 1u);
   EXPECT_EQ(full.methods[0].runs, 1);
   // The 220-vehicle model sees the locomotive-vs-wagon forces the 4 groups hide.
@@ -118,7 +118,7 @@ TEST(Evaluation, CommonPathsDisjointFromTraining) {
   EvaluationOptions o;
   o.runs = 3;
   o.seed = 11;
-  const EvaluationResult r = Evaluate(sc, {"lcs", "lcs"}, PolicyFactory::Global(), o);
+  const EvaluationResult r = Evaluate(sc, {"lcs", "lcs"}, StandardPolicies(), o);
   ASSERT_EQ(r.methods.size(), 2u);
   ASSERT_EQ(r.runs.size(), 6u);
   EXPECT_EQ(r.methods[0].method, "lcs");
@@ -135,30 +135,6 @@ TEST(Evaluation, CommonPathsDisjointFromTraining) {
   ASSERT_EQ(r.first_trips.size(), 2u);
   EXPECT_FALSE(r.first_trips[0].records.empty());
   EXPECT_EQ(r.first_trips[0].policy, "lcs");
-}
-
-TEST(Evaluation, WritesTablesAndMarkdown) {
-  const Scenario sc = Case("case1.toml");
-  EvaluationOptions o;
-  o.runs = 2;
-  const EvaluationResult r = Evaluate(sc, {"lcs", "ics"}, PolicyFactory::Global(), o);
-  const auto dir = std::filesystem::temp_directory_path() / "hhadp_eval_unit";
-  std::filesystem::create_directories(dir);
-  WriteEvaluationCsv((dir / "evaluation.csv").string(), r);
-  WriteRunsCsv((dir / "runs.csv").string(), r);
-  const auto eval = report::ReadCsv((dir / "evaluation.csv").string());
-  const auto runs = report::ReadCsv((dir / "runs.csv").string());
-  EXPECT_EQ(eval.rows(), 2u);
-  EXPECT_EQ(runs.rows(), 4u);
-  EXPECT_EQ(eval.Strings("method"), (std::vector<std::string>{"lcs", "ics"}));
-  EXPECT_NEAR(eval.Numbers("mean_objective_kN2")[0], r.methods[0].mean_objective_N2 * 1e-6,
-              1e-5 * r.methods[0].mean_objective_N2 * 1e-6);
-  EXPECT_EQ(runs.Numbers("path_id")[1], static_cast<double>(kEvaluationPathBase + 1));
-  const std::string md = FormatEvaluationMarkdown(r);
-  EXPECT_NE(md.find("| lcs |"), std::string::npos);
-  EXPECT_NE(md.find("| ics |"), std::string::npos);
-  EXPECT_NE(md.find("mean objective (kN²)"), std::string::npos);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

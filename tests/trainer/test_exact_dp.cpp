@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "tests/trainer/small_instance.h"
-#include "trainer/exact_dp.h"
-#include "trainer/learner.h"
+#include "trainer/learning/exact_dp.h"
+#include "trainer/learning/learner.h"
 
 namespace hhadp {
 namespace {

@@ -17,7 +17,7 @@
 #include "common/error.h"
 #include "tests/support/fuzz.h"
 #include "tests/trainer/small_instance.h"
-#include "trainer/table_io.h"
+#include "trainer/learning/table_io.h"
 
 namespace hhadp {
 namespace {

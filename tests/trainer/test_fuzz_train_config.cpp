@@ -11,7 +11,7 @@
 #include "common/json_archive.h"
 #include "common/scenario.h"
 #include "tests/support/fuzz.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/train_config.h"
 
 namespace hhadp {
 namespace {

@@ -7,8 +7,8 @@
 
 #include "common/error.h"
 #include "common/random.h"
-#include "trainer/learner.h"
-#include "trainer/rule_policies.h"
+#include "common/rule_policies.h"
+#include "trainer/learning/learner.h"
 
 namespace hhadp {
 namespace {

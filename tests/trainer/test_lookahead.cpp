@@ -1,4 +1,4 @@
-// The rule look-ahead guard (trainer/lookahead.h) on Case 1 (−12‰, limit 80 km/h,
+// The rule look-ahead guard (trainer/learning/lookahead.h) on Case 1 (−12‰, limit 80 km/h,
 // σ = 130 s, τ = 60 s, minimum release speed 35 km/h) against the full group model.
 #include <gtest/gtest.h>
 
@@ -6,8 +6,8 @@
 
 #include "common/error.h"
 #include "common/units.h"
-#include "trainer/learning_problem.h"
-#include "trainer/lookahead.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/lookahead.h"
 
 namespace hhadp {
 namespace {

@@ -1,17 +1,18 @@
-// Rollout over a base policy (trainer/rollout_policy.h, docs/LEARNING.md "Rollout").
+// Rollout over a base policy (trainer/policies/rollout_policy.h, docs/LEARNING.md "Rollout").
 #include <gtest/gtest.h>
 
 #include <string>
 
 #include "common/error.h"
 #include "common/full_model.h"
+#include "common/rule_policies.h"
 #include "common/simulator.h"
 #include "common/units.h"
-#include "trainer/evaluation.h"
-#include "trainer/learning_problem.h"
-#include "trainer/rollout_policy.h"
-#include "trainer/rule_policies.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/learning_problem.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/registry.h"
+#include "trainer/policies/rollout_policy.h"
 
 namespace hhadp {
 namespace {
@@ -146,11 +147,11 @@ TEST(Rollout, PoliciesNeedATrainingDirectoryAndACalmScenario) {
   const Scenario s = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case1_dp.toml");
   for (const char* spec : {"rollout", "rollout_rule", "rollout:/nonexistent/dir", "rollout_full",
                            "rollout_rule_full:/nonexistent/dir"})
-    EXPECT_THROW(PolicyFactory::Global().Make(spec, s), InputError) << spec;
+    EXPECT_THROW(StandardPolicies().Make(spec, s), InputError) << spec;
   const Scenario windy = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case2_dp.toml");
   ASSERT_GT(windy.trip.disturbance_max_mps2, 0.0);
   try {
-    PolicyFactory::Global().Make("rollout_rule_full:/any/dir", windy);
+    StandardPolicies().Make("rollout_rule_full:/any/dir", windy);
     ADD_FAILURE() << "a disturbed scenario was accepted";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("without disturbance"), std::string::npos) << e.what();

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
-#include "trainer/learner.h"
+#include "trainer/learning/learner.h"
 
 namespace hhadp {
 namespace {

@@ -8,11 +8,11 @@
 #include <fstream>
 
 #include "common/error.h"
+#include "common/rule_policies.h"
 #include "common/simulator.h"
 #include "tests/trainer/small_instance.h"
-#include "trainer/rule_policies.h"
-#include "trainer/table_io.h"
-#include "trainer/table_policy.h"
+#include "trainer/learning/table_io.h"
+#include "trainer/policies/table_policy.h"
 
 namespace hhadp {
 namespace {

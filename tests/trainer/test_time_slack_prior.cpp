@@ -4,9 +4,9 @@
 #include "common/error.h"
 #include "common/units.h"
 #include "tests/trainer/small_instance.h"
-#include "trainer/evaluation.h"
-#include "trainer/table_policy.h"
-#include "trainer/train_config.h"
+#include "trainer/learning/train_config.h"
+#include "trainer/policies/evaluation.h"
+#include "trainer/policies/table_policy.h"
 
 namespace hhadp {
 namespace {
