@@ -63,7 +63,7 @@ RunFn SetupDp(CLI::App& app, GlobalOptions& g) {
       std::cout << j.dump(2) << "\n";
       return kExitOk;
     }
-    LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
+    LearningProblem problem(sc, cfg.aggregation, cfg.lookahead, cfg.controller);
     problem.set_disturbance_levels(cfg.disturbance_levels);
     MdpOptions mo;
     mo.max_states = o->max_states;

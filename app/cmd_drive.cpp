@@ -41,7 +41,7 @@ RunFn SetupDrive(CLI::App& app, GlobalOptions& g) {
       "With --controller rollout each decision scores the table's candidates by running the\n"
       "table to the end of the trip from each (docs/LEARNING.md \"Rollout\"): about 0.3 s\n"
       "per decision on the full model. ADP tables only; the speed margin is DIR's\n"
-      "train.toml [problem] rollout_speed_margin_kmh.\n"
+      "train.toml [controller] speed_margin_kmh.\n"
       "Example:\n"
       "  hhadp drive --policy runs/case1 --scenario scenarios/case1.toml --model full --out "
       "drive1");

@@ -59,7 +59,7 @@ RunFn SetupExport(CLI::App& app, GlobalOptions& g) {
       const Scenario sc = LoadScenario(o->scenario);
       const TrainConfig cfg =
           o->config.empty() ? DefaultTrainConfig(sc) : LoadTrainConfig(o->config, sc);
-      LearningProblem problem(sc, cfg.aggregation, cfg.lookahead);
+      LearningProblem problem(sc, cfg.aggregation, cfg.lookahead, cfg.controller);
       CheckTableMatches(f, problem,
                         f.meta.algorithm == "adp" ? Algorithm::kAdp : Algorithm::kQLearning,
                         o->table);

@@ -19,7 +19,6 @@ TEST(Aggregation, ComposeDecomposeRoundTrip) {
   const Scenario sc = testing::SmallScenario(0.0);
   AggregationConfig cfg = testing::SmallAggregation();
   cfg.distance_width_m = 250.0;
-  cfg.coupler_width_kN = 50.0;
   const Aggregation agg(cfg, sc);
   std::uint64_t product = 1;
   for (const auto& a : agg.axes()) product *= a.bins;
@@ -97,9 +96,6 @@ TEST(Aggregation, TiedGroupsShareRuleAxes) {
   const Aggregation b(testing::SmallAggregation(), free);
   EXPECT_TRUE(b.per_group_rules());
   EXPECT_GT(b.size(), a.size());
-  AggregationConfig no = testing::SmallAggregation();
-  no.per_group_rules = PerGroupRules::kNo;
-  EXPECT_THROW(Aggregation(no, free), InputError);
 }
 
 TEST(ValueTable, DenseAndHashAgree) {

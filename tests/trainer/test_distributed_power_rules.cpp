@@ -296,35 +296,6 @@ TEST(DynamicBrakeLearner, AGuidedPathIsTheDampedFencesTrip) {
   EXPECT_GT(SimulatePath(q, table, 0, c.learner).objective_N2, 1.1 * rule.objective_N2);
 }
 
-// With a level rate every choice moves the total by at most rate · F_max · Δt per
-// locomotive from where it is; the split between the locomotives is free.
-TEST(DynamicBrakeLearner, ALevelRateLimitsHowFastTheTotalMoves) {
-  const Scenario s = Load("case2_dp.toml");
-  AggregationConfig agg;
-  agg.tie_groups = true;
-  agg.dynamic_brake_levels = {0.3, 0.45, 1.0};
-  agg.dynamic_brake_level_rate_per_s = 0.01;
-  const LearningProblem p(s, agg);
-  const double f_max = s.train.rheostatic_brake_max_N;
-  GroupState x = p.model().InitialState();
-  for (int g = 0; g < 4; ++g) x.dynamic_brake_N[g] = 0.45 * f_max;
-  std::vector<NotchAction> allowed;
-  std::vector<Candidate> cand;
-  p.EvaluateCandidates(x, RuleState{}, 0, allowed, cand, /*with_lookahead=*/false);
-  ASSERT_FALSE(cand.empty());
-  const double step = 0.01 * f_max * s.trip.decision_step_s;
-  std::set<long> totals;
-  for (const Candidate& c : cand) {
-    double total = 0.0;
-    for (int g = 0; g < 4; ++g) total += c.action.dynamic_brake_N[g];
-    EXPECT_LE(std::abs(total / 4 - 0.45 * f_max), step + 1.0) << total;
-    totals.insert(std::lround(total));
-  }
-  EXPECT_EQ(totals.size(), 3u);  // down a step, hold, up a step
-  agg.dynamic_brake_level_rate_per_s = -1.0;
-  EXPECT_THROW(agg.Validate("t"), InputError);
-}
-
 // dynamic_brake_prediction = "shared" (the shipped Case 2 DP file): the same candidates
 // in the same order as "exact", the choice in force predicted exactly, the others
 // within a small fraction of what the choices change, along a path.

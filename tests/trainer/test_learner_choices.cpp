@@ -1,6 +1,6 @@
 // SimulatePath's decisions against a replay with the eager filters of
 // LearningProblem::EvaluateCandidates: the lazy rule look-ahead gives the same
-// greedy choices; guided paths take LCS's action; visited_first prefers visited cells.
+// greedy choices; guided paths take LCS's action.
 #include <gtest/gtest.h>
 
 #include <limits>
@@ -140,32 +140,6 @@ TEST(LearnerChoices, GuidedPathsTakeTheLcsAction) {
   LearnerOptions bad = o;
   bad.guide = GuideRule::kNone;
   EXPECT_THROW(bad.Validate(), InputError);
-}
-
-TEST(LearnerChoices, VisitedFirstPrefersVisitedCells) {
-  const Scenario sc = Case2();
-  const LearningProblem p(sc, Case2Aggregation());
-  TableOptions topt;
-  topt.storage = TableStorage::kHash;
-  ValueTable t(p.aggregation().size(), topt);
-  // At S_0, give the cell of the most expensive candidate a visit and a high value.
-  std::vector<NotchAction> allowed;
-  std::vector<Candidate> c;
-  p.EvaluateCandidates(p.model().InitialState(), RuleState{}, 0, allowed, c);
-  ASSERT_GT(c.size(), 2u);
-  size_t worst = 0;
-  for (size_t i = 0; i < c.size(); ++i)
-    if (c[i].cost_N2 > c[worst].cost_N2) worst = i;
-  t.Set(c[worst].cell, 1e9, 3);
-  LearnerOptions o;
-  o.exploration = ExplorationRule::kNone;
-  o.initial_value = InitialValueRule::kZero;
-  const PathResult plain = SimulatePath(p, t, 1, o, true);
-  EXPECT_FALSE(plain.actions.front() == c[worst].action);  // unvisited cells read 0
-  o.visited_first = true;
-  const PathResult first = SimulatePath(p, t, 1, o, true);
-  EXPECT_EQ(first.actions.front(), c[worst].action);
-  EXPECT_DOUBLE_EQ(first.initial_value_N2, c[worst].cost_N2 + 1e9);
 }
 
 TEST(LearnerChoices, TiedGroupsGiveEveryGroupTheSameNotch) {

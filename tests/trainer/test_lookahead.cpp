@@ -168,10 +168,11 @@ TEST(Lookahead, TheControllerGuardHasItsOwnSpeedMargin) {
   const Scenario sc = Case1();
   AggregationConfig agg;
   LookaheadOptions o;
-  const LearningProblem same(sc, agg, o);
+  ControllerOptions c;
+  const LearningProblem same(sc, agg, o, c);
   EXPECT_EQ(&same.controller_lookahead(), &same.lookahead());
-  o.controller_speed_margin_kmh = 1.5;
-  const LearningProblem wider(sc, agg, o);
+  c.speed_margin_kmh = 1.5;
+  const LearningProblem wider(sc, agg, o, c);
   EXPECT_EQ(wider.lookahead().options().speed_margin_kmh, 1.0);
   EXPECT_EQ(wider.controller_lookahead().options().speed_margin_kmh, 1.5);
   // A state between the two margins: safe for training, not for the controller.
@@ -186,16 +187,16 @@ TEST(Lookahead, TheControllerGuardHasItsOwnSpeedMargin) {
     unsafe_only_for_controller += train_safe && !ctl_safe;
   }
   EXPECT_GT(unsafe_only_for_controller, 0);
-  o.controller_speed_margin_kmh = -1.0;
-  EXPECT_THROW(o.Validate(), InputError);
+  c.speed_margin_kmh = -1.0;
+  EXPECT_THROW(c.Validate(), InputError);
 }
 
 TEST(Lookahead, TheControllerKeepsItsMarginInTheOneStepCheck) {
   const Scenario sc = Case1();
   AggregationConfig agg;
-  LookaheadOptions o;
-  o.controller_speed_margin_kmh = 3.0;
-  const LearningProblem p(sc, agg, o);
+  ControllerOptions wide;
+  wide.speed_margin_kmh = 3.0;
+  const LearningProblem p(sc, agg, {}, wide);
   GroupState s;
   RuleState r;
   std::vector<NotchAction> allowed;
@@ -245,50 +246,25 @@ TEST(Lookahead, CandidatesKeepOnlyGuardedActionsWhenOneExists) {
   EXPECT_THROW(bad.Validate(), InputError);
 }
 
-// A policy that moves its total dynamic brake slowly (the learner's level rate): the
-// overspeed check raises it no faster, and the release-trap check eases it from where it
-// is. Slower is never less conservative, and somewhere it must decide differently.
-TEST(Lookahead, ASlowTotalRateIsNeverLessConservative) {
-  const Scenario sc = LoadScenario(std::string(HHADP_SOURCE_DIR) + "/scenarios/case1_dp.toml");
-  const GroupModel m(sc);
-  ASSERT_TRUE(m.controlled_dynamic_brake());
-  const double f_max = sc.train.rheostatic_brake_max_N;
-  Lookahead fast(m, LookaheadOptions{}), slow(m, LookaheadOptions{});
-  slow.set_dynamic_brake_total_rate_N_per_s(0.002 * 4 * f_max);
-  int overspeed_differs = 0, trap_differs = 0;
-  for (double v = 40.0; v <= 79.5; v += 0.5) {
-    GroupState s;
-    RuleState r;
-    Prepare(m, v, 0, 100.0, s, r);  // released 30 s before the air may brake again
-    for (int g = 0; g < 4; ++g) s.dynamic_brake_N[g] = 0.0;  // and no dynamic brake yet
-    const bool f_over = fast.Check(s, r).overspeed, s_over = slow.Check(s, r).overspeed;
-    EXPECT_TRUE(!f_over || s_over) << v << " km/h";
-    overspeed_differs += s_over != f_over ? 1 : 0;
-    Prepare(m, v, 2, 10.0, s, r);  // applied 10 s ago, every locomotive at F_max
-    for (int g = 0; g < 4; ++g) s.dynamic_brake_N[g] = f_max;
-    const bool f_trap = fast.Check(s, r).release_trap, s_trap = slow.Check(s, r).release_trap;
-    EXPECT_TRUE(!f_trap || s_trap) << v << " km/h";
-    trap_differs += s_trap != f_trap ? 1 : 0;
-  }
-  EXPECT_GT(overspeed_differs, 0);
-  EXPECT_GT(trap_differs, 0);
-}
-
 // The controller's arrival margin replaces the training one in the controller's guard
-// only; -1 keeps the training margin, anything else outside [0, 600] is refused.
+// only; outside [0, 600] it is refused.
 TEST(Lookahead, TheControllersArrivalMarginIsItsOwn) {
+  const Scenario sc = Case1();
   LookaheadOptions o;
   o.arrival_margin_s = 0.0;
-  EXPECT_FALSE(o.ControllerDiffers());
-  o.controller_arrival_margin_s = 3.0;
-  EXPECT_TRUE(o.ControllerDiffers());
-  EXPECT_EQ(o.ForController().arrival_margin_s, 3.0);
-  EXPECT_EQ(o.arrival_margin_s, 0.0);
-  o.controller_arrival_margin_s = -2.0;
-  EXPECT_THROW(o.Validate(), InputError);
-  o.controller_arrival_margin_s = -1.0;
-  EXPECT_NO_THROW(o.Validate());
-  EXPECT_EQ(o.ForController().arrival_margin_s, 0.0);
+  ControllerOptions c;
+  c.speed_margin_kmh = o.speed_margin_kmh;
+  c.arrival_margin_s = 0.0;
+  const LearningProblem same(sc, AggregationConfig{}, o, c);
+  EXPECT_EQ(&same.controller_lookahead(), &same.lookahead());
+  c.arrival_margin_s = 3.0;
+  const LearningProblem own(sc, AggregationConfig{}, o, c);
+  EXPECT_EQ(own.controller_lookahead().options().arrival_margin_s, 3.0);
+  EXPECT_EQ(own.lookahead().options().arrival_margin_s, 0.0);
+  c.arrival_margin_s = -2.0;
+  EXPECT_THROW(c.Validate(), InputError);
+  c.arrival_margin_s = 601.0;
+  EXPECT_THROW(c.Validate(), InputError);
 }
 
 }  // namespace

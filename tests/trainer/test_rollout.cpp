@@ -57,9 +57,9 @@ TEST(Rollout, OnACalmGroupTripCostsNoMoreThanItsBaseAndHereLess) {
   EXPECT_TRUE(r.violations.empty()) << r.violations.front().detail;
   EXPECT_LE(r.objective_N2, b.objective_N2 * (1.0 + 1e-9));
   EXPECT_LT(r.objective_N2, 0.99 * b.objective_N2);
-  // Epochs within rollout_speed_margin_kmh of a limit rank before cost: where its base
+  // Epochs within the controller's speed margin of a limit rank before cost: where its base
   // keeps that margin, so does the rollout's trip.
-  const double margin_mps = kmh_to_mps(c.config.lookahead.rollout_speed_margin_kmh);
+  const double margin_mps = kmh_to_mps(c.config.controller.speed_margin_kmh);
   ASSERT_GT(margin_mps, 0.0);
   ASSERT_GE(b.min_speed_margin_mps, margin_mps);
   EXPECT_GE(r.min_speed_margin_mps, margin_mps);
@@ -85,7 +85,7 @@ TEST(Rollout, OnTheFullModelCostsNoMoreThanItsBaseThereAndHereLess) {
   ASSERT_TRUE(b.arrived);
   ASSERT_TRUE(b.violations.empty()) << b.violations.front().detail;
   // The base keeps the rollout's speed margin, so the rollout need not spend force on it.
-  ASSERT_GE(b.min_speed_margin_mps, kmh_to_mps(c.config.lookahead.rollout_speed_margin_kmh));
+  ASSERT_GE(b.min_speed_margin_mps, kmh_to_mps(c.config.controller.speed_margin_kmh));
   const TripSummary r = RunTripFull(full, p.model(), rollout, o);
   EXPECT_TRUE(r.arrived);
   EXPECT_TRUE(r.violations.empty()) << r.violations.front().detail;

@@ -25,8 +25,6 @@ void AggregationConfig::Validate(const std::string& where) const {
   nonneg("distance_width_m", distance_width_m);
   nonneg("speed_width_kmh", speed_width_kmh);
   nonneg("speed_min_kmh", speed_min_kmh);
-  nonneg("spread_width_kmh", spread_width_kmh);
-  nonneg("coupler_width_kN", coupler_width_kN);
   nonneg("timer_width_s", timer_width_s);
   nonneg("slack_width_s", slack_width_s);
   if (slack_width_s > 0 && !(slack_max_s > slack_min_s))
@@ -36,9 +34,6 @@ void AggregationConfig::Validate(const std::string& where) const {
     throw InputError(
         fmt::format("{}: aggregation.speed_max_kmh = {}: must exceed speed_min_kmh = {}", where,
                     speed_max_kmh, speed_min_kmh));
-  if (spread_width_kmh > 0 && !(spread_max_kmh > 0))
-    throw InputError(
-        fmt::format("{}: aggregation.spread_max_kmh = {}: must be > 0", where, spread_max_kmh));
   if (dynamic_brake_levels.empty() || dynamic_brake_levels.size() > 32)
     throw InputError(
         fmt::format("{}: aggregation.dynamic_brake_levels: {} levels: needs between 1 and 32",
@@ -51,22 +46,15 @@ void AggregationConfig::Validate(const std::string& where) const {
           "[0, 1], strictly increasing",
           where, i, f));
   }
-  nonneg("dynamic_brake_level_rate_per_s", dynamic_brake_level_rate_per_s);
-  if (coupler_width_kN > 0 && !(coupler_max_kN > 0))
-    throw InputError(
-        fmt::format("{}: aggregation.coupler_max_kN = {}: must be > 0", where, coupler_max_kN));
 }
 
 std::string Axis::name() const {
   switch (feature) {
     case Feature::kEpoch:
     case Feature::kDistance:
-    case Feature::kSpeedSpread:
     case Feature::kTimeSlack:
     case Feature::kDynamicBrake:
       return std::string(ToString(feature));
-    case Feature::kCouplerForce:
-      return fmt::format("coupler_c{}", index + 1);
     default:
       return fmt::format("{}_g{}", std::string(ToString(feature)), index + 1);
   }
@@ -79,10 +67,7 @@ std::string Axis::unit() const {
     case Feature::kDistance:
       return "m";
     case Feature::kGroupSpeed:
-    case Feature::kSpeedSpread:
       return "km/h";
-    case Feature::kCouplerForce:
-      return "kN";
     case Feature::kNotch:
       return "kPa";
     case Feature::kRuleTimer:
@@ -99,8 +84,7 @@ std::vector<double> Axis::edges_export(const Scenario& scenario) const {
   if (feature == Feature::kNotch) return scenario.brake.notches_kPa;
   if (feature == Feature::kDynamicBrake) return levels;
   double scale = 1.0;
-  if (feature == Feature::kGroupSpeed || feature == Feature::kSpeedSpread) scale = kKmhPerMps;
-  if (feature == Feature::kCouplerForce) scale = 1e-3;
+  if (feature == Feature::kGroupSpeed) scale = kKmhPerMps;
   for (std::uint32_t k = 0; k <= bins; ++k) e.push_back((lo + k * width) * scale);
   return e;
 }
@@ -121,7 +105,6 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   config_.Validate(scenario.name);
   const int n = scenario.train.groups();
   const auto& rp = scenario.rules;
-  groups_ = n;
   {
     // Time at the limit from each 10 m point to the route end (the train occupies
     // [d, d + length] after travelling d; the binding limit is the lowest over it).
@@ -140,25 +123,10 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   }
   hold_cap_s_ = rp.min_hold_s;
   fill_cap_s_ = rp.air_filled_time_s;
-  k_N_per_m_ = scenario.train.coupler_stiffness_N_per_m / scenario.train.group_coupler_series();
-  d_Ns_per_m_ = scenario.train.coupler_damping_Ns_per_m / scenario.train.group_coupler_series();
   if (scenario.train.dynamic_brake == DynamicBrakeMode::kControlled)
     db_levels_ = config_.dynamic_brake_levels;
-  switch (config_.per_group_rules) {
-    case PerGroupRules::kAuto:
-      per_group_rules_ = !rp.same_notch_all_groups;
-      break;
-    case PerGroupRules::kYes:
-      per_group_rules_ = true;
-      break;
-    case PerGroupRules::kNo:
-      if (!rp.same_notch_all_groups && n > 1)
-        throw InputError(
-            "aggregation.per_group_rules = false needs rules.same_notch_all_groups = true "
-            "(otherwise the groups' rule states differ)");
-      per_group_rules_ = false;
-      break;
-  }
+  // Tied groups (same_notch_all_groups) share one rule state: one notch and timer axis.
+  per_group_rules_ = !rp.same_notch_all_groups;
   auto add = [&](Feature f, int index, double lo, double width, std::uint32_t bins, double cap) {
     axes_.push_back(Axis{f, index, lo, width, bins, cap, {}});
   };
@@ -179,17 +147,8 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
     const double w = kmh_to_mps(config_.speed_width_kmh);
     const std::uint32_t bins =
         UniformBins(config_.speed_max_kmh - config_.speed_min_kmh, config_.speed_width_kmh);
-    for (int g = 0; g < (config_.speed_all_groups ? n : 1); ++g)
-      add(Feature::kGroupSpeed, g, lo, w, bins, 0.0);
+    add(Feature::kGroupSpeed, 0, lo, w, bins, 0.0);
   }
-  if (config_.spread_width_kmh > 0 && n > 1)
-    add(Feature::kSpeedSpread, 0, 0.0, kmh_to_mps(config_.spread_width_kmh),
-        UniformBins(config_.spread_max_kmh, config_.spread_width_kmh), 0.0);
-  if (config_.coupler_width_kN > 0)
-    for (int i = 0; i + 1 < n; ++i)
-      add(Feature::kCouplerForce, i, kN_to_N(-config_.coupler_max_kN),
-          kN_to_N(config_.coupler_width_kN),
-          UniformBins(2.0 * config_.coupler_max_kN, config_.coupler_width_kN), 0.0);
   const int rule_groups = per_group_rules_ ? n : 1;
   if (config_.notch)
     for (int g = 0; g < rule_groups; ++g)
@@ -250,17 +209,6 @@ std::uint32_t Aggregation::Bin(const Axis& a, const GroupState& s, const RuleSta
       return uniform(s.distance_m);
     case Feature::kGroupSpeed:
       return uniform(s.speed_mps[gi]);
-    case Feature::kSpeedSpread: {
-      double lo = s.speed_mps[0], hi = s.speed_mps[0];
-      for (size_t g = 1; g < static_cast<size_t>(groups_); ++g) {
-        lo = std::min(lo, s.speed_mps[g]);
-        hi = std::max(hi, s.speed_mps[g]);
-      }
-      return uniform(hi - lo);
-    }
-    case Feature::kCouplerForce:
-      return uniform(k_N_per_m_ * s.elongation_m[gi] +
-                     d_Ns_per_m_ * (s.speed_mps[gi] - s.speed_mps[gi + 1]));
     case Feature::kNotch:
       return r.group[gi].notch;
     case Feature::kRuleTimer: {
@@ -336,8 +284,6 @@ nlohmann::json Aggregation::Describe(const Scenario& scenario) const {
   if (config_.tie_groups) out["tie_groups"] = true;  // absent: older tables stay loadable
   if (!db_levels_.empty()) {
     out["dynamic_brake_levels"] = db_levels_;
-    if (config_.dynamic_brake_level_rate_per_s > 0.0)
-      out["dynamic_brake_level_rate_per_s"] = config_.dynamic_brake_level_rate_per_s;
     // The choices' damper ([baselines] is outside the scenario's hash).
     const auto& gains = scenario.baselines.fence_mode_damping_Ns_per_m;
     if (!gains.empty()) out["dynamic_brake_mode_damping_Ns_per_m"] = gains;

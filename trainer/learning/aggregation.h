@@ -27,8 +27,6 @@ enum class Feature : std::uint8_t {
   kEpoch,         // decision epoch of the next decision (t+1 for S^x_t)
   kDistance,      // lead head travelled, m
   kGroupSpeed,    // speed of one group (group 0 = lead), m/s
-  kSpeedSpread,   // max − min of the group speeds, m/s
-  kCouplerForce,  // force in one inter-group coupler, N (+ = tension)
   kNotch,         // notch in force for one group (categorical)
   kRuleTimer,     // per group: applied → time since the last change, clamped at τ;
                   // released → time since the last braked epoch, clamped at σ (s)
@@ -37,12 +35,10 @@ enum class Feature : std::uint8_t {
   kDynamicBrake,  // the learner's dynamic-brake choice in force (categorical; controlled
                   // dynamic brake only)
 };
-inline constexpr EnumNameTable<Feature, 9> kFeatureNames{
+inline constexpr EnumNameTable<Feature, 7> kFeatureNames{
     {{Feature::kEpoch, "epoch"},
      {Feature::kDistance, "distance"},
      {Feature::kGroupSpeed, "speed"},
-     {Feature::kSpeedSpread, "speed_spread"},
-     {Feature::kCouplerForce, "coupler"},
      {Feature::kNotch, "notch"},
      {Feature::kRuleTimer, "timer"},
      {Feature::kTimeSlack, "slack"},
@@ -60,14 +56,6 @@ constexpr const auto& EnumNames(DynamicBrakePrediction) {
   return kDynamicBrakePredictionNames;
 }
 
-// Per-group notch/timer axes of AggregationConfig::per_group_rules.
-enum class PerGroupRules { kAuto, kYes, kNo };
-inline constexpr EnumNameTable<PerGroupRules, 3> kPerGroupRulesNames{
-    {{PerGroupRules::kAuto, "auto"}, {PerGroupRules::kYes, "yes"}, {PerGroupRules::kNo, "no"}}};
-constexpr const auto& EnumNames(PerGroupRules) {
-  return kPerGroupRulesNames;
-}
-
 // The [aggregation] settings of a training file. A width of 0 switches a feature off.
 struct AggregationConfig {
   int epoch_width = 0;              // epochs per bin
@@ -75,11 +63,6 @@ struct AggregationConfig {
   double speed_width_kmh = 0.5;     // group speed bins
   double speed_min_kmh = 30.0;      // bins cover [min, max]; values outside are clamped
   double speed_max_kmh = 85.0;
-  bool speed_all_groups = false;  // false: lead group only; true: one axis per group
-  double spread_width_kmh = 0.0;  // speed spread bins over [0, spread_max]
-  double spread_max_kmh = 2.0;
-  double coupler_width_kN = 0.0;  // per-coupler force bins over [−max, max]
-  double coupler_max_kN = 300.0;
   bool notch = true;           // notch per group (per train when groups are tied)
   double timer_width_s = 2.0;  // rule timer bins
   // Time slack bins over [slack_min_s, slack_max_s] (0 = off): makes lateness
@@ -87,9 +70,6 @@ struct AggregationConfig {
   double slack_width_s = 0.0;
   double slack_min_s = -20.0;
   double slack_max_s = 120.0;
-  // Per-group notch/timer axes; false shares group 0's (valid only when the rules tie
-  // all groups to one notch, which makes their rule states identical). Default: auto.
-  PerGroupRules per_group_rules = PerGroupRules::kAuto;
   // The learner gives every group the same notch (a restriction of the policy class,
   // not of the scenario): LearningProblem sees the scenario with
   // rules.same_notch_all_groups = true, so the groups' rule states stay identical and
@@ -103,11 +83,6 @@ struct AggregationConfig {
   // modes (FenceFrame; FenceCommands with keep_total): lcs_fence_damped's targets. The
   // choice in force is a categorical axis (docs/LEARNING.md "Distributed power").
   std::vector<double> dynamic_brake_levels = {0.2, 0.3, 0.4, 0.5, 0.7, 1.0};
-  // How fast the chosen level moves the total (fraction of F_max per locomotive per
-  // second; 0: no limit but the brakes' own). A total that steps rings the couplers
-  // inside the groups, which the group model counts quasi-statically; the split between
-  // the locomotives (fence and damper) is not limited.
-  double dynamic_brake_level_rate_per_s = 0.0;
   // "shared": per air action, the choice in force (or the first) is predicted in full
   // and the others from its sub-steps by the linear response to their difference in
   // dynamic-brake force (docs/LEARNING.md "Shared predictions"); "exact": each in full.
@@ -122,33 +97,26 @@ struct AggregationConfig {
     a->Visit(HHADP_NVP(speed_width_kmh));
     a->Visit(HHADP_NVP(speed_min_kmh));
     a->Visit(HHADP_NVP(speed_max_kmh));
-    a->Visit(HHADP_NVP(speed_all_groups));
-    a->Visit(HHADP_NVP(spread_width_kmh));
-    a->Visit(HHADP_NVP(spread_max_kmh));
-    a->Visit(HHADP_NVP(coupler_width_kN));
-    a->Visit(HHADP_NVP(coupler_max_kN));
     a->Visit(HHADP_NVP(notch));
     a->Visit(HHADP_NVP(timer_width_s));
     a->Visit(HHADP_NVP(slack_width_s));
     a->Visit(HHADP_NVP(slack_min_s));
     a->Visit(HHADP_NVP(slack_max_s));
-    a->Visit(HHADP_NVP(per_group_rules));
     a->Visit(HHADP_NVP(tie_groups));
     a->Visit(HHADP_NVP(dynamic_brake_levels));
-    a->Visit(HHADP_NVP(dynamic_brake_level_rate_per_s));
     a->Visit(HHADP_NVP(dynamic_brake_prediction));
   }
 };
 
 struct Axis {
   Feature feature = Feature::kEpoch;
-  int index = 0;       // group or coupler the axis reads
+  int index = 0;       // group the axis reads
   double lo = 0.0;     // SI
   double width = 1.0;  // SI
   std::uint32_t bins = 1;
   double cap = 0.0;            // timers: τ (applied) or σ (released) clamp; unused otherwise
   std::vector<double> levels;  // dynamic brake: the choices' base levels
-  std::string name() const;    // e.g. "speed_g1", "coupler_c2", "timer_g1"
+  std::string name() const;    // e.g. "speed_g1", "timer_g1"
   std::string unit() const;    // export unit: "epoch", "m", "km/h", "kN", "kPa", "s"
   // Bin edges in the export unit (bins + 1 values); notch axes give the notch values.
   std::vector<double> edges_export(const Scenario& scenario) const;
@@ -190,11 +158,8 @@ class Aggregation {
   std::uint64_t size_ = 1;
   bool per_group_rules_ = true;
   std::vector<double> db_levels_;
-  int groups_ = 0;
   double hold_cap_s_ = 0.0;  // τ
   double fill_cap_s_ = 0.0;  // σ
-  double k_N_per_m_ = 0.0;
-  double d_Ns_per_m_ = 0.0;
   // Time slack: T, and the time at the limit from distance k·slack_step_m_ to the route end.
   double trip_time_s_ = 0.0;
   double slack_step_m_ = 10.0;

@@ -16,6 +16,11 @@
 #include "trainer/learning/exact_dp.h"
 
 namespace hhadp {
+namespace {
+
+constexpr double kBakfNuTarget = 0.05;  // McClain target of BAKF's bias/variance smoothing
+
+}  // namespace
 
 void LearnerOptions::Validate() const {
   auto fail = [](const std::string& key, double v, const char* why) {
@@ -27,8 +32,6 @@ void LearnerOptions::Validate() const {
   if (!(harmonic_a > 0)) fail("harmonic_a", harmonic_a, "must be > 0");
   if (!(constant_alpha > 0 && constant_alpha <= 1))
     fail("constant_alpha", constant_alpha, "must be in (0, 1]");
-  if (!(bakf_nu_target > 0 && bakf_nu_target < 1))
-    fail("bakf_nu_target", bakf_nu_target, "must be in (0, 1)");
   if (!(kappa >= 0 && kappa <= 1)) fail("kappa", kappa, "must be in [0, 1]");
   if (!(epsilon >= 0 && epsilon <= 1)) fail("epsilon", epsilon, "must be in [0, 1]");
   if (guide == GuideRule::kNone && guided_paths > 0)
@@ -59,7 +62,7 @@ double Stepsize(const LearnerOptions& o, std::uint32_t n, BakfState* bakf, doubl
         return 1.0;
       }
       BakfState& b = *bakf;
-      b.nu = b.nu / (1.0 + b.nu - o.bakf_nu_target);
+      b.nu = b.nu / (1.0 + b.nu - kBakfNuTarget);
       b.bias = (1.0 - b.nu) * b.bias + b.nu * error;
       b.sq_error = (1.0 - b.nu) * b.sq_error + b.nu * error * error;
       double alpha = 1.0 / nd;
@@ -98,11 +101,10 @@ struct Workspace {
   std::vector<NotchAction> allowed;
   std::vector<Candidate> candidates;
   std::vector<double> score;
-  std::vector<signed char> safe;  // look-ahead verdict per candidate: −1 not asked yet
-  std::vector<char> visited;      // candidate's cell visited (or terminal); visited_first
-  std::vector<size_t> kept;       // indices the look-ahead filter keeps
-  std::vector<Lookahead::Verdict> verdicts;       // full verdicts when no candidate is safe
-  std::vector<char> fallback;                     // candidates kept when none is safe
+  std::vector<signed char> safe;             // look-ahead verdict per candidate: −1 not asked yet
+  std::vector<size_t> kept;                  // indices the look-ahead filter keeps
+  std::vector<Lookahead::Verdict> verdicts;  // full verdicts when no candidate is safe
+  std::vector<char> fallback;                // candidates kept when none is safe
   std::vector<std::pair<double, size_t>> by_gap;  // guided step: candidates by gap
   // This decision's actions and candidates: the two above, or a memo entry's.
   const std::vector<NotchAction>* actions = &allowed;
@@ -164,13 +166,8 @@ class LazyGuard {
     }
     return v == 1;
   }
-  // Index of the first minimum of ws.score over the kept candidates; with
-  // visited_first, over the kept candidates with a visited cell if there is one.
-  size_t Greedy(bool visited_first) {
-    if (visited_first) {
-      const size_t best = GreedyAmong([this](size_t i) { return ws_.visited[i] != 0; });
-      if (best < ws_.score.size()) return best;
-    }
+  // Index of the first minimum of ws.score over the kept candidates.
+  size_t Greedy() {
     return GreedyAmong([](size_t) { return true; });
   }
   // Greedy() among the candidates `in` accepts: n (= none) if it accepts no kept one.
@@ -321,15 +318,9 @@ PathResult SimulatePath(const LearningProblem& problem, const TableReader& table
     ws.score.resize(cand.size());
     for (size_t i = 0; i < cand.size(); ++i)
       ws.score[i] = Score(opt, problem, table, cand[i], state_cell);
-    if (opt.visited_first) {  // one more table lookup per candidate: only when asked
-      ws.visited.resize(cand.size());
-      for (size_t i = 0; i < cand.size(); ++i)
-        ws.visited[i] = cand[i].terminal ||
-                        table.visits(GreedyVisitsCell(alg, problem, cand[i], state_cell)) > 0;
-    }
     LazyGuard guard(problem, ws, memo_entry);
     // Eq (24): the greedy action; first minimum in enumeration order.
-    const size_t best = guard.Greedy(opt.visited_first);
+    const size_t best = guard.Greedy();
     const double best_score = ws.score[best];
     // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
     observe(best_score);

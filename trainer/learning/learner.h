@@ -83,14 +83,12 @@ struct LearnerOptions {
   Algorithm algorithm = Algorithm::kAdp;
   std::uint64_t iterations = 200000;  // paper: N = 2e5
   std::uint64_t seed = 1;
-  std::uint64_t first_path_id = 0;  // path ids are first_path_id + iteration
   // A new disturbance sample path every this many iterations (paper Case 2: 1000):
   // the disturbance of path p is keyed by (seed, p / resample_every).
   std::uint64_t resample_every = 1;
   StepsizeRule stepsize = StepsizeRule::kHarmonic;
   double harmonic_a = 5.0;  // paper: a = 5
   double constant_alpha = 0.1;
-  double bakf_nu_target = 0.05;  // McClain target of BAKF's bias/variance smoothing
   ExplorationRule exploration = ExplorationRule::kVisitDecay;
   double kappa = 0.2;  // paper: κ = 0.2
   double epsilon = 0.05;
@@ -100,13 +98,11 @@ struct LearnerOptions {
   // with the values along the guide's trajectories (departure from Algorithm 1).
   GuideRule guide = GuideRule::kNone;
   std::uint64_t guided_paths = 0;
-  // The greedy choice takes a candidate whose cell was visited when there is one (as
-  // the table policy of `drive`/`evaluate` does); unvisited cells, scored by the
-  // initial value, only compete when no candidate has been visited.
-  bool visited_first = false;
+  // Not training-file keys (Serialize leaves them out): set by code, tests and benchmarks.
+  std::uint64_t first_path_id = 0;   // path ids are first_path_id + iteration
   int moving_average_window = 1000;  // of the convergence curve
-  // Memory for the decision memo of each training loop (trainer/learning/decision_memo.h): an
-  // exact cache of the work at states that sample paths revisit. 0: off.
+  // Memory for the decision memo of each training loop (trainer/learning/decision_memo.h):
+  // an exact cache of the work at states that sample paths revisit. 0: off.
   std::uint64_t decision_memo_mb = 256;
   std::size_t decision_memo_bytes() const { return decision_memo_mb << 20; }
   void Validate() const;  // throws InputError naming the field
@@ -116,21 +112,16 @@ struct LearnerOptions {
     a->Visit(HHADP_NVP(algorithm));
     a->Visit(HHADP_NVP(iterations));
     a->Visit(HHADP_NVP(seed));
-    a->Visit(HHADP_NVP(first_path_id));
     a->Visit(HHADP_NVP(resample_every));
     a->Visit(HHADP_NVP(stepsize));
     a->Visit(HHADP_NVP(harmonic_a));
     a->Visit(HHADP_NVP(constant_alpha));
-    a->Visit(HHADP_NVP(bakf_nu_target));
     a->Visit(HHADP_NVP(exploration));
     a->Visit(HHADP_NVP(kappa));
     a->Visit(HHADP_NVP(epsilon));
     a->Visit(HHADP_NVP(initial_value));
     a->Visit(HHADP_NVP(guide));
     a->Visit(HHADP_NVP(guided_paths));
-    a->Visit(HHADP_NVP(visited_first));
-    a->Visit(HHADP_NVP(moving_average_window));
-    a->Visit(HHADP_NVP(decision_memo_mb));
   }
 };
 

@@ -24,15 +24,18 @@ Scenario LearnerView(const Scenario& scenario, const AggregationConfig& aggregat
 }  // namespace
 
 LearningProblem::LearningProblem(const Scenario& original, const AggregationConfig& aggregation,
-                                 const LookaheadOptions& lookahead)
+                                 const LookaheadOptions& lookahead,
+                                 const ControllerOptions& controller)
     : model_(LearnerView(original, aggregation)),
       rules_(model_.scenario().rules, model_.scenario().train.groups(),
              static_cast<int>(model_.scenario().brake.notches_kPa.size()),
              model_.scenario().trip.decision_step_s),
       aggregation_(aggregation, model_.scenario()),
       lookahead_(model_, lookahead),
-      controller_lookahead_(lookahead.ControllerDiffers()
-                                ? std::make_unique<Lookahead>(model_, lookahead.ForController())
+      controller_(controller),
+      controller_lookahead_(controller.speed_margin_kmh != lookahead.speed_margin_kmh ||
+                                    controller.arrival_margin_s != lookahead.arrival_margin_s
+                                ? std::make_unique<Lookahead>(model_, controller.Guard(lookahead))
                                 : nullptr),
       horizon_(model_.scenario().epochs()),
       route_m_(model_.scenario().trip.route_length_m),
@@ -53,10 +56,6 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
                          model_.scenario().train.rheostatic_brake_max_N;
     lookahead_.set_least_dynamic_brake_N(least);
     if (controller_lookahead_) controller_lookahead_->set_least_dynamic_brake_N(least);
-    const double rate = aggregation_.config().dynamic_brake_level_rate_per_s * n *
-                        model_.scenario().train.rheostatic_brake_max_N;
-    lookahead_.set_dynamic_brake_total_rate_N_per_s(rate);
-    if (controller_lookahead_) controller_lookahead_->set_dynamic_brake_total_rate_N_per_s(rate);
   }
   const MatZN& map = model_.disturbance_map();
   for (int g = 0; g < n; ++g) {
@@ -67,7 +66,7 @@ LearningProblem::LearningProblem(const Scenario& original, const AggregationConf
 }
 
 LearningProblem::LearningProblem(const Scenario& scenario, const TrainConfig& config)
-    : LearningProblem(scenario, config.aggregation, config.lookahead) {
+    : LearningProblem(scenario, config.aggregation, config.lookahead, config.controller) {
   set_disturbance_levels(config.disturbance_levels);
 }
 
@@ -292,17 +291,9 @@ void LearningProblem::ExpandDynamicBrake(const GroupState& s,
   const auto& damping = scenario().baselines.fence_mode_damping_Ns_per_m;
   // One fence per level; the commands depend on the state only, not on the notch.
   const FenceFrame frame = MakeFenceFrame(model_, s, damping);
-  // With a level rate, each choice moves the total from where it is towards its level.
-  const double step_N = aggregation_.config().dynamic_brake_level_rate_per_s * f_max *
-                        scenario().trip.decision_step_s;
-  double now_N = 0.0;
-  if (step_N > 0.0)
-    for (int g = 0; g < model_.groups(); ++g) now_N += s.dynamic_brake_N[g] / model_.groups();
   std::array<NotchAction, 32> fence{};
   for (int k = 0; k < db_options_; ++k) {
-    double base_N = levels[static_cast<size_t>(k)] * f_max;
-    if (step_N > 0.0) base_N = std::clamp(base_N, now_N - step_N, now_N + step_N);
-    FenceCommands(frame, base_N, /*keep_total=*/true, fence[k]);
+    FenceCommands(frame, levels[static_cast<size_t>(k)] * f_max, /*keep_total=*/true, fence[k]);
     fence[k].dynamic_brake_option = static_cast<std::uint8_t>(k);
   }
   const size_t base = allowed.size();

@@ -55,19 +55,20 @@ class LearningProblem {
   LearningProblem(const Scenario& scenario, const TrainConfig& config);
   // Parts of a configuration, for tests and the exact-DP oracle.
   LearningProblem(const Scenario& scenario, const AggregationConfig& aggregation,
-                  const LookaheadOptions& lookahead = {});
+                  const LookaheadOptions& lookahead = {}, const ControllerOptions& controller = {});
 
   const Scenario& scenario() const { return model_.scenario(); }
   const GroupModel& model() const { return model_; }
   const BrakeRules& rules() const { return rules_; }
   const Aggregation& aggregation() const { return aggregation_; }
   const Lookahead& lookahead() const { return lookahead_; }
-  // The guard of the online controller (TablePolicy): the training guard with
-  // `lookahead_controller_speed_margin_kmh` when that is set, covering the gap between
-  // the group model the table was learned on and the train it drives.
+  // The guard of the online controller (TablePolicy, rollouts): the training guard with
+  // the controller's margins ([controller]), covering the gap between the group model
+  // the table was learned on and the train it drives.
   const Lookahead& controller_lookahead() const {
     return controller_lookahead_ ? *controller_lookahead_ : lookahead_;
   }
+  const ControllerOptions& controller() const { return controller_; }
   int horizon_epochs() const { return horizon_; }  // N = T / Δt
   double route_m() const { return route_m_; }
 
@@ -148,7 +149,8 @@ class LearningProblem {
   BrakeRules rules_;
   Aggregation aggregation_;
   Lookahead lookahead_;
-  std::unique_ptr<Lookahead> controller_lookahead_;  // null: lookahead_
+  ControllerOptions controller_;
+  std::unique_ptr<Lookahead> controller_lookahead_;  // null: the same margins as lookahead_
   // `extra_margin_mps`: kept below every limit in the one-step feasibility check too.
   void Evaluate(const GroupState& s, const RuleState& rs, int epoch,
                 std::vector<NotchAction>& allowed, std::vector<Candidate>& out,

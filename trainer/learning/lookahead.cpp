@@ -19,23 +19,20 @@ void LookaheadOptions::Validate() const {
   if (!(step_s > 0.0 && step_s <= 30.0)) fail("lookahead_step_s", step_s, "must be in (0, 30]");
   if (!(disturbance_fraction >= 0.0 && disturbance_fraction <= 1.0))
     fail("lookahead_disturbance_fraction", disturbance_fraction, "must be in [0, 1]");
-  if (!(speed_margin_kmh >= 0.0 && std::isfinite(speed_margin_kmh)))
-    fail("lookahead_speed_margin_kmh", speed_margin_kmh, "must be a finite number >= 0");
-  if (!(release_margin_kmh >= 0.0 && std::isfinite(release_margin_kmh)))
-    fail("lookahead_release_margin_kmh", release_margin_kmh, "must be a finite number >= 0");
-  if (!(arrival_speed_margin_kmh >= 0.0 && arrival_speed_margin_kmh <= 50.0))
-    fail("lookahead_arrival_speed_margin_kmh", arrival_speed_margin_kmh, "must be in [0, 50]");
-  if (!(controller_speed_margin_kmh >= 0.0 && controller_speed_margin_kmh <= 20.0))
-    fail("lookahead_controller_speed_margin_kmh", controller_speed_margin_kmh,
-         "must be in [0, 20]");
+  if (!(speed_margin_kmh >= 0.0 && speed_margin_kmh <= 20.0))
+    fail("lookahead_speed_margin_kmh", speed_margin_kmh, "must be in [0, 20]");
   if (!(arrival_margin_s >= 0.0 && arrival_margin_s <= 600.0))
     fail("lookahead_arrival_margin_s", arrival_margin_s, "must be in [0, 600]");
-  if (!(controller_arrival_margin_s == -1.0 ||
-        (controller_arrival_margin_s >= 0.0 && controller_arrival_margin_s <= 600.0)))
-    fail("lookahead_controller_arrival_margin_s", controller_arrival_margin_s,
-         "must be -1 (lookahead_arrival_margin_s) or in [0, 600]");
-  if (!(rollout_speed_margin_kmh >= 0.0 && rollout_speed_margin_kmh <= 20.0))
-    fail("rollout_speed_margin_kmh", rollout_speed_margin_kmh, "must be in [0, 20]");
+}
+
+void ControllerOptions::Validate() const {
+  auto fail = [](const char* key, double v, const char* why) {
+    throw InputError(fmt::format("controller.{} = {}: {}", key, v, why));
+  };
+  if (!(speed_margin_kmh >= 0.0 && speed_margin_kmh <= 20.0))
+    fail("speed_margin_kmh", speed_margin_kmh, "must be in [0, 20]");
+  if (!(arrival_margin_s >= 0.0 && arrival_margin_s <= 600.0))
+    fail("arrival_margin_s", arrival_margin_s, "must be in [0, 600]");
 }
 
 Lookahead::Lookahead(const GroupModel& model, const LookaheadOptions& options)
@@ -151,13 +148,6 @@ double Lookahead::LevelAfter(double level, double target, double h_s) const {
   return target + (level - target) * decay;
 }
 
-void Lookahead::set_dynamic_brake_total_rate_N_per_s(double rate) {
-  if (!model_.controlled_dynamic_brake()) return;
-  const double limit = n_ * model_.scenario().train.dynamic_brake_rate_N_per_s;
-  raise_rate_N_per_s_ = rate > 0.0 ? std::min(rate, limit) : limit;
-  ease_rate_N_per_s_ = rate > 0.0 ? std::min(rate, limit) : 0.0;
-}
-
 Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules,
                                   bool stop_when_unsafe) const {
   Verdict verdict;
@@ -256,12 +246,11 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
       hold_end[gi] = pending[gi] ? std::max(t0, r.notch_since_s + hold_s_) : t0;
       if (pending[gi]) last = std::max(last, hold_end[gi]);
     }
-    const double need = min_release_mps_ + kmh_to_mps(opt_.release_margin_kmh);
+    const double need = min_release_mps_ + kmh_to_mps(kReleaseMargin_kmh);
     std::array<double, kMaxGroups> level = level0;
     double v = v0, x = post.distance_m, t = t0;
-    // The dynamic brake eases to the least the policy commands: at once, or at its rate.
-    double db = ease_rate_N_per_s_ > 0.0 ? std::max(TotalDynamicBrake_N(post, n_), least_db_N_)
-                                         : least_db_N_;
+    // The dynamic brake eases at once to the least the policy commands.
+    const double db = least_db_N_;
     for (;;) {
       // Groups whose hold has ended by now must be releasable at this speed (the force
       // is needed only when the speed is below it).
@@ -285,7 +274,6 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
             LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
       }
       const double f = NetForce_N(v, x, level, 0.0, db);
-      db = std::max(least_db_N_, db - ease_rate_N_per_s_ * step);
       const double v1 = std::max(0.0, v + step * f / mass_kg_);
       x += 0.5 * step * (v + v1);
       t += step;
@@ -333,7 +321,7 @@ double Lookahead::FastestArrival_s(const GroupState& post, const RuleState& rule
 double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kMaxGroups> grp,
                           std::array<double, kMaxGroups> level, double free_s, bool use_table,
                           double db_N) const {
-  const double ease_N_per_s = ease_rate_N_per_s_ > 0.0 ? ease_rate_N_per_s_ : raise_rate_N_per_s_;
+  const double ease_N_per_s = raise_rate_N_per_s_;
   // The groups as one driver runs them fast: an applied group holds its notch to the
   // end of its hold and releases then (not below the minimum release speed); once the
   // air-filled time has passed since the last release, every group applies the
@@ -341,7 +329,7 @@ double Lookahead::FastRun(double t, double x, double v, std::array<FastGroup, kM
   // holds it for the minimum hold. Between applications the speed is capped at that
   // margin below the limit. A command acts after the group's brake delay.
   const int lightest = beta_.size() > 1 ? 1 : 0;
-  const double margin = kmh_to_mps(opt_.arrival_speed_margin_kmh);
+  const double margin = kmh_to_mps(kArrivalSpeedMargin_kmh);
   auto command = [&](FastGroup& q, int notch, double at_s, double delay_s) {
     q.notch = notch;
     q.now = q.next;

@@ -23,12 +23,12 @@
 //     before it turns around;
 //   release-trap check — w = 0, every applied group holds its notch to the end of its
 //     hold and releases then; unsafe if at that moment the speed is below the minimum
-//     release speed plus `release_margin_kmh` while the train decelerates (a
+//     release speed plus kReleaseMargin_kmh while the train decelerates (a
 //     controlled dynamic brake eased to set_least_dynamic_brake_N, default 0);
 //   arrival check — the fastest legal running from here: every applied group holds its
 //     notch to the end of its hold and releases then (it cannot below the minimum
 //     release speed), no group applies again, w = 0, and the speed never exceeds the
-//     lowest limit over the train's span minus `arrival_speed_margin_kmh` (a driver
+//     lowest limit over the train's span minus kArrivalSpeedMargin_kmh (a driver
 //     holding the limit), every locomotive at F_max (with arrival_least_dynamic_brake, a
 //     controlled dynamic brake eased from its state to set_least_dynamic_brake_N at its
 //     rate); unsafe if the route's end is reached later than T − `arrival_margin_s`,
@@ -45,15 +45,12 @@
 
 namespace hhadp {
 
+// The guard's settings: the [problem] keys of a training file, and the controller's
+// margins ([controller], ControllerOptions) where it guards the online controller.
 struct LookaheadOptions {
-  bool enabled = true;
-  double step_s = 5.0;
   double disturbance_fraction = 0.7;  // of w_max, on every group, overspeed check
-  double speed_margin_kmh = 1.0;
-  double release_margin_kmh = 3.0;
-  bool arrival = true;
-  double arrival_speed_margin_kmh = 2.0;
-  double arrival_margin_s = 5.0;
+  double speed_margin_kmh = 1.0;      // overspeed check: kept under every limit
+  double arrival_margin_s = 5.0;      // arrival check: the fastest running arrives this early
   // Overspeed check: the fastest group's lead over the train's mean speed is kept
   // throughout (soft group couplings, e.g. train.group_coupling = "equivalent", let the
   // groups swing ±1 km/h around the mean).
@@ -66,48 +63,45 @@ struct LookaheadOptions {
   // policy's least total dynamic brake (set_least_dynamic_brake_N), not F_max on every
   // locomotive (an estimate that errs late, the default).
   bool arrival_least_dynamic_brake = false;
-  // The online controller's overspeed margin (0: speed_margin_kmh); see ForController.
-  double controller_speed_margin_kmh = 0.0;
-  // The online controller's arrival margin (-1: arrival_margin_s). Training may need
-  // none, so that guided paths can follow a rule that arrives just before T, while the
-  // controller on the full train, which runs a little slower than the group model,
-  // keeps a few seconds in hand.
-  double controller_arrival_margin_s = -1.0;
-  // A rollout controller (trainer/policies/rollout_policy.h) ranks the epochs within this much of
-  // a speed limit after lateness and before cost: rollouts on the model that judges
-  // the trip would otherwise run up to the limits.
-  double rollout_speed_margin_kmh = 1.0;
+  // Not training-file keys: ablations and tests turn the guard or its arrival check
+  // off, or change its step.
+  bool enabled = true;
+  bool arrival = true;
+  double step_s = 5.0;
   void Validate() const;  // throws InputError naming the key (problem.<key>)
-  // The options of the controller's guard: the controller's margins, where set.
-  LookaheadOptions ForController() const {
-    LookaheadOptions o = *this;
-    if (controller_speed_margin_kmh > 0.0) o.speed_margin_kmh = controller_speed_margin_kmh;
-    if (controller_arrival_margin_s >= 0.0) o.arrival_margin_s = controller_arrival_margin_s;
-    return o;
-  }
-  // True when the controller's guard differs from the training one.
-  bool ControllerDiffers() const {
-    const LookaheadOptions c = ForController();
-    return c.speed_margin_kmh != speed_margin_kmh || c.arrival_margin_s != arrival_margin_s;
-  }
 
   // Keys of the training file's [problem] table.
   template <class A>
   void Serialize(A* a) {
-    a->Visit(MakeNameValue("lookahead", &enabled));
-    a->Visit(MakeNameValue("lookahead_step_s", &step_s));
     a->Visit(MakeNameValue("lookahead_disturbance_fraction", &disturbance_fraction));
     a->Visit(MakeNameValue("lookahead_speed_margin_kmh", &speed_margin_kmh));
-    a->Visit(MakeNameValue("lookahead_release_margin_kmh", &release_margin_kmh));
-    a->Visit(MakeNameValue("lookahead_arrival", &arrival));
-    a->Visit(MakeNameValue("lookahead_arrival_speed_margin_kmh", &arrival_speed_margin_kmh));
     a->Visit(MakeNameValue("lookahead_arrival_margin_s", &arrival_margin_s));
     a->Visit(MakeNameValue("lookahead_group_spread", &group_spread));
     a->Visit(MakeNameValue("lookahead_until_clear", &until_clear));
     a->Visit(MakeNameValue("lookahead_arrival_least_dynamic_brake", &arrival_least_dynamic_brake));
-    a->Visit(MakeNameValue("lookahead_controller_speed_margin_kmh", &controller_speed_margin_kmh));
-    a->Visit(MakeNameValue("lookahead_controller_arrival_margin_s", &controller_arrival_margin_s));
-    a->Visit(MakeNameValue("rollout_speed_margin_kmh", &rollout_speed_margin_kmh));
+  }
+};
+
+// The online controller's margins ([controller] of a training file): the table policy's
+// guard and one-step check keep them, and a rollout ranks the epochs within
+// speed_margin_kmh of a limit after lateness and before cost. The controller drives the
+// full train, which runs a little differently from the group model training sees, so
+// it may keep more in hand than training does.
+struct ControllerOptions {
+  double speed_margin_kmh = 1.0;
+  double arrival_margin_s = 5.0;
+  void Validate() const;  // throws InputError naming the key (controller.<key>)
+  // The guard's options with these margins.
+  LookaheadOptions Guard(const LookaheadOptions& training) const {
+    LookaheadOptions o = training;
+    o.speed_margin_kmh = speed_margin_kmh;
+    o.arrival_margin_s = arrival_margin_s;
+    return o;
+  }
+  template <class A>
+  void Serialize(A* a) {
+    a->Visit(HHADP_NVP(speed_margin_kmh));
+    a->Visit(HHADP_NVP(arrival_margin_s));
   }
 };
 
@@ -115,6 +109,11 @@ class Lookahead;
 
 class Lookahead {
  public:
+  // The release-trap check's margin above the minimum release speed, and how far under
+  // the limits the arrival check's fastest running holds.
+  static constexpr double kReleaseMargin_kmh = 3.0;
+  static constexpr double kArrivalSpeedMargin_kmh = 2.0;
+
   Lookahead(const GroupModel& model, const LookaheadOptions& options);
 
   struct Verdict {
@@ -138,10 +137,6 @@ class Lookahead {
   // what the release-trap check eases to (default 0) and, with
   // arrival_least_dynamic_brake, what the arrival check's fastest running holds.
   void set_least_dynamic_brake_N(double total_N);
-  // How fast the policy moves its total dynamic brake (N/s, all locomotives), when that
-  // is slower than the brakes' rate limit: the overspeed check raises it, and the
-  // release-trap check eases it, no faster. 0: the rate limit, and an instant ease.
-  void set_dynamic_brake_total_rate_N_per_s(double rate);
 
   // The candidates a filter keeps when none is safe, from their full verdicts (Check):
   // those only late, if any, and of those the ones with the earliest fastest arrival
@@ -195,10 +190,9 @@ class Lookahead {
   double rheostatic_N_ = 0.0;
   double least_db_N_ = 0.0;  // the release-trap check's dynamic brake
   double fast_db_N_ = 0.0;   // the fastest running's dynamic brake
-  // Total dynamic-brake rates of the checks: the overspeed check's rise (the brakes'
-  // rate limit, or the policy's when slower) and the release trap's ease (0: at once).
+  // The total dynamic brake's rate limit (all locomotives): how fast the overspeed
+  // check raises it and the fastest running eases it.
   double raise_rate_N_per_s_ = 0.0;
-  double ease_rate_N_per_s_ = 0.0;
   double train_length_m_ = 0.0;
   double route_m_ = 0.0;
   double w_max_ = 0.0;

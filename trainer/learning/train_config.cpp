@@ -70,10 +70,8 @@ void TrainConfig::Validate(const std::string& where) const {
   if (!(table.memory_limit_mb > 0))
     throw InputError(
         fmt::format("{}: table.memory_limit_mb = {}: must be > 0", where, table.memory_limit_mb));
-  if (!(table.dense_max_mb >= 0))
-    throw InputError(
-        fmt::format("{}: table.dense_max_mb = {}: must be >= 0", where, table.dense_max_mb));
   prefixed([this] { lookahead.Validate(); });
+  prefixed([this] { controller.Validate(); });
   if (disturbance_levels < 0 || disturbance_levels > 16)
     throw InputError(fmt::format("{}: problem.disturbance_levels = {}: must be in 0..16", where,
                                  disturbance_levels));

@@ -21,6 +21,7 @@ struct TrainConfig {
   TableOptions table;
   int disturbance_levels = 0;      // 0: continuous U[0, w_max] (MODEL.md §3)
   LookaheadOptions lookahead;      // rule look-ahead guard (trainer/learning/lookahead.h)
+  ControllerOptions controller;    // the online controller's margins
   ConvergenceOptions convergence;  // the convergence test (trainer/policies/convergence.h)
 
   // Throws InputError "<where>: <key> = <value>: <why>" on the first bad field.
@@ -37,6 +38,7 @@ struct TrainConfig {
       p->Visit(HHADP_NVP(disturbance_levels));
       lookahead.Serialize(p);
     });
+    a->Visit(HHADP_NVP(controller));
   }
 };
 

@@ -48,7 +48,8 @@ struct TableOptions {
   // sparse than the dense arrays do (and those fit dense_max_mb and memory_limit_mb);
   // kDense and kHash (the sparse table) keep their storage.
   TableStorage storage = TableStorage::kAuto;
-  // kAuto uses dense arrays only when they need at most this much memory.
+  // kAuto uses dense arrays only when they need at most this much memory (not a
+  // training-file key; benchmarks raise it).
   double dense_max_mb = 1024.0;
   // Hard limit on the table's memory: a dense table above it is an InputError
   // before training; a hash table growing past it is an InputError when it happens.
@@ -58,7 +59,6 @@ struct TableOptions {
   template <class A>
   void Serialize(A* a) {
     a->Visit(HHADP_NVP(storage));
-    a->Visit(HHADP_NVP(dense_max_mb));
     a->Visit(HHADP_NVP(memory_limit_mb));
   }
 };

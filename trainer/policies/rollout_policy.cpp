@@ -46,8 +46,7 @@ RolloutPolicy::RolloutPolicy(const LearningProblem& problem, Policy& base, std::
       model_(model),
       rules_(problem.rules()),
       w_(VecN::Zero(problem.model().groups())),
-      speed_margin_mps_(
-          kmh_to_mps(problem.controller_lookahead().options().rollout_speed_margin_kmh)) {}
+      speed_margin_mps_(kmh_to_mps(problem.controller().speed_margin_kmh)) {}
 
 template <class Plant>
 bool RolloutPolicy::StepCost(const Plant& plant, const typename Plant::State& s,

@@ -8,7 +8,7 @@
 // the 220-vehicle model from the full train's state. The lowest score decides; ties
 // keep the base's action. Scores compare lexicographically: fewer violations (an epoch
 // over a speed limit, a broken rule, a late arrival) first, then less lateness, then
-// fewer epochs within [problem] rollout_speed_margin_kmh of a limit, then less cost, so
+// fewer epochs within [controller] speed_margin_kmh of a limit, then less cost, so
 // no penalty scale can trade a violation, or the margin, for force.
 //
 // On a deterministic trip of the model it rolls out on, the rollout's trip scores no
@@ -33,7 +33,7 @@ struct RolloutScore {
   int violations = 0;    // epochs over a limit, broken rules, a late or missed arrival
   double short_m = 0.0;  // of the route, where the trip ended without arriving
   double late_s = 0.0;   // arrival past T
-  int near_limit = 0;    // epochs within rollout_speed_margin_kmh of a limit, not over it
+  int near_limit = 0;    // epochs within the controller's speed margin of a limit, not over it
   double cost_N2 = 0.0;  // Σ C_t
   void NotArrived(double remaining_m) {
     ++violations;
@@ -98,7 +98,7 @@ class RolloutPolicy : public Policy {
   RolloutModel model_;
   BrakeRules rules_;
   VecN w_;
-  double speed_margin_mps_;           // [problem] rollout_speed_margin_kmh
+  double speed_margin_mps_;           // [controller] speed_margin_kmh
   std::vector<NotchAction> allowed_;  // of the decision
   std::vector<NotchAction> rollout_allowed_;
   std::vector<Candidate> candidates_;

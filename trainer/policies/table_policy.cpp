@@ -86,8 +86,7 @@ LoadedTablePolicy::LoadedTablePolicy(const std::string& dir, const Scenario& sce
     throw InputError(fmt::format("policy {}: holds a {} table, not {}", dir, ToString(algorithm_),
                                  ToString(*expect)));
   config_.learner.algorithm = algorithm_;
-  problem_ = std::make_unique<LearningProblem>(scenario, config_.aggregation, config_.lookahead);
-  problem_->set_disturbance_levels(config_.disturbance_levels);
+  problem_ = std::make_unique<LearningProblem>(scenario, config_);
   TableOptions topt = config_.table;
   topt.bakf = false;
   table_ = LoadTable(table_path.string(), *problem_, algorithm_, topt);
