@@ -105,22 +105,8 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
   config_.Validate(scenario.name);
   const int n = scenario.train.groups();
   const auto& rp = scenario.rules;
-  {
-    // Time at the limit from each 10 m point to the route end (the train occupies
-    // [d, d + length] after travelling d; the binding limit is the lowest over it).
-    const Track track(scenario.track);
-    const double route = scenario.trip.route_length_m;
-    const double length = scenario.train.train_length_m();
-    trip_time_s_ = scenario.trip.trip_time_s;
-    const auto points = static_cast<size_t>(std::ceil(route / slack_step_m_)) + 1;
-    time_to_go_at_limit_s_.assign(points, 0.0);
-    for (size_t k = points - 1; k-- > 0;) {
-      const double x = static_cast<double>(k) * slack_step_m_;
-      const double step = std::min(slack_step_m_, route - x);
-      const double v = std::max(0.1, track.min_speed_limit_mps(x, x + length));
-      time_to_go_at_limit_s_[k] = time_to_go_at_limit_s_[k + 1] + step / v;
-    }
-  }
+  trip_time_s_ = scenario.trip.trip_time_s;
+  BuildTimeToGoAtLimit(scenario);
   hold_cap_s_ = rp.min_hold_s;
   fill_cap_s_ = rp.air_filled_time_s;
   if (scenario.train.dynamic_brake == DynamicBrakeMode::kControlled)
@@ -179,6 +165,22 @@ Aggregation::Aggregation(const AggregationConfig& config, const Scenario& scenar
     if (size_ > std::numeric_limits<std::uint64_t>::max() / axes_[i].bins)
       throw InputError("aggregation: the table has more than 2^64 cells; use wider bins");
     size_ *= axes_[i].bins;
+  }
+}
+
+// Time at the limit from each slack_step_m_ point to the route end (the train occupies
+// [d, d + length] after travelling d; the binding limit is the lowest over it).
+void Aggregation::BuildTimeToGoAtLimit(const Scenario& scenario) {
+  const Track track(scenario.track);
+  const double route = scenario.trip.route_length_m;
+  const double length = scenario.train.train_length_m();
+  const auto points = static_cast<size_t>(std::ceil(route / slack_step_m_)) + 1;
+  time_to_go_at_limit_s_.assign(points, 0.0);
+  for (size_t k = points - 1; k-- > 0;) {
+    const double x = static_cast<double>(k) * slack_step_m_;
+    const double step = std::min(slack_step_m_, route - x);
+    const double v = std::max(0.1, track.min_speed_limit_mps(x, x + length));
+    time_to_go_at_limit_s_[k] = time_to_go_at_limit_s_[k + 1] + step / v;
   }
 }
 

@@ -151,6 +151,7 @@ class Aggregation {
 
  private:
   std::uint32_t Bin(const Axis& a, const GroupState& s, const RuleState& r, int epoch) const;
+  void BuildTimeToGoAtLimit(const Scenario& scenario);
 
   AggregationConfig config_;
   std::vector<Axis> axes_;

@@ -259,134 +259,186 @@ std::uint64_t GreedyVisitsCell(Algorithm alg, const LearningProblem& p, const Ca
 
 }  // namespace
 
+namespace {
+
+// One sample path of SimulatePath: its state, the observations it makes and its
+// result. Decide() takes one epoch's decision; Advance() applies it.
+class PathSimulator {
+ public:
+  PathSimulator(const LearningProblem& problem, const TableReader& table, std::uint64_t path_id,
+                const LearnerOptions& opt, bool keep_actions, DecisionMemo* memo)
+      : problem_(problem),
+        model_(problem.model()),
+        table_(table),
+        opt_(opt),
+        keep_actions_(keep_actions),
+        memo_(memo),
+        explore_(opt.seed, path_id, Stream::kExploration),
+        disturbance_path_(path_id / opt.resample_every),
+        s_(model_.InitialState()) {
+    const bool guided = opt.guide != GuideRule::kNone && path_id >= opt.first_path_id &&
+                        path_id - opt.first_path_id < opt.guided_paths;
+    if (guided) guide_.emplace(LearnerBaseRule(model_), RulePolicyOptions{});
+    r_.path_id = path_id;
+    r_.observations.reserve(static_cast<size_t>(problem.horizon_epochs()) + 1);
+  }
+
+  PathResult Run() {
+    for (int t = 0;; ++t) {
+      r_.end_time_s = s_.time_s;
+      if (s_.distance_m >= problem_.route_m()) {  // arrived: terminal, V = 0
+        r_.arrived = true;
+        Observe(0.0);
+        break;
+      }
+      if (t >= problem_.horizon_epochs()) {  // late (MODEL.md §6): the documented lateness cost
+        const double late = problem_.LatenessCost_N2(s_);
+        r_.penalty_N2 += late;
+        Observe(late);
+        break;
+      }
+      const Candidate& c = Decide(t);
+      if (Advance(c, t)) break;
+    }
+    return std::move(r_);
+  }
+
+ private:
+  // ADP: v̂ observed for the cell of S^x_{t−1}; Q: C_{t−1} + v̂ for (s_{t−1}, x_{t−1}).
+  void Observe(double v_hat) {
+    if (have_prev_)
+      r_.observations.push_back(
+          {prev_cell_, opt_.algorithm == Algorithm::kAdp ? v_hat : prev_cost_ + v_hat});
+  }
+
+  // The candidates at (s, rs, t): from the memo when it holds them.
+  DecisionMemo::Entry* Evaluate(int t) {
+    DecisionMemo::Entry* entry = memo_ != nullptr ? memo_->Find(s_, rs_, t) : nullptr;
+    if (entry != nullptr) {
+      ws_.actions = &entry->allowed;
+      ws_.cand = &entry->candidates;
+      return entry;
+    }
+    problem_.EvaluateCandidates(s_, rs_, t, ws_.allowed, ws_.candidates, /*with_lookahead=*/false);
+    if (memo_ != nullptr) entry = memo_->Insert(ws_.allowed, ws_.candidates);
+    ws_.actions = &ws_.allowed;
+    ws_.cand = &ws_.candidates;
+    return entry;
+  }
+
+  // The candidate taken at epoch t, after observing v̂_t.
+  const Candidate& Decide(int t) {
+    DecisionMemo::Entry* memo_entry = Evaluate(t);
+    const auto& cand = *ws_.cand;
+    state_cell_ = opt_.algorithm == Algorithm::kAdp ? 0 : problem_.aggregation().Index(s_, rs_, t);
+    ws_.score.resize(cand.size());
+    for (size_t i = 0; i < cand.size(); ++i)
+      ws_.score[i] = Score(opt_, problem_, table_, cand[i], state_cell_);
+    LazyGuard guard(problem_, ws_, memo_entry);
+    // Eq (24): the greedy action; first minimum in enumeration order.
+    const size_t best = guard.Greedy();
+    const double best_score = ws_.score[best];
+    // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
+    Observe(best_score);
+    if (t == 0) r_.initial_value_N2 = best_score;
+    size_t chosen = best;
+    if (guide_ && cand.size() > 1)
+      chosen = Guided(t, guard, best);
+    else if (cand.size() > 1)
+      chosen = Explored(t, guard, best);
+    if (memo_entry != nullptr) guard.SaveTo(*memo_entry);
+    return cand[chosen];
+  }
+
+  // The guide's notches, with the dynamic-brake choice nearest its commands, if kept.
+  size_t Guided(int t, LazyGuard& guard, size_t best) {
+    const auto& cand = *ws_.cand;
+    const DecisionContext ctx{model_, problem_.rules(), s_, rs_, t, *ws_.actions};
+    const NotchAction a = guide_->Decide(ctx);
+    const size_t nearest = guard.NearestKept(
+        [&](size_t i) { return cand[i].action.SameNotches(a, model_.groups()); },
+        [&](size_t i) {
+          double gap = 0.0;
+          for (int g = 0; g < model_.groups(); ++g)
+            gap += std::abs(cand[i].action.dynamic_brake_N[g] - a.dynamic_brake_N[g]);
+          return gap;
+        });
+    if (nearest >= cand.size()) return best;
+    ++r_.guided_steps;
+    return nearest;
+  }
+
+  // Exploration: with probability η a uniformly random action among the kept
+  // candidates (legal, feasible if any is, look-ahead safe if any is).
+  size_t Explored(int t, LazyGuard& guard, size_t best) {
+    const auto& cand = *ws_.cand;
+    const double eta = ExplorationRate(
+        opt_, table_.visits(GreedyVisitsCell(opt_.algorithm, problem_, cand[best], state_cell_)));
+    if (!(explore_.Uniform(static_cast<std::uint64_t>(t), 0) < eta)) return best;
+    const auto& kept = guard.Kept();
+    if (kept.size() <= 1) return best;
+    const size_t k = std::min(
+        kept.size() - 1, static_cast<size_t>(explore_.Uniform(static_cast<std::uint64_t>(t), 1) *
+                                             static_cast<double>(kept.size())));
+    ++r_.explored_steps;
+    return kept[k];
+  }
+
+  // Takes `c` at epoch t; true once the path ends with it.
+  bool Advance(const Candidate& c, int t) {
+    if (!c.feasible) ++r_.forced_violations;
+    r_.objective_N2 += c.step_cost_N2;
+    r_.penalty_N2 += c.cost_N2 - c.step_cost_N2;
+    ++r_.epochs;
+    if (keep_actions_) r_.actions.push_back(c.action);
+    have_prev_ = true;
+    prev_cell_ = opt_.algorithm == Algorithm::kAdp ? c.cell : problem_.QCell(state_cell_, c.action);
+    prev_cost_ = c.cost_N2;
+    if (c.terminal) {  // the predicted step already reaches the route: V(S^x) = 0
+      if (opt_.algorithm == Algorithm::kQLearning) Observe(0.0);
+      r_.arrived = true;
+      r_.end_time_s = c.post.time_s;
+      return true;
+    }
+    // Eq (23): S_{t+1} = S^{M,W}(S^x_t, W_{t+1}) via the exact linear disturbance map.
+    if (const AggregatedMdp* mdp = problem_.mdp()) {
+      const MdpState& rep = mdp->Representative(c.cell);  // aggregated MDP: snap
+      s_ = rep.state;
+      rs_ = rep.rules;
+    } else {
+      s_ = c.post;
+      rs_ = c.rules;
+    }
+    model_.ApplyDisturbance(problem_.Disturbance(opt_.seed, disturbance_path_, t), s_);
+    return false;
+  }
+
+  const LearningProblem& problem_;
+  const GroupModel& model_;
+  const TableReader& table_;
+  const LearnerOptions& opt_;
+  const bool keep_actions_;
+  DecisionMemo* memo_;
+  const RandomStream explore_;
+  const std::uint64_t disturbance_path_;
+  std::optional<RulePolicy> guide_;
+  PathResult r_;
+  Workspace ws_;
+  GroupState s_;
+  RuleState rs_;
+  std::uint64_t state_cell_ = 0;  // Q-learning: the cell of (s_t); ADP: 0
+  bool have_prev_ = false;
+  std::uint64_t prev_cell_ = 0;
+  double prev_cost_ = 0.0;
+};
+
+}  // namespace
+
 PathResult SimulatePath(const LearningProblem& problem, const TableReader& table,
                         std::uint64_t path_id, const LearnerOptions& opt, bool keep_actions,
                         DecisionMemo* memo) {
   HHADP_CHECK(memo == nullptr || &memo->problem() == &problem, "decision memo of another problem");
-  const Algorithm alg = opt.algorithm;
-  const GroupModel& model = problem.model();
-  const int horizon = problem.horizon_epochs();
-  const RandomStream explore(opt.seed, path_id, Stream::kExploration);
-  const std::uint64_t disturbance_path = path_id / opt.resample_every;
-  const AggregatedMdp* mdp = problem.mdp();
-  const bool guided = opt.guide != GuideRule::kNone && path_id >= opt.first_path_id &&
-                      path_id - opt.first_path_id < opt.guided_paths;
-  std::optional<RulePolicy> guide;
-  if (guided) guide.emplace(LearnerBaseRule(model), RulePolicyOptions{});
-
-  PathResult r;
-  r.path_id = path_id;
-  r.observations.reserve(static_cast<size_t>(horizon) + 1);
-  Workspace ws;
-  GroupState s = model.InitialState();
-  RuleState rs;
-  // ADP: the cell of S^x_{t−1}; Q: the cell of (s_{t−1}, x_{t−1}) and C_{t−1}.
-  bool have_prev = false;
-  std::uint64_t prev_cell = 0;
-  double prev_cost = 0.0;
-  auto observe = [&](double v_hat) {
-    if (have_prev)
-      r.observations.push_back({prev_cell, alg == Algorithm::kAdp ? v_hat : prev_cost + v_hat});
-  };
-
-  for (int t = 0;; ++t) {
-    r.end_time_s = s.time_s;
-    if (s.distance_m >= problem.route_m()) {  // arrived: terminal, V = 0
-      r.arrived = true;
-      observe(0.0);
-      break;
-    }
-    if (t >= horizon) {  // late (MODEL.md §6): the documented lateness cost
-      const double late = problem.LatenessCost_N2(s);
-      r.penalty_N2 += late;
-      observe(late);
-      break;
-    }
-    DecisionMemo::Entry* memo_entry = memo != nullptr ? memo->Find(s, rs, t) : nullptr;
-    if (memo_entry != nullptr) {
-      ws.actions = &memo_entry->allowed;
-      ws.cand = &memo_entry->candidates;
-    } else {
-      problem.EvaluateCandidates(s, rs, t, ws.allowed, ws.candidates, /*with_lookahead=*/false);
-      if (memo != nullptr) memo_entry = memo->Insert(ws.allowed, ws.candidates);
-      ws.actions = &ws.allowed;
-      ws.cand = &ws.candidates;
-    }
-    const auto& cand = *ws.cand;
-    const std::uint64_t state_cell =
-        alg == Algorithm::kAdp ? 0 : problem.aggregation().Index(s, rs, t);
-    ws.score.resize(cand.size());
-    for (size_t i = 0; i < cand.size(); ++i)
-      ws.score[i] = Score(opt, problem, table, cand[i], state_cell);
-    LazyGuard guard(problem, ws, memo_entry);
-    // Eq (24): the greedy action; first minimum in enumeration order.
-    const size_t best = guard.Greedy();
-    const double best_score = ws.score[best];
-    // Algorithm 1 step 5 (and step 9): v̂_t = min_x (C_t + V̄^{n−1}(S^x_t)) updates S^x_{t−1}.
-    observe(best_score);
-    if (t == 0) r.initial_value_N2 = best_score;
-    size_t chosen = best;
-    if (guide && cand.size() > 1) {
-      const DecisionContext ctx{model, problem.rules(), s, rs, t, *ws.actions};
-      const NotchAction a = guide->Decide(ctx);
-      // The guide's notches, with the dynamic-brake choice nearest its commands.
-      const size_t nearest = guard.NearestKept(
-          [&](size_t i) { return cand[i].action.SameNotches(a, model.groups()); },
-          [&](size_t i) {
-            double gap = 0.0;
-            for (int g = 0; g < model.groups(); ++g)
-              gap += std::abs(cand[i].action.dynamic_brake_N[g] - a.dynamic_brake_N[g]);
-            return gap;
-          });
-      if (nearest < cand.size()) {
-        chosen = nearest;
-        ++r.guided_steps;
-      }
-    } else if (cand.size() > 1) {
-      // Exploration: with probability η a uniformly random action among the kept
-      // candidates (legal, feasible if any is, look-ahead safe if any is).
-      const double eta = ExplorationRate(
-          opt, table.visits(GreedyVisitsCell(alg, problem, cand[best], state_cell)));
-      if (explore.Uniform(static_cast<std::uint64_t>(t), 0) < eta) {
-        const auto& kept = guard.Kept();
-        if (kept.size() > 1) {
-          const size_t k =
-              std::min(kept.size() - 1,
-                       static_cast<size_t>(explore.Uniform(static_cast<std::uint64_t>(t), 1) *
-                                           static_cast<double>(kept.size())));
-          chosen = kept[k];
-          ++r.explored_steps;
-        }
-      }
-    }
-    if (memo_entry != nullptr) guard.SaveTo(*memo_entry);
-    const Candidate& c = cand[chosen];
-    if (!c.feasible) ++r.forced_violations;
-    r.objective_N2 += c.step_cost_N2;
-    r.penalty_N2 += c.cost_N2 - c.step_cost_N2;
-    ++r.epochs;
-    if (keep_actions) r.actions.push_back(c.action);
-    have_prev = true;
-    prev_cell = alg == Algorithm::kAdp ? c.cell : problem.QCell(state_cell, c.action);
-    prev_cost = c.cost_N2;
-    if (c.terminal) {  // the predicted step already reaches the route: V(S^x) = 0
-      if (alg == Algorithm::kQLearning) observe(0.0);
-      r.arrived = true;
-      r.end_time_s = c.post.time_s;
-      break;
-    }
-    // Eq (23): S_{t+1} = S^{M,W}(S^x_t, W_{t+1}) via the exact linear disturbance map.
-    if (mdp != nullptr) {
-      const MdpState& rep = mdp->Representative(c.cell);  // aggregated MDP: snap
-      s = rep.state;
-      rs = rep.rules;
-    } else {
-      s = c.post;
-      rs = c.rules;
-    }
-    model.ApplyDisturbance(problem.Disturbance(opt.seed, disturbance_path, t), s);
-  }
-  return r;
+  return PathSimulator(problem, table, path_id, opt, keep_actions, memo).Run();
 }
 
 namespace {

@@ -152,7 +152,6 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
                                   bool stop_when_unsafe) const {
   Verdict verdict;
   if (!opt_.enabled) return verdict;
-  const double t0 = post.time_s;
   double v0 = 0.0;
   for (int g = 0; g < n_; ++g)
     v0 += post.speed_mps[static_cast<size_t>(g)] * model_.mass(g).mass_kg;
@@ -161,69 +160,7 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
   for (int g = 0; g < n_; ++g)
     level0[static_cast<size_t>(g)] = post.brake[static_cast<size_t>(g)].level;
 
-  // Overspeed check: brake as hard and as soon as the rules allow.
-  {
-    Plan p;
-    double last_switch = t0;
-    for (int g = 0; g < n_; ++g) {
-      const auto gi = static_cast<size_t>(g);
-      const GroupRuleState& r = rules.group[gi];
-      const double free_s =
-          r.notch != 0 ? r.notch_since_s + hold_s_ : r.last_braked_epoch_s + fill_s_;
-      p.first[gi] = beta_[r.notch];
-      p.then[gi] = deepest_;
-      p.switch_s[gi] = std::max(t0, free_s) + delay_s_[gi];
-      last_switch = std::max(last_switch, p.switch_s[gi]);
-    }
-    const double w = opt_.disturbance_fraction * w_max_;
-    double margin = kmh_to_mps(opt_.speed_margin_kmh);
-    if (opt_.group_spread) {
-      double fastest = 0.0;
-      for (int g = 0; g < n_; ++g)
-        fastest = std::max(fastest, post.speed_mps[static_cast<size_t>(g)]);
-      margin += std::max(0.0, fastest - v0);
-    }
-    std::array<double, kMaxGroups> level = level0;
-    double v = v0, x = post.distance_m, t = t0;
-    const auto& tp = model_.scenario().train;
-    const bool ramp = model_.controlled_dynamic_brake();
-    double db = ramp ? TotalDynamicBrake_N(post, n_) : rheostatic_N_;
-    const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s +
-                           (opt_.until_clear ? 60.0 : 0.0);
-    while (t < horizon && x < route_m_) {
-      // Steps of step_s over the first 6, then twice as long (the far plan is coarse anyway).
-      const double h = t - t0 < 6.0 * opt_.step_s ? opt_.step_s : 2.0 * opt_.step_s;
-      for (int g = 0; g < n_; ++g) {
-        const auto gi = static_cast<size_t>(g);
-        level[gi] =
-            LevelAfter(level[gi], t + 0.5 * h >= p.switch_s[gi] ? p.then[gi] : p.first[gi], h);
-      }
-      double f;
-      if (ramp) {
-        // The step's mean dynamic brake on its way to the envelope.
-        const double top = n_ * tp.dynamic_brake_envelope_N(v);
-        const double end = std::min(top, db + raise_rate_N_per_s_ * h);
-        f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
-        db = end;
-      } else {
-        f = NetForce_N(v, x, level, w, rheostatic_N_);
-      }
-      const double v1 = v + h * f / mass_kg_;
-      x += 0.5 * h * (v + v1);
-      t += h;
-      v = v1;
-      if (v > SpanLimit_mps(x) - margin) {
-        verdict.overspeed = true;
-        break;
-      }
-      // Every brake at its deepest and slowing down (and, until_clear, under the limits
-      // of the next 30 s).
-      if (t >= last_switch && f < 0.0 &&
-          (!opt_.until_clear || v <= SpanLimit_mps(x + 30.0 * v) - margin))
-        break;
-    }
-  }
-
+  verdict.overspeed = Overspeeds(post, rules, v0, level0);
   if (stop_when_unsafe && verdict.overspeed) return verdict;
 
   if (opt_.arrival) {
@@ -232,55 +169,121 @@ Lookahead::Verdict Lookahead::Run(const GroupState& post, const RuleState& rules
     if (stop_when_unsafe && verdict.late) return verdict;
   }
 
-  // Release-trap check: hold every applied notch to its end, release there, w = 0.
-  bool any_applied = false;
-  for (int g = 0; g < n_; ++g) any_applied |= rules.group[static_cast<size_t>(g)].notch != 0;
-  if (any_applied) {
-    std::array<double, kMaxGroups> hold_end{};
-    std::array<bool, kMaxGroups> pending{};
-    double last = t0;
+  verdict.release_trap = ReleaseTrapped(post, rules, v0, level0);
+  return verdict;
+}
+
+// Overspeed check: every group brakes as hard and as soon as the rules allow.
+bool Lookahead::Overspeeds(const GroupState& post, const RuleState& rules, double v0,
+                           const std::array<double, kMaxGroups>& level0) const {
+  const double t0 = post.time_s;
+  Plan p;
+  double last_switch = t0;
+  for (int g = 0; g < n_; ++g) {
+    const auto gi = static_cast<size_t>(g);
+    const GroupRuleState& r = rules.group[gi];
+    const double free_s =
+        r.notch != 0 ? r.notch_since_s + hold_s_ : r.last_braked_epoch_s + fill_s_;
+    p.first[gi] = beta_[r.notch];
+    p.then[gi] = deepest_;
+    p.switch_s[gi] = std::max(t0, free_s) + delay_s_[gi];
+    last_switch = std::max(last_switch, p.switch_s[gi]);
+  }
+  const double w = opt_.disturbance_fraction * w_max_;
+  double margin = kmh_to_mps(opt_.speed_margin_kmh);
+  if (opt_.group_spread) {
+    double fastest = 0.0;
+    for (int g = 0; g < n_; ++g)
+      fastest = std::max(fastest, post.speed_mps[static_cast<size_t>(g)]);
+    margin += std::max(0.0, fastest - v0);
+  }
+  std::array<double, kMaxGroups> level = level0;
+  double v = v0, x = post.distance_m, t = t0;
+  const auto& tp = model_.scenario().train;
+  const bool ramp = model_.controlled_dynamic_brake();
+  double db = ramp ? TotalDynamicBrake_N(post, n_) : rheostatic_N_;
+  const double horizon = last_switch + 4.0 * model_.scenario().brake.apply_time_constant_s +
+                         (opt_.until_clear ? 60.0 : 0.0);
+  while (t < horizon && x < route_m_) {
+    // Steps of step_s over the first 6, then twice as long (the far plan is coarse anyway).
+    const double h = t - t0 < 6.0 * opt_.step_s ? opt_.step_s : 2.0 * opt_.step_s;
     for (int g = 0; g < n_; ++g) {
       const auto gi = static_cast<size_t>(g);
-      const GroupRuleState& r = rules.group[gi];
-      pending[gi] = r.notch != 0;
-      hold_end[gi] = pending[gi] ? std::max(t0, r.notch_since_s + hold_s_) : t0;
-      if (pending[gi]) last = std::max(last, hold_end[gi]);
+      level[gi] =
+          LevelAfter(level[gi], t + 0.5 * h >= p.switch_s[gi] ? p.then[gi] : p.first[gi], h);
     }
-    const double need = min_release_mps_ + kmh_to_mps(kReleaseMargin_kmh);
-    std::array<double, kMaxGroups> level = level0;
-    double v = v0, x = post.distance_m, t = t0;
-    // The dynamic brake eases at once to the least the policy commands.
-    const double db = least_db_N_;
-    for (;;) {
-      // Groups whose hold has ended by now must be releasable at this speed (the force
-      // is needed only when the speed is below it).
-      for (int g = 0; g < n_; ++g) {
-        const auto gi = static_cast<size_t>(g);
-        if (pending[gi] && t + 1e-9 >= hold_end[gi]) {
-          if (v < need && NetForce_N(v, x, level, 0.0, db) < 0.0) {
-            verdict.release_trap = true;
-            return verdict;
-          }
-          pending[gi] = false;
-        }
-      }
-      if (t >= last || x >= route_m_) break;
-      const double step = opt_.step_s;  // a hold end inside a step is checked at its end (later,
-                                        // slower: conservative)
-      for (int g = 0; g < n_; ++g) {
-        const auto gi = static_cast<size_t>(g);
-        const int notch = rules.group[gi].notch;
-        level[gi] =
-            LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
-      }
-      const double f = NetForce_N(v, x, level, 0.0, db);
-      const double v1 = std::max(0.0, v + step * f / mass_kg_);
-      x += 0.5 * step * (v + v1);
-      t += step;
-      v = v1;
+    double f;
+    if (ramp) {
+      // The step's mean dynamic brake on its way to the envelope.
+      const double top = n_ * tp.dynamic_brake_envelope_N(v);
+      const double end = std::min(top, db + raise_rate_N_per_s_ * h);
+      f = NetForce_N(v, x, level, w, 0.5 * (std::min(db, top) + end));
+      db = end;
+    } else {
+      f = NetForce_N(v, x, level, w, rheostatic_N_);
     }
+    const double v1 = v + h * f / mass_kg_;
+    x += 0.5 * h * (v + v1);
+    t += h;
+    v = v1;
+    if (v > SpanLimit_mps(x) - margin) return true;
+    // Every brake at its deepest and slowing down (and, until_clear, under the limits
+    // of the next 30 s).
+    if (t >= last_switch && f < 0.0 &&
+        (!opt_.until_clear || v <= SpanLimit_mps(x + 30.0 * v) - margin))
+      break;
   }
-  return verdict;
+  return false;
+}
+
+// Release-trap check: every applied notch held to its end and released there, w = 0.
+bool Lookahead::ReleaseTrapped(const GroupState& post, const RuleState& rules, double v0,
+                               const std::array<double, kMaxGroups>& level0) const {
+  bool any_applied = false;
+  for (int g = 0; g < n_; ++g) any_applied |= rules.group[static_cast<size_t>(g)].notch != 0;
+  if (!any_applied) return false;
+  const double t0 = post.time_s;
+  std::array<double, kMaxGroups> hold_end{};
+  std::array<bool, kMaxGroups> pending{};
+  double last = t0;
+  for (int g = 0; g < n_; ++g) {
+    const auto gi = static_cast<size_t>(g);
+    const GroupRuleState& r = rules.group[gi];
+    pending[gi] = r.notch != 0;
+    hold_end[gi] = pending[gi] ? std::max(t0, r.notch_since_s + hold_s_) : t0;
+    if (pending[gi]) last = std::max(last, hold_end[gi]);
+  }
+  const double need = min_release_mps_ + kmh_to_mps(kReleaseMargin_kmh);
+  std::array<double, kMaxGroups> level = level0;
+  double v = v0, x = post.distance_m, t = t0;
+  // The dynamic brake eases at once to the least the policy commands.
+  const double db = least_db_N_;
+  for (;;) {
+    // Groups whose hold has ended by now must be releasable at this speed (the force
+    // is needed only when the speed is below it).
+    for (int g = 0; g < n_; ++g) {
+      const auto gi = static_cast<size_t>(g);
+      if (pending[gi] && t + 1e-9 >= hold_end[gi]) {
+        if (v < need && NetForce_N(v, x, level, 0.0, db) < 0.0) return true;
+        pending[gi] = false;
+      }
+    }
+    if (t >= last || x >= route_m_) break;
+    const double step = opt_.step_s;  // a hold end inside a step is checked at its end (later,
+                                      // slower: conservative)
+    for (int g = 0; g < n_; ++g) {
+      const auto gi = static_cast<size_t>(g);
+      const int notch = rules.group[gi].notch;
+      level[gi] =
+          LevelAfter(level[gi], pending[gi] ? beta_[static_cast<size_t>(notch)] : 0.0, step);
+    }
+    const double f = NetForce_N(v, x, level, 0.0, db);
+    const double v1 = std::max(0.0, v + step * f / mass_kg_);
+    x += 0.5 * step * (v + v1);
+    t += step;
+    v = v1;
+  }
+  return false;
 }
 
 void Lookahead::KeepWhenNoneSafe(const std::vector<Verdict>& v, std::vector<char>& keep) {

@@ -159,6 +159,12 @@ class Lookahead {
   double LevelAfter(double level, double target, double h_s) const;
   // Every check; with `stop_when_unsafe` the later ones are skipped after a failed one.
   Verdict Run(const GroupState& post, const RuleState& rules, bool stop_when_unsafe) const;
+  // The overspeed and release-trap checks from `post` (v0: the train's mean speed,
+  // level0: each group's brake level).
+  bool Overspeeds(const GroupState& post, const RuleState& rules, double v0,
+                  const std::array<double, kMaxGroups>& level0) const;
+  bool ReleaseTrapped(const GroupState& post, const RuleState& rules, double v0,
+                      const std::array<double, kMaxGroups>& level0) const;
   // The arrival time of the fastest legal running from `post` (see above).
   double FastestArrival_s(const GroupState& post, const RuleState& rules, double v0,
                           const std::array<double, kMaxGroups>& level0) const;
