@@ -22,7 +22,18 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
   dt_ = scenario_.trip.decision_step_s;
   h_max_ = dt_ / scenario_.sim.group_substeps;
   for (double kPa : bp.notches_kPa) notch_coefficient_.push_back(bp.service_coefficient(kPa));
+  BuildMasses();
+  controlled_db_ = tp.dynamic_brake == DynamicBrakeMode::kControlled;
+  all_couplers_ = scenario_.trip.objective == Objective::kAllCouplers;
+  counted_couplers_ = all_couplers_ ? tp.vehicles() - 1 : std::max(1, n_ - 1);
+  BuildInternalCouplers();
+  BuildLinearPart();
+  BuildDiscretizations();
+}
 
+void GroupModel::BuildMasses() {
+  const auto& tp = scenario_.train;
+  const auto& bp = scenario_.brake;
   // Mass points (MODEL.md §2): group g = locomotive g followed by its wagons.
   const double group_len = tp.group_length_m();
   for (int g = 0; g < n_; ++g) {
@@ -41,32 +52,34 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
         bp.ecp ? 0.0
                : to_middle_m / bp.pipe_propagation_speed_mps + (g > 0 ? bp.radio_delay_s : 0.0);
   }
+}
 
-  controlled_db_ = tp.dynamic_brake == DynamicBrakeMode::kControlled;
-  all_couplers_ = scenario_.trip.objective == Objective::kAllCouplers;
-  counted_couplers_ = all_couplers_ ? tp.vehicles() - 1 : std::max(1, n_ - 1);
+void GroupModel::BuildInternalCouplers() {
+  const auto& tp = scenario_.train;
+  const auto& bp = scenario_.brake;
   // Rows of the quasi-static internal forces (MODEL.md §9): vehicle 1 is the
   // locomotive; the air brake is shared by braked mass.
-  {
-    const double group_m = tp.group_mass_kg();
-    const double braked = mass_[0].braked_mass_kg;
-    const double loco_braked = bp.locomotive_air_brake ? tp.locomotive_mass_kg : 0.0;
-    Eigen::Matrix4d q = Eigen::Matrix4d::Zero();
-    for (int j = 1; j <= tp.wagons_per_group; ++j) {
-      const double front_m = tp.locomotive_mass_kg + (j - 1) * tp.wagon_mass_kg;
-      const double front_braked = loco_braked + (j - 1) * tp.wagon_mass_kg;
-      const double r = front_m / group_m;
-      const double b_share = braked > 0.0 ? front_braked / braked : 0.0;
-      const Eigen::Vector4d row(-1.0 + r, -b_share + r, 1.0 - r, r);
-      q += row * row.transpose();
-      for (int i = 0; i < 4; ++i) internal_ends_[j == 1 ? 0 : 1][i] = row(i);
-    }
-    if (tp.wagons_per_group == 1) internal_ends_[1] = internal_ends_[0];
-    size_t k = 0;
-    for (int i = 0; i < 4; ++i)
-      for (int j = i; j < 4; ++j) internal_q_[k++] = (i == j ? 1.0 : 2.0) * q(i, j);
+  const double group_m = tp.group_mass_kg();
+  const double braked = mass_[0].braked_mass_kg;
+  const double loco_braked = bp.locomotive_air_brake ? tp.locomotive_mass_kg : 0.0;
+  Eigen::Matrix4d q = Eigen::Matrix4d::Zero();
+  for (int j = 1; j <= tp.wagons_per_group; ++j) {
+    const double front_m = tp.locomotive_mass_kg + (j - 1) * tp.wagon_mass_kg;
+    const double front_braked = loco_braked + (j - 1) * tp.wagon_mass_kg;
+    const double r = front_m / group_m;
+    const double b_share = braked > 0.0 ? front_braked / braked : 0.0;
+    const Eigen::Vector4d row(-1.0 + r, -b_share + r, 1.0 - r, r);
+    q += row * row.transpose();
+    for (int i = 0; i < 4; ++i) internal_ends_[j == 1 ? 0 : 1][i] = row(i);
   }
+  if (tp.wagons_per_group == 1) internal_ends_[1] = internal_ends_[0];
+  size_t k = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = i; j < 4; ++j) internal_q_[k++] = (i == j ? 1.0 : 2.0) * q(i, j);
+}
 
+void GroupModel::BuildLinearPart() {
+  const auto& tp = scenario_.train;
   // Continuous-time linear part, Eq (18): z = [l_1..l_{n-1}, v_1..v_n, s].
   k_ = tp.coupler_stiffness_N_per_m / tp.group_coupler_series();
   d_ = tp.coupler_damping_Ns_per_m / tp.group_coupler_series();
@@ -91,7 +104,10 @@ GroupModel::GroupModel(const Scenario& scenario) : scenario_(scenario), track_(s
   A_(dim_ - 1, v0) = 1.0;  // ds/dt = v_1
   BuildModes();
   for (int g = 0; g < n_; ++g) B_(v0 + g, g) = 1.0 / mass_[g].mass_kg;
+}
 
+void GroupModel::BuildDiscretizations() {
+  const auto& bp = scenario_.brake;
   uniform_ = Discretize(h_max_);
   apply_factor_ = std::exp(-uniform_.h_s / bp.apply_time_constant_s);
   release_factor_ = std::exp(-uniform_.h_s / bp.release_time_constant_s);
@@ -343,20 +359,40 @@ void GroupModel::SubstepEnd(const Z& z, const std::array<double, kMaxGroups>& ai
   }
 }
 
+void GroupModel::PredictionTrace::Start(const GroupModel* model, const GroupState& start,
+                                        const NotchAction& action) {
+  model_ = model;
+  start_ = start;
+  action_ = action;
+  count_ = 0;
+  valid_ = true;
+}
+
+void GroupModel::PredictionTrace::Keep(const Discretization& d, bool off_grid, double t0_s,
+                                       double t1_s, const double* z, int dim,
+                                       const std::array<double, kMaxGroups>& air_N,
+                                       const std::array<double, kMaxGroups>& db0_N,
+                                       const std::array<double, kMaxGroups>& db1_N) {
+  if (!valid_) return;
+  if (off_grid || count_ == kCapacity) {
+    valid_ = false;
+    return;
+  }
+  auto& st = substeps_[static_cast<size_t>(count_++)];
+  st.discretization = &d;
+  st.t0_s = t0_s;
+  st.t1_s = t1_s;
+  for (int j = 0; j < dim; ++j) st.z[j] = z[j];
+  st.air_N = air_N;
+  st.db0_N = db0_N;
+  st.db1_N = db1_N;
+}
+
 template <int N>
-StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& action,
-                                   const VecN& w, GroupState& next,
-                                   std::vector<SubstepSample>* trace,
-                                   PredictionTrace* prediction) const {
-  using Z = Eigen::Matrix<double, 2 * N, 1>;
-  using U = Eigen::Matrix<double, N, 1>;
-  using Phi = Eigen::Map<const Eigen::Matrix<double, 2 * N, 2 * N>>;
-  using Gamma = Eigen::Map<const Eigen::Matrix<double, 2 * N, N>>;
-  const auto& bp = scenario_.brake;
-  next = state;
-  const double t0 = state.time_s;
-  const double t_end = t0 + dt_;
+void GroupModel::IssueCommands(const GroupState& state, const NotchAction& action,
+                               GroupState& next) const {
   // Commands take effect after each group's delay (MODEL.md §3).
+  const double t0 = state.time_s;
   for (int g = 0; g < N; ++g) {
     const auto gi = static_cast<size_t>(g);
     if (action.notch[gi] != state.commanded_notch[gi]) {
@@ -365,26 +401,64 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
     }
   }
   next.dynamic_brake_option = controlled_db_ ? action.dynamic_brake_option : 0;
+}
+
+template <int N, class Z>
+void GroupModel::AdvanceSubstep(const Discretization& D, const VecN& w,
+                                const std::array<double, kMaxGroups>& db0_N,
+                                const std::array<double, kMaxGroups>& db1_N, Z& z, GroupState& next,
+                                std::array<double, kMaxGroups>& air_N) const {
+  using U = Eigen::Matrix<double, N, 1>;
+  using Phi = Eigen::Map<const Eigen::Matrix<double, 2 * N, 2 * N>>;
+  using Gamma = Eigen::Map<const Eigen::Matrix<double, 2 * N, N>>;
+  const auto& bp = scenario_.brake;
+  const bool uniform = &D == &uniform_;
+  std::array<double, kMaxGroups> level0{}, level1{};
+  for (int g = 0; g < N; ++g) {
+    const auto& ch = next.brake[g];
+    level0[g] = ch.level;
+    level1[g] = uniform
+                    ? ch.level_after_factor(apply_factor_, release_factor_)
+                    : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
+  }
+  U u0, u1;
+  Inputs(z, level0, db0_N, w, u0);
+  // Predictor: exact response with the inputs held; corrector: first-order hold
+  // with the inputs re-evaluated at the predicted end of the sub-step.
+  Z z_est;
+  z_est.noalias() = Phi(D.phi.data()).lazyProduct(z);
+  z_est.noalias() += Gamma(D.gamma0.data()).lazyProduct(u0);
+  Inputs(z_est, level1, db1_N, w, u1);
+  z = z_est;
+  z.noalias() += Gamma(D.gamma1.data()).lazyProduct(u1 - u0);
+  for (int g = 0; g < N; ++g) next.brake[g].level = level1[g];
+  if (all_couplers_)
+    for (int g = 0; g < N; ++g)
+      air_N[g] = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(N - 1 + g), level1[g]);
+}
+
+template <int N>
+StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& action,
+                                   const VecN& w, GroupState& next,
+                                   std::vector<SubstepSample>* trace,
+                                   PredictionTrace* prediction) const {
+  using Z = Eigen::Matrix<double, 2 * N, 1>;
+  next = state;
+  const double t0 = state.time_s;
+  const double t_end = t0 + dt_;
+  IssueCommands<N>(state, action, next);
   // The dynamic brake ramps from the state's force towards its command (rate limit).
   const auto db_target = DynamicBrakeTargets(state, action);
   auto dynamic_brake = [&](double t_s, std::array<double, kMaxGroups>& db) {
     for (int g = 0; g < N; ++g) db[g] = DynamicBrakeAt_N(state, db_target, g, t_s - t0);
   };
-  if (prediction) {
-    prediction->model_ = this;
-    prediction->start_ = state;
-    prediction->action_ = action;
-    prediction->count_ = 0;
-    prediction->valid_ = true;
-  }
+  if (prediction) prediction->Start(this, state, action);
 
   StepOutcome out;
   out.min_speed_margin_mps = std::numeric_limits<double>::infinity();
   Z z;
   PackTo(next, z);
-  Z z_est;
-  U u0, u1;
-  std::array<double, kMaxGroups> level0{}, level1{}, air{};
+  std::array<double, kMaxGroups> air{};
   // At the step's start: the state's force, or F_max in "max" mode whatever the state
   // says (states built outside the model).
   std::array<double, kMaxGroups> db0{}, db1{};
@@ -402,37 +476,14 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
     const double seg = seg_end - cur;
     const int pieces = std::max(1, static_cast<int>(std::ceil(seg / h_max_ - 1e-9)));
     const Discretization& D = DiscretizationFor(seg / pieces, scratch);
-    const bool uniform = &D == &uniform_;
-    const Phi phi(D.phi.data());
-    const Gamma gamma0(D.gamma0.data());
-    const Gamma gamma1(D.gamma1.data());
     for (int p = 0; p < pieces; ++p) {
-      for (int g = 0; g < N; ++g) {
-        const auto& ch = next.brake[g];
-        level0[g] = ch.level;
-        level1[g] =
-            uniform ? ch.level_after_factor(apply_factor_, release_factor_)
-                    : ch.level_after(D.h_s, bp.apply_time_constant_s, bp.release_time_constant_s);
-      }
       const double sub_t0 = cur + p * D.h_s;
       const double sub_t1 = cur + (p + 1) * D.h_s;
       if (controlled_db_) {
         dynamic_brake(sub_t0, db0);
         dynamic_brake(sub_t1, db1);
       }
-      Inputs(z, level0, db0, w, u0);
-      // Predictor: exact response with the inputs held; corrector: first-order hold
-      // with the inputs re-evaluated at the predicted end of the sub-step.
-      z_est.noalias() = phi.lazyProduct(z);
-      z_est.noalias() += gamma0.lazyProduct(u0);
-      Inputs(z_est, level1, db1, w, u1);
-      z = z_est;
-      z.noalias() += gamma1.lazyProduct(u1 - u0);
-      for (int g = 0; g < N; ++g) next.brake[g].level = level1[g];
-      if (all_couplers_)
-        for (int g = 0; g < N; ++g)
-          air[g] = AirBrakeForce_N(bp, mass_[g].braked_mass_kg, z(N - 1 + g), level1[g]);
-
+      AdvanceSubstep<N>(D, w, db0, db1, z, next, air);
       std::array<double, kMaxGroups> f{};
       SubstepEnd<N>(z, air, db1, D.h_s, out, next, f);
       next.time_s = sub_t1;
@@ -441,20 +492,8 @@ StepOutcome GroupModel::IntegrateN(const GroupState& state, const NotchAction& a
         for (int i = 0; i < N - 1; ++i) smp.coupler_N[i] = f[i];
         trace->push_back(smp);
       }
-      if (prediction && prediction->valid_) {
-        if (&D == &scratch || prediction->count_ == PredictionTrace::kCapacity) {
-          prediction->valid_ = false;
-        } else {
-          auto& st = prediction->substeps_[static_cast<size_t>(prediction->count_++)];
-          st.discretization = &D;
-          st.t0_s = sub_t0;
-          st.t1_s = sub_t1;
-          for (int j = 0; j < 2 * N; ++j) st.z[j] = z(j);
-          st.air_N = air;
-          st.db0_N = db0;
-          st.db1_N = db1;
-        }
-      }
+      if (prediction)
+        prediction->Keep(D, &D == &scratch, sub_t0, sub_t1, z.data(), 2 * N, air, db0, db1);
     }
     cur = seg_end;
   }

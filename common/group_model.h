@@ -122,6 +122,14 @@ class GroupModel {
 
    private:
     friend class GroupModel;
+    // A prediction by `model` from `start` with `action`, no sub-step kept yet.
+    void Start(const GroupModel* model, const GroupState& start, const NotchAction& action);
+    // Keeps one sub-step of `d` ending at packed state z (`dim` entries); one off the
+    // epoch's grid (`off_grid`) or past kCapacity invalidates the trace.
+    void Keep(const Discretization& d, bool off_grid, double t0_s, double t1_s, const double* z,
+              int dim, const std::array<double, kMaxGroups>& air_N,
+              const std::array<double, kMaxGroups>& db0_N,
+              const std::array<double, kMaxGroups>& db1_N);
     struct Substep {
       const Discretization* discretization;
       double t0_s, t1_s;                            // its start and end
@@ -228,6 +236,13 @@ class GroupModel {
 
  private:
   Discretization Discretize(double h_s) const;
+  // Construction, in this order: the groups' mass points and brake delays; the rows of
+  // the quasi-static forces inside a group; the continuous-time Ā, B̄ and the modes; the
+  // discretizations of the sub-step lengths and the disturbance map.
+  void BuildMasses();
+  void BuildInternalCouplers();
+  void BuildLinearPart();
+  void BuildDiscretizations();
   void BuildModes();
   const Discretization& DiscretizationFor(double h_s, Discretization& scratch) const;
 
@@ -252,6 +267,18 @@ class GroupModel {
   template <int N>
   StepOutcome VariantN(const PredictionTrace& trace, const NotchAction& action,
                        GroupState& next) const;
+  // The step's commands: each group's notch to its brake channel (after its delay) and
+  // the dynamic-brake choice, into `next`.
+  template <int N>
+  void IssueCommands(const GroupState& state, const NotchAction& action, GroupState& next) const;
+  // One sub-step of D.h_s from packed state z (predictor–corrector, first-order hold of
+  // the inputs): z and next's brake levels to its end, `air_N` the air brake there
+  // (all_couplers only); db0_N, db1_N the dynamic brake at its start and end.
+  template <int N, class Z>
+  void AdvanceSubstep(const Discretization& D, const VecN& w,
+                      const std::array<double, kMaxGroups>& db0_N,
+                      const std::array<double, kMaxGroups>& db1_N, Z& z, GroupState& next,
+                      std::array<double, kMaxGroups>& air_N) const;
   // The end of a sub-step of h_s at packed state z, with air brake `air_N` (read only
   // for all_couplers) and dynamic brake `db_N`: its coupler forces `f`, its share of
   // the cost, the peak force, speed margins and stalling in `out`, and z's elongations,
