@@ -11,6 +11,7 @@ add_library(hhadp_common STATIC
   simulator_full.cpp
   steep.cpp
   progress.cpp
+  chain_solver.cpp
   full_model.cpp
   rule_policies.cpp
 )

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/brake_channel.h"
+#include "common/chain_solver.h"
 #include "common/forces.h"
 #include "common/group_model.h"
 #include "common/scenario.h"
@@ -101,7 +102,7 @@ class FullModel {
   std::array<double, kMaxGroups> GroupSpeeds(const FullState& s) const;  // mass-weighted
   // Track span [tail, head] of vehicle i.
   void Span(const FullState& s, int i, double& tail_m, double& head_m) const;
-  // Default scheme only: x ← S⁻¹ x with the copied KLU factor of the stage matrix
+  // Default scheme only: x ← S⁻¹ x with the ChainSolver of the stage matrix
   // S = M + hλ D + (hλ)² K, hλ = h (1/4 + i √3/12), one entry per vehicle (tests).
   void SolveStageMatrix(std::vector<std::complex<double>>& x) const;
 
@@ -110,8 +111,7 @@ class FullModel {
   void BuildVehicles();
   void BuildCouplers(const FullModelOptions& options);
   void Factorize();       // trapezoidal: CHOLMOD LLᵀ of M + h/2 D + h²/4 K
-  void FactorizeGauss();  // Gauss: KLU complex LU of M + hλ D + (hλ)² K
-  void SolveGauss(double* xr, double* xi) const;  // S x = b in place (re, im parts)
+  void FactorizeGauss();  // Gauss: constants and the stage matrix's ChainSolver
   // S x = b with the factor of S = M + h/2 D + h²/4 K (in place on b).
   void Solve(std::vector<double>& b) const;
   void Heads(const FullState& s, std::vector<double>& head_m) const;
@@ -165,17 +165,13 @@ class FullModel {
   std::vector<double> backward_;
   // Gauss–Legendre: nodes c_j, hλ = mu, the weights (w1, w2) of the stage right-hand
   // sides in the transformed system and their sum omega (Re omega = 1); decay factors
-  // of the brake law from t_n to each node; KLU's twisted factor of S (see
-  // FactorizeGauss), copied per vehicle j: forward multipliers L_{j,j−1} (rows ≤ twist)
-  // and L_{j,j+1} (rows ≥ twist) of the unit lower factor, backward multipliers
-  // U_{j,j±1}/U_jj towards the twist row, 1/pivot (row scaling folded in).
+  // of the brake law from t_n to each node; the solver of S = M + hλ D + (hλ)² K.
   double node_c_[2] = {0.0, 0.0};
   double mu_re_ = 0.0, mu_im_ = 0.0;
   double w_re_[2] = {0.0, 0.0}, w_im_[2] = {0.0, 0.0};
   double omega_re_ = 1.0, omega_im_ = 0.0;
   double apply_node_decay_[2] = {0.0, 0.0}, release_node_decay_[2] = {0.0, 0.0};
-  int twist_ = 0;  // row where the two eliminations meet
-  std::vector<double> gl_re_, gl_im_, gu_re_, gu_im_, gb_re_, gb_im_, gdinv_re_, gdinv_im_;
+  ChainSolver stage_;
 };
 
 }  // namespace hhadp
