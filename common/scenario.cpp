@@ -67,10 +67,7 @@ void NonNegative(const std::string& w, const std::string& key, double v) {
   if (!(v >= 0.0) || !std::isfinite(v)) Bad(w, key, v, "must be a finite number >= 0");
 }
 
-}  // namespace
-
-void Scenario::Validate(const std::string& w) const {
-  const auto& t = train;
+void ValidateTrain(const std::string& w, const TrainParams& t) {
   if (t.locomotives < 1 || t.locomotives > kMaxGroups)
     Bad(w, "train.locomotives", t.locomotives, fmt::format("must be between 1 and {}", kMaxGroups));
   if (t.wagons_per_group < 0 || t.wagons_per_group > 1000)
@@ -88,8 +85,10 @@ void Scenario::Validate(const std::string& w) const {
   NonNegative(w, "train.rheostatic_brake_max_N", t.rheostatic_brake_max_N);
   NonNegative(w, "train.dynamic_brake_power_max_W", t.dynamic_brake_power_max_W);
   Positive(w, "train.dynamic_brake_rate_N_per_s", t.dynamic_brake_rate_N_per_s);
+}
 
-  const auto& b = brake;
+// The service table (reduction -> coefficient) and the notches, which must be in it.
+void ValidateBrakeTable(const std::string& w, const BrakeParams& b) {
   if (b.service_reductions_kPa.empty() ||
       b.service_reductions_kPa.size() != b.service_coefficients.size())
     Bad(w, "brake.service_coefficients (length)",
@@ -123,6 +122,10 @@ void Scenario::Validate(const std::string& w) const {
           fmt::format("unknown notch: no service coefficient for this reduction (table has {})",
                       fmt::join(tab, ", ")));
   }
+}
+
+void ValidateBrake(const std::string& w, const BrakeParams& b) {
+  ValidateBrakeTable(w, b);
   Positive(w, "brake.braking_ratio", b.braking_ratio);
   Positive(w, "brake.friction_a", b.friction_a);
   NonNegative(w, "brake.friction_b_kmh", b.friction_b_kmh);
@@ -133,41 +136,51 @@ void Scenario::Validate(const std::string& w) const {
   NonNegative(w, "brake.radio_delay_s", b.radio_delay_s);
   Positive(w, "brake.apply_time_constant_s", b.apply_time_constant_s);
   Positive(w, "brake.release_time_constant_s", b.release_time_constant_s);
+}
 
+void ValidateRules(const std::string& w, const RuleParams& rules) {
   NonNegative(w, "rules.air_filled_time_s", rules.air_filled_time_s);
   NonNegative(w, "rules.min_hold_s", rules.min_hold_s);
   NonNegative(w, "rules.min_release_speed_kmh", rules.min_release_speed_kmh);
+}
 
-  Positive(w, "case.route_length_m", trip.route_length_m);
-  if (trip.route_length_m > kMaxRouteLength_m)
-    Bad(w, "case.route_length_m", trip.route_length_m,
+void ValidateCase(const std::string& w, const CaseParams& c) {
+  Positive(w, "case.route_length_m", c.route_length_m);
+  if (c.route_length_m > kMaxRouteLength_m)
+    Bad(w, "case.route_length_m", c.route_length_m,
         fmt::format("must be at most {} m (a descent, not a continent)", kMaxRouteLength_m));
-  Positive(w, "case.trip_time_s", trip.trip_time_s);
-  Positive(w, "case.decision_step_s", trip.decision_step_s);
-  if (trip.trip_time_s / trip.decision_step_s > kMaxEpochs)
-    Bad(w, "case.trip_time_s", trip.trip_time_s,
+  Positive(w, "case.trip_time_s", c.trip_time_s);
+  Positive(w, "case.decision_step_s", c.decision_step_s);
+  if (c.trip_time_s / c.decision_step_s > kMaxEpochs)
+    Bad(w, "case.trip_time_s", c.trip_time_s,
         fmt::format("more than {} decision epochs of case.decision_step_s = {} s", kMaxEpochs,
-                    trip.decision_step_s));
-  NonNegative(w, "case.initial_speed_kmh", trip.initial_speed_kmh);
-  NonNegative(w, "case.disturbance_max_mps2", trip.disturbance_max_mps2);
-  NonNegative(w, "case.violation_penalty_N2", trip.violation_penalty_N2);
-  Positive(w, "case.disturbance_correlation_time_s", trip.disturbance_correlation_time_s);
+                    c.decision_step_s));
+  NonNegative(w, "case.initial_speed_kmh", c.initial_speed_kmh);
+  NonNegative(w, "case.disturbance_max_mps2", c.disturbance_max_mps2);
+  NonNegative(w, "case.violation_penalty_N2", c.violation_penalty_N2);
+  Positive(w, "case.disturbance_correlation_time_s", c.disturbance_correlation_time_s);
+}
+
+void ValidateBaselines(const std::string& w, const BaselineParams& baselines, int locomotives) {
   auto fraction = [&](const char* key, double v) {
     if (!(v >= 0.0 && v <= 1.0)) Bad(w, key, v, "must be a fraction of F_max in [0, 1]");
   };
   fraction("baselines.fence_base_fraction", baselines.fence_base_fraction);
   fraction("baselines.const_db_fraction", baselines.const_db_fraction);
   NonNegative(w, "baselines.sync_db_margin_kmh", baselines.sync_db_margin_kmh);
-  if (baselines.fence_mode_damping_Ns_per_m.size() + 1 > static_cast<size_t>(train.locomotives))
+  if (baselines.fence_mode_damping_Ns_per_m.size() + 1 > static_cast<size_t>(locomotives))
     throw InputError(fmt::format(
         "{}: baselines.fence_mode_damping_Ns_per_m: {} gains for {} locomotives: at most one "
         "per mode of the group chain, locomotives - 1",
-        w, baselines.fence_mode_damping_Ns_per_m.size(), train.locomotives));
+        w, baselines.fence_mode_damping_Ns_per_m.size(), locomotives));
   for (double c : baselines.fence_mode_damping_Ns_per_m)
     NonNegative(w, "baselines.fence_mode_damping_Ns_per_m", c);
+}
+
+// The time steps nest: full-model steps divide the decision step, which fits in the trip.
+void ValidateSteps(const std::string& w, const CaseParams& trip, const SimulationParams& sim) {
   if (trip.trip_time_s < trip.decision_step_s)
     Bad(w, "case.trip_time_s", trip.trip_time_s, "must be at least one decision step");
-
   if (sim.group_substeps < 1 || sim.group_substeps > 64)
     Bad(w, "simulation.group_substeps", sim.group_substeps, "must be between 1 and 64");
   Positive(w, "simulation.full_model_step_s", sim.full_model_step_s);
@@ -178,8 +191,9 @@ void Scenario::Validate(const std::string& w) const {
   if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio)
     Bad(w, "simulation.full_model_step_s", sim.full_model_step_s,
         "must divide case.decision_step_s into a whole number of steps");
+}
 
-  const double cover_m = trip.route_length_m + train.train_length_m();
+void ValidateTrack(const std::string& w, const TrackTables& track, double cover_m) {
   ValidateTrackTable(track.grade_permille, w + ": track.grade", true, cover_m, false);
   ValidateTrackTable(track.speed_limit_mps, w + ": track.speed_limit", true, cover_m, true);
   ValidateTrackTable(track.curve_radius_m, w + ": track.curve", false, 0.0, true);
@@ -187,26 +201,43 @@ void Scenario::Validate(const std::string& w) const {
     if (std::abs(track.grade_permille[i].value) > 100.0)
       Bad(w, fmt::format("track.grade[{}].grade_permille", i), track.grade_permille[i].value,
           "must be within ±100 ‰");
+}
 
+// The trip can be driven: the initial speed within the limits where the train stands,
+// the trip time at least the route at the speed limits.
+void ValidateFeasible(const std::string& w, const Scenario& sc) {
   // Speed limit must admit the initial speed everywhere the train stands at t = 0.
-  const Track tr(track);
-  const double v0_limit = tr.min_speed_limit_mps(0.0, train.train_length_m());
-  if (kmh_to_mps(trip.initial_speed_kmh) > v0_limit + 1e-9)
-    Bad(w, "case.initial_speed_kmh", trip.initial_speed_kmh,
+  const Track tr(sc.track);
+  const double v0_limit = tr.min_speed_limit_mps(0.0, sc.train.train_length_m());
+  if (kmh_to_mps(sc.trip.initial_speed_kmh) > v0_limit + 1e-9)
+    Bad(w, "case.initial_speed_kmh", sc.trip.initial_speed_kmh,
         fmt::format("exceeds the speed limit {} km/h where the train stands at t = 0",
                     mps_to_kmh(v0_limit)));
   // T too short: even at the speed limit everywhere (head of train), the route takes longer.
-  const double head0_m = train.train_length_m();
+  const double head0_m = sc.train.train_length_m();
   double min_time_s = 0.0;
-  for (const auto& s : track.speed_limit_mps) {
+  for (const auto& s : sc.track.speed_limit_mps) {
     const double a = std::max(s.from_m, head0_m);
-    const double e = std::min(s.to_m, head0_m + trip.route_length_m);
+    const double e = std::min(s.to_m, head0_m + sc.trip.route_length_m);
     if (e > a) min_time_s += (e - a) / s.value;
   }
-  if (trip.trip_time_s < min_time_s)
-    Bad(w, "case.trip_time_s", trip.trip_time_s,
+  if (sc.trip.trip_time_s < min_time_s)
+    Bad(w, "case.trip_time_s", sc.trip.trip_time_s,
         fmt::format("too short: the route takes at least {:.1f} s even at the speed limit",
                     min_time_s));
+}
+
+}  // namespace
+
+void Scenario::Validate(const std::string& w) const {
+  ValidateTrain(w, train);
+  ValidateBrake(w, brake);
+  ValidateRules(w, rules);
+  ValidateCase(w, trip);
+  ValidateBaselines(w, baselines, train.locomotives);
+  ValidateSteps(w, trip, sim);
+  ValidateTrack(w, track, trip.route_length_m + train.train_length_m());
+  ValidateFeasible(w, *this);
 }
 
 Scenario ParseScenario(const std::string& toml_text, const std::string& where) {
