@@ -342,17 +342,19 @@ void WriteProducts(const TrainingRequest& r, const LearningProblem& problem,
                    std::uint64_t iterations, const nlohmann::json& extra,
                    const ConvergenceMonitor* monitor) {
   if (r.products.out.empty()) return;
+  // The greedy trips of the final table: policy.csv, the greedy trajectory and the check.
+  const GreedyRun greedy = RunGreedy(problem, table, r.config.learner.algorithm,
+                                     GreedyTrips(r.scenario, r.products.eval_trips), true);
   ProductOptions po;
   po.csv = r.products.csv;
   po.plots = r.products.plots;
-  po.eval_trips = r.products.eval_trips;
   po.scenario_path = r.scenario_path;
   po.iterations = iterations;
   po.convergence = monitor;
   ProductLog log(r.execution == Execution::kSerial ? "train" : "coordinator");
   po.log = log.stream();
-  WriteTrainingProducts(r.products.out, r.scenario, r.config, problem, table, objective_N2, extra,
-                        po);
+  WriteTrainingProducts(r.products.out, r.scenario, r.config, problem, table, greedy, objective_N2,
+                        extra, po);
   log.Flush();
 }
 

@@ -35,7 +35,6 @@ namespace hhadp {
 struct ProductOptions {
   bool csv = false;           // also write value_table.csv
   bool plots = true;          // trajectory, couplers and convergence plots (gnuplot)
-  int eval_trips = 0;         // greedy trips; 0: 1 without disturbance, 20 with
   std::string scenario_path;  // recorded in summary.json
   // Iterations recorded in the table file and summary; 0: objective_N2_per_path.size().
   std::uint64_t iterations = 0;
@@ -47,15 +46,16 @@ struct ProductOptions {
 };
 
 // Writes every product above into `dir` (created if needed). `table` must have been
-// learned for `problem` with config.learner.algorithm. `summary_extra` (an object or
-// null) is merged into summary.json's "training" object (wall time, paths/s, workers,
-// ...). Throws InputError when a file cannot be written; plots only warn (to log).
-GreedyCheck WriteTrainingProducts(const std::string& dir, const Scenario& scenario,
-                                  const TrainConfig& config, const LearningProblem& problem,
-                                  const ValueTable& table,
-                                  const std::vector<double>& objective_N2_per_path,
-                                  const nlohmann::json& summary_extra,
-                                  const ProductOptions& options);
+// learned for `problem` with config.learner.algorithm; `greedy` is its greedy trips
+// (RunGreedy with the first trip's records kept; policy.csv, greedy_trajectory.csv and
+// summary.json "greedy"). `summary_extra` (an object or null) is merged into
+// summary.json's "training" object (wall time, paths/s, workers, ...). Throws
+// InputError when a file cannot be written; plots only warn (to log).
+void WriteTrainingProducts(const std::string& dir, const Scenario& scenario,
+                           const TrainConfig& config, const LearningProblem& problem,
+                           const ValueTable& table, const GreedyRun& greedy,
+                           const std::vector<double>& objective_N2_per_path,
+                           const nlohmann::json& summary_extra, const ProductOptions& options);
 
 // convergence.csv alone (iteration from 1, objective and trailing moving average in kN²).
 void WriteConvergenceCsv(const std::string& path, const std::vector<double>& objective_N2_per_path,

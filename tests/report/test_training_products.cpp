@@ -34,22 +34,43 @@ std::string ReadAll(const fs::path& p) {
   return ss.str();
 }
 
-TEST(TrainingProducts, WritesEveryFileWithTheSummaryFields) {
+// The small scenario's table after `iterations` training paths.
+struct SmallRun {
+  static TrainConfig Config(const Scenario& sc, std::uint64_t iterations, int window) {
+    TrainConfig cfg = DefaultTrainConfig(sc);
+    cfg.learner.iterations = iterations;
+    cfg.learner.moving_average_window = window;
+    return cfg;
+  }
+  SmallRun(std::uint64_t iterations, int window)
+      : cfg(Config(sc, iterations, window)),
+        problem(sc, cfg.aggregation),
+        table(TableCells(problem, cfg.learner.algorithm), cfg.table),
+        ts(Train(problem, cfg.learner, table)) {}
   const Scenario sc = testing::SmallScenario(0.0, true);
-  TrainConfig cfg = DefaultTrainConfig(sc);
-  cfg.learner.iterations = 50;
-  cfg.learner.moving_average_window = 10;
-  LearningProblem problem(sc, cfg.aggregation);
-  ValueTable table(TableCells(problem, cfg.learner.algorithm), cfg.table);
-  const TrainingSummary ts = Train(problem, cfg.learner, table);
+  const TrainConfig cfg;
+  LearningProblem problem;
+  ValueTable table;
+  const TrainingSummary ts;
+};
+
+TEST(TrainingProducts, WritesEveryFileWithTheSummaryFields) {
+  SmallRun run(50, 10);
+  const Scenario& sc = run.sc;
+  const TrainConfig& cfg = run.cfg;
+  const LearningProblem& problem = run.problem;
+  const ValueTable& table = run.table;
+  const TrainingSummary& ts = run.ts;
   const fs::path dir = FreshDir("products");
   ProductOptions po;
   po.csv = true;
   po.plots = false;
   po.scenario_path = "small.toml";
-  const GreedyCheck g = WriteTrainingProducts(dir.string(), sc, cfg, problem, table,
-                                              ts.objective_N2, {{"workers", 3}}, po);
-  EXPECT_EQ(g.trips, 1);
+  const GreedyRun greedy =
+      RunGreedy(problem, table, cfg.learner.algorithm, GreedyTrips(sc, 0), true);
+  EXPECT_EQ(greedy.check.trips, 1);
+  WriteTrainingProducts(dir.string(), sc, cfg, problem, table, greedy, ts.objective_N2,
+                        {{"workers", 3}}, po);
   for (const char* f : {"value_table.h5", "value_table.csv", "policy.csv", "convergence.csv",
                         "summary.json", "train.toml", "greedy_trajectory.csv"})
     EXPECT_TRUE(fs::is_regular_file(dir / f)) << f;
@@ -83,6 +104,32 @@ TEST(TrainingProducts, WritesEveryFileWithTheSummaryFields) {
   EXPECT_EQ(policy->name(), "adp");
   EXPECT_THROW(StandardPolicies().Make("adp:" + (dir / "nope").string(), sc), InputError);
   EXPECT_THROW(StandardPolicies().Make("q:", sc), InputError);
+}
+
+// The products state the greedy trips the caller ran; a run without trip 0's records
+// (no greedy trajectory to write) is refused.
+TEST(TrainingProducts, WriteTheGreedyRunTheyAreGiven) {
+  SmallRun run(20, 10);
+  const Algorithm alg = run.cfg.learner.algorithm;
+  const fs::path dir = FreshDir("given_run");
+  ProductOptions po;
+  po.plots = false;
+  const GreedyRun greedy = RunGreedy(run.problem, run.table, alg, 3, true);
+  WriteTrainingProducts(dir.string(), run.sc, run.cfg, run.problem, run.table, greedy,
+                        run.ts.objective_N2, {}, po);
+  const auto j = nlohmann::json::parse(ReadAll(dir / "summary.json"));
+  EXPECT_EQ(j["greedy"]["trips"], 3);
+  EXPECT_DOUBLE_EQ(j["greedy"]["objective_mean_kN2"].get<double>(),
+                   greedy.check.objective_mean_N2 * 1e-6);
+  EXPECT_EQ(ReadAll(dir / "policy.csv")
+                .rfind("# greedy policy over pre-decision cells met in 3 "
+                       "greedy trips\n",
+                       0),
+            0u);
+  const GreedyRun no_records = RunGreedy(run.problem, run.table, alg, 3, false);
+  EXPECT_THROW(WriteTrainingProducts(dir.string(), run.sc, run.cfg, run.problem, run.table,
+                                     no_records, run.ts.objective_N2, {}, po),
+               std::logic_error);
 }
 
 TEST(TrainingProducts, ConvergenceCsvMovingAverageIsTrailing) {
