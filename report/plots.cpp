@@ -537,6 +537,119 @@ PlotScript TrajectoryScript(const CsvTable& t, const Scenario* sc, const PlotOpt
   return {stem, s.str()};
 }
 
+namespace {
+
+// What one trajectory's couplers panel shows: its rows (time, min and max over all
+// couplers, the inter-group couplers, with the full model the worst coupler inside each
+// group) and the sum of squares of the inter-group couplers over them.
+struct CouplerSeries {
+  size_t couplers = 0, groups = 0;
+  bool full = false;          // the full model's couplers (not one per group joint)
+  std::vector<size_t> shown;  // inter-group couplers: behind the last vehicle of each group
+  std::vector<double> time;
+  std::vector<std::vector<double>> rows;
+  double sum2 = 0.0;
+};
+
+// The series of trajectory `t`; widens [lo, hi] to its forces.
+CouplerSeries ReadCouplerSeries(const CsvTable& t, double& lo, double& hi) {
+  CouplerSeries c;
+  const auto couplers = t.Indexed("coupler_kN_c");
+  const size_t groups = t.Indexed("speed_kmh_g").size();
+  if (couplers.empty() || groups < 2)
+    throw InputError(fmt::format("{}: no coupler_kN_c1.. / speed_kmh_g1.. columns", t.source));
+  c.couplers = couplers.size();
+  c.groups = groups;
+  c.time = t.Numbers("time_s");
+  const auto forces = Columns(t, couplers);
+  c.full = couplers.size() != groups - 1;
+  const bool full = c.full;
+  const size_t per_group = (couplers.size() + 1) / groups;
+  for (size_t k = 1; k < groups; ++k) c.shown.push_back(full ? k * per_group - 1 : k - 1);
+  if (full && (couplers.size() + 1) % groups != 0)
+    throw InputError(fmt::format("{}: {} couplers do not split into {} equal groups", t.source,
+                                 couplers.size(), groups));
+  for (size_t i = 0; i < c.time.size(); ++i) {
+    std::vector<double> row = {c.time[i]};
+    double mn = INFINITY, mx = -INFINITY;
+    for (const auto& f : forces) mn = std::min(mn, f[i]), mx = std::max(mx, f[i]);
+    row.push_back(mn);
+    row.push_back(mx);
+    for (size_t k : c.shown) row.push_back(forces[k][i]), c.sum2 += forces[k][i] * forces[k][i];
+    // Full model: the worst coupler inside each group (largest |f|, with its sign).
+    for (size_t g = 0; full && g < groups; ++g) {
+      double worst = 0.0;
+      for (size_t k = g * per_group; k + 1 < (g + 1) * per_group && k < forces.size(); ++k)
+        if (std::abs(forces[k][i]) > std::abs(worst)) worst = forces[k][i];
+      row.push_back(worst);
+    }
+    lo = std::min(lo, mn), hi = std::max(hi, mx);
+    c.rows.push_back(row);
+  }
+  return c;
+}
+
+// The plot command of a couplers panel whose data blocks are $name and (band) $namepeak.
+std::string CouplerPlotCommand(const std::string& name, const CouplerSeries& c,
+                               const std::string& peak, double rms, bool band) {
+  std::string plot = fmt::format(
+      "set title {} font ',11'\nplot ",
+      Q(c.full ? fmt::format("full model ({} vehicles): {}, RMS of the inter-group couplers at "
+                             "the epoch ends {} kN",
+                             c.couplers + 1, peak, FormatFigure(rms))
+               : fmt::format("group model ({} groups): {}, RMS at the epoch ends {} kN", c.groups,
+                             peak, FormatFigure(rms))));
+  if (band)
+    plot += fmt::format(
+        "${}peak using 1:2:3 with filledcurves fc rgb '#e3e3e3' fs solid 1.0 "
+        "title '± largest |f| inside each epoch', ",
+        name);
+  if (c.full)
+    plot += fmt::format(
+        "${} using 1:2:3 with filledcurves fc rgb '#c6dbef' fs solid 0.7 "
+        "title 'envelope of all couplers', ",
+        name);
+  for (size_t k = 0; k < c.shown.size(); ++k)
+    plot += fmt::format("${} using 1:{} with lines lw 1.8 lc rgb '{}' title {}, ", name, k + 4,
+                        SeriesColor(k), Q(fmt::format("coupler G{}–G{}", k + 1, k + 2)));
+  for (size_t g = 0; c.full && g < c.groups; ++g)
+    plot += fmt::format("${} using 1:{} with lines lw 1.2 dt (4,3) lc rgb '{}' title {}, ", name,
+                        c.shown.size() + 4 + g, SeriesColor(g),
+                        Q(fmt::format("worst inside {}", GroupName(g, c.groups))));
+  return plot.substr(0, plot.size() - 2);
+}
+
+// Trajectory `t`'s panel: its data blocks into `s` and its plot command; widens [lo, hi]
+// to its forces and t_end to its last time.
+std::string CouplerPanel(Script& s, const CsvTable& t, const std::string& name, double& lo,
+                         double& hi, double& t_end) {
+  const CouplerSeries c = ReadCouplerSeries(t, lo, hi);
+  const auto& time = c.time;
+  t_end = std::max(t_end, time.empty() ? 0.0 : time.back());
+  s.Block(name,
+          "time_s min_all_kN max_all_kN inter-group couplers_kN [worst inside each group_kN] "
+          "(epoch ends)",
+          c.rows);
+  const double rms = std::sqrt(
+      c.sum2 / std::max<double>(1.0, static_cast<double>(c.rows.size() * c.shown.size())));
+  const std::string peak = PeakCouplerText(TripPeakCouplerForce(t));
+  // The lines are epoch-end samples; the peak of the title lies between them. The band
+  // of ± each epoch's largest |f| (all couplers, all sub-steps) shows where it is.
+  std::vector<std::vector<double>> band;
+  if (t.Has("peak_coupler_kN")) {
+    const auto epoch_peak = t.Numbers("peak_coupler_kN");
+    for (size_t i = 0; i < time.size(); ++i) {
+      const double f = std::abs(epoch_peak[i]);
+      band.push_back({time[i], -f, f});
+      lo = std::min(lo, -f), hi = std::max(hi, f);
+    }
+    s.Block(name + "peak", "time_s -peak_kN +peak_kN (largest |f| inside the epoch)", band);
+  }
+  return CouplerPlotCommand(name, c, peak, rms, !band.empty());
+}
+
+}  // namespace
+
 PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions& o) {
   o.Validate();
   if (tables.empty() || tables.size() > 3)
@@ -548,89 +661,9 @@ PlotScript CouplersScript(const std::vector<CsvTable>& tables, const PlotOptions
   Script s("couplers", stem, o.width_px, height, title);
   s.Line(fmt::format("set multiplot title {} font ',13'", Q(title)));
   double lo = 0.0, hi = 0.0, t_end = 0.0;
-  std::vector<std::vector<std::vector<double>>> blocks;
   std::vector<std::string> plots;
-  for (size_t p = 0; p < tables.size(); ++p) {
-    const CsvTable& t = tables[p];
-    const auto couplers = t.Indexed("coupler_kN_c");
-    const size_t groups = t.Indexed("speed_kmh_g").size();
-    if (couplers.empty() || groups < 2)
-      throw InputError(fmt::format("{}: no coupler_kN_c1.. / speed_kmh_g1.. columns", t.source));
-    const auto time = t.Numbers("time_s");
-    const auto forces = Columns(t, couplers);
-    const bool full = couplers.size() != groups - 1;
-    const size_t per_group = (couplers.size() + 1) / groups;
-    std::vector<size_t> shown;  // inter-group couplers: behind the last vehicle of each group
-    for (size_t k = 1; k < groups; ++k) shown.push_back(full ? k * per_group - 1 : k - 1);
-    if (full && (couplers.size() + 1) % groups != 0)
-      throw InputError(fmt::format("{}: {} couplers do not split into {} equal groups", t.source,
-                                   couplers.size(), groups));
-    std::vector<std::vector<double>> rows;
-    double sum2 = 0.0;
-    for (size_t i = 0; i < time.size(); ++i) {
-      std::vector<double> row = {time[i]};
-      double mn = INFINITY, mx = -INFINITY;
-      for (const auto& f : forces) mn = std::min(mn, f[i]), mx = std::max(mx, f[i]);
-      row.push_back(mn);
-      row.push_back(mx);
-      for (size_t c : shown) row.push_back(forces[c][i]), sum2 += forces[c][i] * forces[c][i];
-      // Full model: the worst coupler inside each group (largest |f|, with its sign).
-      for (size_t g = 0; full && g < groups; ++g) {
-        double worst = 0.0;
-        for (size_t c = g * per_group; c + 1 < (g + 1) * per_group && c < forces.size(); ++c)
-          if (std::abs(forces[c][i]) > std::abs(worst)) worst = forces[c][i];
-        row.push_back(worst);
-      }
-      lo = std::min(lo, mn), hi = std::max(hi, mx);
-      rows.push_back(row);
-    }
-    t_end = std::max(t_end, time.empty() ? 0.0 : time.back());
-    const std::string name = fmt::format("c{}", p + 1);
-    s.Block(name,
-            "time_s min_all_kN max_all_kN inter-group couplers_kN [worst inside each group_kN] "
-            "(epoch ends)",
-            rows);
-    const double rms =
-        std::sqrt(sum2 / std::max<double>(1.0, static_cast<double>(rows.size() * shown.size())));
-    const std::string peak = PeakCouplerText(TripPeakCouplerForce(t));
-    // The lines are epoch-end samples; the peak of the title lies between them. The band
-    // of ± each epoch's largest |f| (all couplers, all sub-steps) shows where it is.
-    std::vector<std::vector<double>> band;
-    if (t.Has("peak_coupler_kN")) {
-      const auto epoch_peak = t.Numbers("peak_coupler_kN");
-      for (size_t i = 0; i < time.size(); ++i) {
-        const double f = std::abs(epoch_peak[i]);
-        band.push_back({time[i], -f, f});
-        lo = std::min(lo, -f), hi = std::max(hi, f);
-      }
-      s.Block(name + "peak", "time_s -peak_kN +peak_kN (largest |f| inside the epoch)", band);
-    }
-    std::string plot = fmt::format(
-        "set title {} font ',11'\nplot ",
-        Q(full ? fmt::format("full model ({} vehicles): {}, RMS of the inter-group couplers at "
-                             "the epoch ends {} kN",
-                             couplers.size() + 1, peak, FormatFigure(rms))
-               : fmt::format("group model ({} groups): {}, RMS at the epoch ends {} kN", groups,
-                             peak, FormatFigure(rms))));
-    if (!band.empty())
-      plot += fmt::format(
-          "${}peak using 1:2:3 with filledcurves fc rgb '#e3e3e3' fs solid 1.0 "
-          "title '± largest |f| inside each epoch', ",
-          name);
-    if (full)
-      plot += fmt::format(
-          "${} using 1:2:3 with filledcurves fc rgb '#c6dbef' fs solid 0.7 "
-          "title 'envelope of all couplers', ",
-          name);
-    for (size_t k = 0; k < shown.size(); ++k)
-      plot += fmt::format("${} using 1:{} with lines lw 1.8 lc rgb '{}' title {}, ", name, k + 4,
-                          SeriesColor(k), Q(fmt::format("coupler G{}–G{}", k + 1, k + 2)));
-    for (size_t g = 0; full && g < groups; ++g)
-      plot += fmt::format("${} using 1:{} with lines lw 1.2 dt (4,3) lc rgb '{}' title {}, ", name,
-                          shown.size() + 4 + g, SeriesColor(g),
-                          Q(fmt::format("worst inside {}", GroupName(g, groups))));
-    plots.push_back(plot.substr(0, plot.size() - 2));
-  }
+  for (size_t p = 0; p < tables.size(); ++p)
+    plots.push_back(CouplerPanel(s, tables[p], fmt::format("c{}", p + 1), lo, hi, t_end));
   const double pad = 0.08 * std::max(1.0, hi - lo);
   s.Line(fmt::format("set xrange [0:{}]; set yrange [{}:{}]", Num(t_end), Num(lo - pad),
                      Num(hi + 2.5 * pad)));
