@@ -216,6 +216,37 @@ struct Chat {
   std::vector<hhadp::wire::Lease> leases;  // seen since the last round (for forgeries)
 };
 
+// Leases for every worker id heard and for the probe's own name.
+void PublishLeases(hhadp::Transport& t, const Chat& c) {
+  std::set<std::string> targets = c.workers;
+  targets.insert(c.name);
+  for (const std::string& w : targets) {
+    hhadp::wire::Lease m;
+    m.run_id = c.run;
+    m.worker_id = w;
+    m.lease_id = std::numeric_limits<std::uint64_t>::max() - c.round;
+    m.path_ids = {0, 1, 2, 3};
+    m.timeout_ms = 60000;
+    t.publish(m);
+  }
+}
+
+// A delta from the coordinator's version and a snapshot, both to version 2^64-1.
+void PublishTableChunks(hhadp::Transport& t, const Chat& c) {
+  for (const bool snapshot : {false, true}) {
+    hhadp::wire::TableChunk m;
+    m.run_id = c.run;
+    m.snapshot = snapshot;
+    m.from_version = snapshot ? 0 : c.coordinator_version;
+    m.to_version = std::numeric_limits<std::uint64_t>::max();
+    m.chunk_count = 1;
+    m.cells = {0};
+    m.values = {1e12};
+    m.visits = {1};
+    t.publish(m);
+  }
+}
+
 // One sample of topic `t`, as a hostile participant would make it.
 void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
   using namespace hhadp::wire;
@@ -239,20 +270,9 @@ void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
       t.publish(m);
       break;
     }
-    case Topic::kLease: {
-      std::set<std::string> targets = c.workers;
-      targets.insert(c.name);
-      for (const std::string& w : targets) {
-        Lease m;
-        m.run_id = c.run;
-        m.worker_id = w;
-        m.lease_id = kMax - c.round;
-        m.path_ids = {0, 1, 2, 3};
-        m.timeout_ms = 60000;
-        t.publish(m);
-      }
+    case Topic::kLease:
+      PublishLeases(t, c);
       break;
-    }
     case Topic::kObservationBatch: {
       ObservationBatch m;
       m.run_id = c.run;
@@ -265,22 +285,9 @@ void PublishOne(hhadp::Transport& t, Topic topic, Chat& c) {
       t.publish(m);
       break;
     }
-    case Topic::kTableChunk: {
-      // A delta from the coordinator's version and a snapshot, both to version 2^64-1.
-      for (const bool snapshot : {false, true}) {
-        TableChunk m;
-        m.run_id = c.run;
-        m.snapshot = snapshot;
-        m.from_version = snapshot ? 0 : c.coordinator_version;
-        m.to_version = kMax;
-        m.chunk_count = 1;
-        m.cells = {0};
-        m.values = {1e12};
-        m.visits = {1};
-        t.publish(m);
-      }
+    case Topic::kTableChunk:
+      PublishTableChunks(t, c);
       break;
-    }
     case Topic::kHeartbeat: {
       Heartbeat m;
       m.run_id = c.run;
@@ -358,6 +365,76 @@ void Hear(hhadp::Transport& t, Chat& c) {
   }
 }
 
+// --forge-as ID,ID,...: a lease of each id, never granted.
+std::vector<hhadp::wire::Lease> ClaimedLeases(const std::string& ids_csv) {
+  std::vector<hhadp::wire::Lease> claimed;
+  std::stringstream ids(ids_csv);
+  for (std::string id; std::getline(ids, id, ',');) {
+    if (id.empty()) continue;
+    hhadp::wire::Lease& l = claimed.emplace_back();
+    l.worker_id = id;
+    l.lease_id = 1;
+    l.path_ids = {0, 1, 2, 3};
+  }
+  return claimed;
+}
+
+// What the publishing rounds met: writers not created, and whether a publish failed
+// (refused, or a full KEEP_ALL history).
+struct Publishing {
+  std::map<Topic, bool> refused;
+  bool failed = false;
+};
+
+// One sample of each topic in `publish`; prints the first failed publish.
+void PublishRound(hhadp::Transport& t, const std::set<Topic>& publish, Chat& c, Publishing& p) {
+  for (Topic topic : publish) {
+    if (g_stop.load()) break;
+    const hhadp::TransportStats before = t.stats();
+    PublishOne(t, topic, c);
+    const hhadp::TransportStats after = t.stats();
+    if (after.writers_refused > before.writers_refused) p.refused[topic] = true;
+    if (after.publish_failures > before.publish_failures && !p.failed) {
+      p.failed = true;
+      std::printf("first_publish_failure %s\n", ShortName(topic).c_str());
+      std::fflush(stdout);
+    }
+  }
+}
+
+void HearAll(hhadp::Transport& t, Chat& c) {
+  using namespace hhadp::wire;
+  Hear<Heartbeat>(t, c);
+  Hear<RunAnnouncement>(t, c);
+  Hear<WorkRequest>(t, c);
+  Hear<Lease>(t, c);
+  Hear<ObservationBatch>(t, c);
+  Hear<TableChunk>(t, c);
+  Hear<Control>(t, c);
+}
+
+// The counts at the end (see the header), flushed before the transport's teardown.
+void PrintCounts(const hhadp::TransportStats& s, hhadp::TransportRole role,
+                 const std::set<Topic>& publish, const Publishing& p, Chat& c) {
+  for (Topic topic : publish) {
+    const auto refused = p.refused.find(topic);
+    if (refused != p.refused.end() && refused->second)
+      std::printf("refused %s\n", ShortName(topic).c_str());
+    else
+      std::printf("published %s %llu\n", ShortName(topic).c_str(),
+                  static_cast<unsigned long long>(c.round));
+  }
+  std::printf("publish_failures %llu\n", static_cast<unsigned long long>(s.publish_failures));
+  for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
+    const auto topic = static_cast<Topic>(i);
+    if (hhadp::transport_internal::Subscribes(role, topic))
+      std::printf("heard %s %ld\n", ShortName(topic).c_str(), c.heard[topic]);
+  }
+  std::printf("forged %ld\n", c.forged);
+  std::printf("heard %ld\n", c.heartbeats);
+  std::fflush(stdout);
+}
+
 int Chatter(const Args& a, double seconds) {
   const hhadp::TransportOptions options = Options(a, Get(a, "run"));
   auto t = hhadp::MakeTransport(options);
@@ -367,22 +444,11 @@ int Chatter(const Args& a, double seconds) {
   c.own = t->participant_id();
   const std::set<Topic> publish = PublishedTopics(Get(a, "publish", "role"), options.role);
   const bool forge = Get(a, "forge-results", "0") == "1";
-  std::vector<hhadp::wire::Lease> claimed;  // --forge-as: a lease of each id, never granted
-  {
-    std::stringstream ids(Get(a, "forge-as"));
-    for (std::string id; std::getline(ids, id, ',');) {
-      if (id.empty()) continue;
-      hhadp::wire::Lease& l = claimed.emplace_back();
-      l.worker_id = id;
-      l.lease_id = 1;
-      l.path_ids = {0, 1, 2, 3};
-    }
-  }
+  const std::vector<hhadp::wire::Lease> claimed = ClaimedLeases(Get(a, "forge-as"));
   const long exit_when = std::stol(Get(a, "exit-when-heard", "0"));
   std::printf("ready%s\n", t->secured() ? " (DDS-Security)" : "");
   std::fflush(stdout);
-  std::map<Topic, bool> refused;  // the writer was not created
-  bool failed = false;            // a publish failed (refused, or a full KEEP_ALL history)
+  Publishing publishing;
   const std::chrono::milliseconds period(std::stol(Get(a, "period-ms", "100")));
   const std::uint64_t mark_after = std::stoull(Get(a, "mark-after", "0"));
   const bool stop_taking = Get(a, "stop-taking", "0") == "1";
@@ -399,18 +465,7 @@ int Chatter(const Args& a, double seconds) {
   auto next = Clock::now();
   while (Clock::now() < end && !heard_enough() && !g_stop.load()) {
     if (Clock::now() >= next) {
-      for (Topic topic : publish) {
-        if (g_stop.load()) break;
-        const hhadp::TransportStats before = t->stats();
-        PublishOne(*t, topic, c);
-        const hhadp::TransportStats after = t->stats();
-        if (after.writers_refused > before.writers_refused) refused[topic] = true;
-        if (after.publish_failures > before.publish_failures && !failed) {
-          failed = true;
-          std::printf("first_publish_failure %s\n", ShortName(topic).c_str());
-          std::fflush(stdout);
-        }
-      }
+      PublishRound(*t, publish, c, publishing);
       if (forge) Forge(*t, c, c.leases);
       c.leases.clear();
       Forge(*t, c, claimed);
@@ -422,32 +477,9 @@ int Chatter(const Args& a, double seconds) {
     }
     t->wait(std::chrono::milliseconds(20));
     if (stop_taking && !c.heard.empty()) continue;
-    using namespace hhadp::wire;
-    Hear<Heartbeat>(*t, c);
-    Hear<RunAnnouncement>(*t, c);
-    Hear<WorkRequest>(*t, c);
-    Hear<Lease>(*t, c);
-    Hear<ObservationBatch>(*t, c);
-    Hear<TableChunk>(*t, c);
-    Hear<Control>(*t, c);
+    HearAll(*t, c);
   }
-  const hhadp::TransportStats s = t->stats();
-  for (Topic topic : publish) {
-    if (refused[topic])
-      std::printf("refused %s\n", ShortName(topic).c_str());
-    else
-      std::printf("published %s %llu\n", ShortName(topic).c_str(),
-                  static_cast<unsigned long long>(c.round));
-  }
-  std::printf("publish_failures %llu\n", static_cast<unsigned long long>(s.publish_failures));
-  for (int i = 0; i < hhadp::transport_internal::kTopicCount; ++i) {
-    const auto topic = static_cast<Topic>(i);
-    if (hhadp::transport_internal::Subscribes(options.role, topic))
-      std::printf("heard %s %ld\n", ShortName(topic).c_str(), c.heard[topic]);
-  }
-  std::printf("forged %ld\n", c.forged);
-  std::printf("heard %ld\n", c.heartbeats);
-  std::fflush(stdout);  // before the transport's teardown
+  PrintCounts(t->stats(), options.role, publish, publishing, c);
   g_reported.store(true);
   return 0;
 }
