@@ -417,7 +417,6 @@ int RunDistributed(const TrainingRequest& r) {
   const CoordinatorOptions& co = r.coordinator;
   // --threads: the coordinator and its worker threads meet on an in-process hub.
   const bool threads = r.execution == Execution::kLocalWorkers && r.worker_threads;
-  const std::string transport_name = threads ? "inproc" : std::string(ToString(r.dds.vendor));
   std::shared_ptr<InProcHub> hub;
   std::unique_ptr<Transport> transport;
   if (threads) {
@@ -427,6 +426,7 @@ int RunDistributed(const TrainingRequest& r) {
     transport = MakeTransport(
         ToTransportOptions(r.dds, TransportRole::kCoordinator, "coordinator", "coordinator"));
   }
+  const std::string transport_name = transport->vendor();
   // "Secure" is what the participant is, not what the flags asked for: a library that
   // cannot secure it refuses to make it (transport_internal::RequireSecuritySupport).
   const bool secured = transport->secured();
@@ -533,7 +533,7 @@ bool DdsArgs::secure() const {
 TransportOptions ToTransportOptions(const DdsArgs& d, TransportRole role, const std::string& name,
                                     const std::string& identity) {
   TransportOptions t;
-  t.vendor = std::string(ToString(d.vendor));
+  t.vendor = d.vendor;
   t.domain_id = d.domain_id;
   t.run_id = d.run_id;
   t.qos_profiles_file = d.qos_file.empty() ? DefaultQos() : d.qos_file;

@@ -40,18 +40,11 @@ constexpr const auto& EnumNames(Execution) {
   return kExecutionNames;
 }
 
-enum class DdsVendor { kFastDds, kCyclone };
-inline constexpr EnumNameTable<DdsVendor, 2> kDdsVendorNames{
-    {{DdsVendor::kFastDds, "fastdds"}, {DdsVendor::kCyclone, "cyclone"}}};
-constexpr const auto& EnumNames(DdsVendor) {
-  return kDdsVendorNames;
-}
-
 // Where a distributed run's messages go (transport/transport.h), as the command line
 // gives it. DDS-Security: a directory made by deploy/security/make-certs.sh and the
 // identity in it; the single-file flags override paths from the directory.
 struct DdsArgs {
-  DdsVendor vendor = DdsVendor::kCyclone;
+  DdsVendor vendor = TransportOptions{}.vendor;
   int domain_id = 0;
   std::string run_id;  // empty: a unique id per launch (coordinator, local training)
   std::string qos_file;

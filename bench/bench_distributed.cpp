@@ -78,7 +78,7 @@ Args Parse(int argc, char** argv, int first) {
 TransportOptions Loopback(const std::string& vendor, const std::string& run, int domain,
                           TransportRole role, const std::string& name) {
   TransportOptions o;
-  o.vendor = vendor;
+  SelectTransport(o, vendor);
   o.domain_id = domain;
   o.run_id = run;
   o.role = role;

@@ -32,6 +32,15 @@ concept NamedEnum = std::is_enum_v<E> && requires(E e) {
   EnumNames(e);
 };
 
+// True when entry i of `table` names the enum value i: the table can index an array
+// by value (static_assert it where one does).
+template <class E, std::size_t N>
+constexpr bool InValueOrder(const EnumNameTable<E, N>& table) {
+  for (std::size_t i = 0; i < N; ++i)
+    if (static_cast<std::size_t>(table[i].value) != i) return false;
+  return true;
+}
+
 // The name of `e`; "?" for a value missing from its table (a programming error).
 template <NamedEnum E>
 constexpr std::string_view ToString(E e) {

@@ -38,7 +38,7 @@ std::string Get(const Args& a, const std::string& k, const std::string& d) {
 
 hhadp::TransportOptions Options(const Args& a, hhadp::TransportRole role, const char* name) {
   hhadp::TransportOptions o;
-  o.vendor = Get(a, "vendor", "fastdds");
+  hhadp::SelectTransport(o, Get(a, "vendor", "fastdds"));
   o.domain_id = std::stoi(Get(a, "domain", "77"));
   o.run_id = kRun;
   o.qos_profiles_file = Get(a, "qos", "");
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   const double seconds = std::stod(Get(a, "seconds", "5"));
   const auto batch = static_cast<std::size_t>(std::stoul(Get(a, "batch", "300")));
   using hhadp::TransportRole;
-  if (Get(a, "vendor", "fastdds") == "inproc") {
+  if (Get(a, "vendor", "fastdds") == hhadp::kInProcName) {
     auto hub = hhadp::MakeInProcHub();
     auto coordinator =
         hhadp::MakeInProcTransport(hub, Options(a, TransportRole::kCoordinator, "coordinator"));

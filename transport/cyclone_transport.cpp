@@ -419,7 +419,7 @@ class CycloneTransport final : public Dispatching<CycloneTransport> {
   bool secured() const override { return secured_; }
   std::string participant_id() const override { return GuidHex(own_.data(), own_.size()); }
   TransportStats stats() const override { return stats_.snapshot(); }
-  std::string vendor() const override { return "cyclone"; }
+  std::string vendor() const override { return std::string(ToString(DdsVendor::kCyclone)); }
 
  private:
   void CreateParticipant() {

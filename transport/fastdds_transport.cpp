@@ -448,7 +448,7 @@ class FastDdsTransport final : public Dispatching<FastDdsTransport> {
   bool secured() const override { return secured_; }
   std::string participant_id() const override { return own_id_; }
   TransportStats stats() const override { return stats_.snapshot(); }
-  std::string vendor() const override { return "fastdds"; }
+  std::string vendor() const override { return std::string(ToString(DdsVendor::kFastDds)); }
 
  private:
   void CreateEntities() {

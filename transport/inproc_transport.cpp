@@ -95,7 +95,7 @@ class InProcTransport final : public transport_internal::Dispatching<InProcTrans
 
   int matched_peers() const override;
   TransportStats stats() const override { return stats_.snapshot(); }
-  std::string vendor() const override { return "inproc"; }
+  std::string vendor() const override { return std::string(kInProcName); }
   std::string participant_id() const override { return id_; }
 
   const std::string& partition() const { return options_.run_id; }
@@ -242,7 +242,7 @@ std::shared_ptr<InProcHub> MakeInProcHub() {
 
 TransportOptions InProcOptions(const std::string& run_id, TransportRole role) {
   TransportOptions o;
-  o.vendor = "inproc";
+  o.in_process = true;
   o.run_id = run_id;
   o.role = role;
   return o;
@@ -251,7 +251,7 @@ TransportOptions InProcOptions(const std::string& run_id, TransportRole role) {
 std::unique_ptr<Transport> MakeInProcTransport(std::shared_ptr<InProcHub> hub,
                                                const TransportOptions& options) {
   TransportOptions checked = options;
-  checked.vendor = "inproc";
+  checked.in_process = true;
   checked.Validate();
   if (!hub) throw std::invalid_argument("MakeInProcTransport: null hub");
   return std::make_unique<InProcTransport>(std::move(hub), checked);

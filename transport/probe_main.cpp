@@ -106,7 +106,7 @@ hhadp::TransportRole RoleOf(const std::string& name) {
 
 hhadp::TransportOptions Options(const Args& a, const std::string& run_id) {
   hhadp::TransportOptions o;
-  o.vendor = Get(a, "vendor", "fastdds");
+  hhadp::SelectTransport(o, Get(a, "vendor", "fastdds"));
   o.domain_id = std::stoi(Get(a, "domain", "0"));
   o.run_id = run_id;
   o.qos_profiles_file = Get(a, "qos");

@@ -1,5 +1,6 @@
 // Transport factory, option validation and the vendor-neutral helpers of internal.h.
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -73,7 +74,8 @@ std::string GuidHex(const unsigned char* bytes, std::size_t size) {
 
 void RequireSecuritySupport(const TransportOptions& options, bool library_has_security) {
   if (!options.security.enabled || library_has_security) return;
-  throw InputError("transport.security.enabled = true: this " + options.vendor +
+  throw InputError("transport.security.enabled = true: this " +
+                   std::string(ToString(options.vendor)) +
                    " library was built without DDS-Security and would run unsecured; use a "
                    "build with security or run without --security-*");
 }
@@ -142,8 +144,7 @@ void ValidateRunId(const std::string& run_id) {
 void ValidateSecurity(const TransportOptions& o) {
   const SecurityOptions& s = o.security;
   if (!s.enabled) return;
-  if (o.vendor == "inproc")
-    Reject("security.enabled", "true", "the inproc transport has no security");
+  if (o.in_process) Reject("security.enabled", "true", "the inproc transport has no security");
   RequireReadable("security.identity_ca_pem", s.identity_ca_pem);
   RequireReadable("security.permissions_ca_pem", s.permissions_ca_pem);
   RequireReadable("security.identity_cert_pem", s.identity_cert_pem);
@@ -165,9 +166,6 @@ void ValidateParticipantConfig(const TransportOptions& o) {
 }  // namespace
 
 void TransportOptions::Validate() const {
-  if (vendor != "fastdds" && vendor != "cyclone" && vendor != "inproc") {
-    Reject("vendor", vendor, "must be fastdds, cyclone or inproc");
-  }
   // 232 is the largest domain id whose RTPS port numbers (7400 + 250 * id + ...) fit.
   if (domain_id < 0 || domain_id > 232) {
     Reject("domain_id", std::to_string(domain_id), "must be in [0, 232]");
@@ -178,17 +176,26 @@ void TransportOptions::Validate() const {
   ValidateSecurity(*this);
 }
 
+void SelectTransport(TransportOptions& options, std::string_view name) {
+  options.in_process = name == kInProcName;
+  if (options.in_process) return;
+  const std::optional<DdsVendor> v = FromString<DdsVendor>(name);
+  if (!v) Reject("vendor", std::string(name), "must be fastdds, cyclone or inproc");
+  options.vendor = *v;
+}
+
 std::unique_ptr<Transport> MakeTransport(const TransportOptions& options) {
   options.Validate();
-  if (options.vendor == "inproc") {
+  if (options.in_process) {
     // A private hub: only this transport (and nobody else) shares it.
     return MakeInProcTransport(MakeInProcHub(), options);
   }
 #if defined(HHADP_WITH_DDS)
-  if (options.vendor == "fastdds") return transport_internal::MakeFastDdsTransport(options);
+  if (options.vendor == DdsVendor::kFastDds)
+    return transport_internal::MakeFastDdsTransport(options);
   return transport_internal::MakeCycloneTransport(options);
 #else
-  throw InputError("transport.vendor = " + options.vendor +
+  throw InputError("transport.vendor = " + std::string(ToString(options.vendor)) +
                    ": this hhadp was built without DDS (HHADP_WITH_DDS=OFF)");
 #endif
 }

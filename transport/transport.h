@@ -8,10 +8,19 @@
 #include <string>
 #include <vector>
 
+#include "common/enum_names.h"
 #include "common/name_value.h"
 #include "transport/messages.h"
 
 namespace hhadp {
+
+// The DDS library a participant runs on; participants of either vendor interoperate.
+enum class DdsVendor { kFastDds, kCyclone };
+inline constexpr EnumNameTable<DdsVendor, 2> kDdsVendorNames{
+    {{DdsVendor::kFastDds, "fastdds"}, {DdsVendor::kCyclone, "cyclone"}}};
+constexpr const auto& EnumNames(DdsVendor) {
+  return kDdsVendorNames;
+}
 
 // What a participant publishes and reads (transport_internal::Publishes and Subscribes;
 // deploy/security/make-certs.sh grants each role exactly these topics). kOperator: an
@@ -30,7 +39,10 @@ struct SecurityOptions {
 };
 
 struct TransportOptions {
-  std::string vendor = "fastdds";  // "fastdds", "cyclone" or "inproc"
+  DdsVendor vendor = DdsVendor::kCyclone;
+  // No DDS: MakeTransport gives a transport on a private in-process hub (MakeInProcTransport
+  // shares one; neither reads `vendor`).
+  bool in_process = false;
   int domain_id = 0;
   std::string run_id;             // used as the DDS partition
   std::string qos_profiles_file;  // XML QoS profiles (deploy/dds/qos.xml by default)
@@ -44,6 +56,12 @@ struct TransportOptions {
   SecurityOptions security;
   void Validate() const;  // throws InputError naming the bad field
 };
+
+// The name of the in-process transport (Transport::vendor(), the tools' --vendor).
+inline constexpr std::string_view kInProcName = "inproc";
+// Sets the options' transport by name, as the tools take it: a DDS vendor's name, or
+// kInProcName. Throws InputError for another name.
+void SelectTransport(TransportOptions& options, std::string_view name);
 
 // Counters a transport keeps about what it refused or could not deliver.
 struct TransportStats {
@@ -106,6 +124,7 @@ class Transport {
   // This participant as receivers see it in wire::*::sender (its GUID in hex).
   virtual std::string participant_id() const = 0;
   virtual TransportStats stats() const = 0;
+  // The vendor's name (kDdsVendorNames), or "inproc".
   virtual std::string vendor() const = 0;
 };
 

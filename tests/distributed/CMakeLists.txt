@@ -1,5 +1,6 @@
 hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp test_paced_snapshot.cpp
            test_announcement.cpp test_chunk_assembler.cpp test_fuzz_announcement.cpp
+           test_refusals.cpp
            LIBS hhadp::worker hhadp::distributed hhadp::policies hhadp_toml)
 hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_training.cpp
            LIBS hhadp::worker hhadp::distributed hhadp::policies TIMEOUT 600)

@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
     if (i + 1 >= argc) return Usage(("missing value of " + k).c_str());
     const std::string v = argv[++i];
     if (k == "--dds")
-      to.vendor = v;
+      hhadp::SelectTransport(to, v);
     else if (k == "--domain")
       to.domain_id = std::stoi(v);
     else if (k == "--run-id")

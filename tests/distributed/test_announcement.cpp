@@ -97,7 +97,7 @@ TEST(Announcement, TomlKeepsEveryDoubleInfAndNanIncluded) {
 TEST(Announcement, AWorkerRefusesATableOfAnotherSize) {
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "r1";
   to.role = TransportRole::kCoordinator;
   auto coordinator = MakeInProcTransport(hub, to);

@@ -59,7 +59,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
                                       const Leasing& leasing = {}) {
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "test-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -269,7 +269,7 @@ CoordinatorSummary RunHandWorker(const Scenario& s, const TrainConfig& rc, Coord
                                  std::uint32_t credit = 1) {
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "hand-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -331,7 +331,7 @@ TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
       table);
   EXPECT_FALSE(sum.completed);
   EXPECT_EQ(sum.paths_applied, 0u);
-  EXPECT_GE(sum.refused.bad_cell, 3u);
+  EXPECT_GE(sum.refused[Refusal::kBadCell], 3u);
   EXPECT_NE(sum.stop_reason.find("refused 3 times as bad_cell"), std::string::npos)
       << sum.stop_reason;
 }
@@ -372,8 +372,8 @@ TEST(InProcTraining, AMergedBatchAppliesItsCountsAndStandsOrFallsAsAWhole) {
   EXPECT_EQ(sum.paths_applied, 12u);
   EXPECT_EQ(sum.observations_applied, 24u);
   ASSERT_GT(first_lease_paths, 1u);  // the whole lease is refused, not one path
-  EXPECT_EQ(sum.refused.bad_length, first_lease_paths);
-  EXPECT_EQ(sum.refused.total(), sum.refused.bad_length);
+  EXPECT_EQ(sum.refused[Refusal::kBadLength], first_lease_paths);
+  EXPECT_EQ(sum.refused.total(), sum.refused[Refusal::kBadLength]);
   EXPECT_EQ(table.visits(0), 12u);
   EXPECT_EQ(table.visits(1), 12u);
   EXPECT_DOUBLE_EQ(table.value(0), 1.0e6);
@@ -428,7 +428,7 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
   const auto undisturbed = RunDistributed(s, rc, 1, 8, "sync");
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "bind-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -542,9 +542,9 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
   EXPECT_TRUE(sum.completed) << sum.stop_reason;
   EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
   EXPECT_EQ(sum.paths_by_worker.at("w0"), rc.learner.iterations);
-  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  EXPECT_GT(sum.refused[Refusal::kWrongSender], 0u);
   // Nothing else was refused: the worker never worked a forged lease or table.
-  EXPECT_EQ(sum.refused.total(), sum.refused.wrong_sender);
+  EXPECT_EQ(sum.refused.total(), sum.refused[Refusal::kWrongSender]);
   EXPECT_EQ(ws.reconnects, 0u);
   EXPECT_GT(ws.foreign_samples, 0u);
   std::vector<CellEntry> cells;
@@ -560,7 +560,7 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   const TrainConfig rc = Config(s, 1000);
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "rebind-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -627,7 +627,7 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   coord.Stop();
   run.join();
   EXPECT_GT(second_leases, 0);
-  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  EXPECT_GT(sum.refused[Refusal::kWrongSender], 0u);
   EXPECT_GE(sum.workers_lost, 1u);
 }
 

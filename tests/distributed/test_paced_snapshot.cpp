@@ -44,7 +44,7 @@ class AckSwitch final : public Transport {
 
 TransportOptions Opts(TransportRole role) {
   TransportOptions o;
-  o.vendor = "inproc";
+  o.in_process = true;
   o.run_id = "paced";
   o.role = role;
   return o;

@@ -263,7 +263,7 @@ std::vector<std::string> ProbeArgs(const TransportOptions& o, const std::string&
                                 "--mode",
                                 mode,
                                 "--vendor",
-                                o.vendor,
+                                std::string(ToString(o.vendor)),
                                 "--domain",
                                 std::to_string(o.domain_id),
                                 "--run",

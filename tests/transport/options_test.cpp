@@ -15,7 +15,7 @@ using transport_internal::LoadEndpointQos;
 
 TransportOptions Valid() {
   TransportOptions o;
-  o.vendor = "inproc";
+  o.in_process = true;
   o.run_id = "run-1";
   return o;
 }
@@ -33,11 +33,27 @@ TEST(TransportOptions, ValidOptionsPass) {
   EXPECT_NO_THROW(Valid().Validate());
 }
 
+// The tools' --vendor: a DDS vendor's name or "inproc", nothing else.
+TEST(TransportOptions, SelectTransportTakesTheVendorNames) {
+  TransportOptions o;
+  SelectTransport(o, "fastdds");
+  EXPECT_EQ(o.vendor, DdsVendor::kFastDds);
+  EXPECT_FALSE(o.in_process);
+  SelectTransport(o, "inproc");
+  EXPECT_TRUE(o.in_process);
+  SelectTransport(o, "cyclone");
+  EXPECT_EQ(o.vendor, DdsVendor::kCyclone);
+  EXPECT_FALSE(o.in_process);
+  try {
+    SelectTransport(o, "zeromq");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "transport.vendor = zeromq: must be fastdds, cyclone or inproc");
+  }
+}
+
 TEST(TransportOptions, NamesTheBadField) {
   auto o = Valid();
-  o.vendor = "zeromq";
-  EXPECT_EQ(ErrorOf(o), "transport.vendor = zeromq: must be fastdds, cyclone or inproc");
-  o = Valid();
   o.domain_id = 233;
   EXPECT_EQ(ErrorOf(o), "transport.domain_id = 233: must be in [0, 232]");
   o = Valid();
@@ -53,7 +69,8 @@ TEST(TransportOptions, NamesTheBadField) {
   o.security.enabled = true;
   EXPECT_EQ(ErrorOf(o), "transport.security.enabled = true: the inproc transport has no security");
   o = Valid();
-  o.vendor = "fastdds";
+  o.in_process = false;
+  o.vendor = DdsVendor::kFastDds;
   o.security.enabled = true;
   EXPECT_EQ(ErrorOf(o), "transport.security.identity_ca_pem = \"\": a file path is required");
   o = Valid();
@@ -71,7 +88,8 @@ TEST(TransportOptions, MakeTransportValidates) {
 // run unsecured: asked for security, the transport refuses to start, in one line.
 TEST(TransportOptions, SecurityFromALibraryWithoutItIsRefused) {
   auto o = Valid();
-  o.vendor = "fastdds";
+  o.in_process = false;
+  o.vendor = DdsVendor::kFastDds;
   EXPECT_NO_THROW(transport_internal::RequireSecuritySupport(o, false));  // not asked for
   o.security.enabled = true;
   EXPECT_NO_THROW(transport_internal::RequireSecuritySupport(o, true));
@@ -124,7 +142,8 @@ TEST(TransportRoles, PublishAndReadTheirTopics) {
 #if !defined(HHADP_WITH_DDS)
 TEST(TransportOptions, DdsVendorWithoutDdsBuildIsAnInputError) {
   auto o = Valid();
-  o.vendor = "cyclone";
+  o.in_process = false;
+  o.vendor = DdsVendor::kCyclone;
   EXPECT_THROW(MakeTransport(o), InputError);
 }
 #endif

@@ -46,7 +46,7 @@ inline TransportOptions LoopbackOptions(const std::string& vendor, const std::st
                                         int domain, TransportRole role,
                                         const std::string& name = "test") {
   TransportOptions o;
-  o.vendor = vendor;
+  SelectTransport(o, vendor);
   o.domain_id = domain;
   o.run_id = run;
   o.role = role;

@@ -30,33 +30,9 @@ bool BadValue(double v) {
 }  // namespace
 
 std::uint64_t RefusalCounts::total() const {
-  return unknown_lease + duplicate + stale + bad_cell + bad_value + bad_length + future_version +
-         unknown_worker + wrong_sender;
-}
-
-std::uint64_t& RefusalCounts::count(Refusal why) {
-  switch (why) {
-    case Refusal::kUnknownLease:
-      return unknown_lease;
-    case Refusal::kDuplicate:
-      return duplicate;
-    case Refusal::kStale:
-      return stale;
-    case Refusal::kBadCell:
-      return bad_cell;
-    case Refusal::kBadValue:
-      return bad_value;
-    case Refusal::kBadLength:
-      return bad_length;
-    case Refusal::kFutureVersion:
-      return future_version;
-    case Refusal::kWrongSender:
-      return wrong_sender;
-    case Refusal::kUnknownWorker:
-    case Refusal::kNone:
-      break;
-  }
-  return unknown_worker;
+  std::uint64_t sum = 0;
+  for (std::uint64_t k : n_) sum += k;
+  return sum;
 }
 
 void CoordinatorOptions::Validate() const {

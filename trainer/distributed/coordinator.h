@@ -114,7 +114,9 @@ enum class Refusal {
   kBadLength,      // cells/values lengths differ or absurd size
   kFutureVersion,  // claims a table version the coordinator never had
   kUnknownWorker,  // a new worker id past the number the coordinator tracks
-  kWrongSender,    // claims a worker id bound to another participant
+  // Requests, heartbeats and results for a worker id from another participant than the
+  // one the id is bound to (Coordinator::WorkerInfo::sender).
+  kWrongSender,
 };
 inline constexpr EnumNameTable<Refusal, 10> kRefusalNames{
     {{Refusal::kNone, "none"},
@@ -131,36 +133,24 @@ constexpr const auto& EnumNames(Refusal) {
   return kRefusalNames;
 }
 
-// Counters of what was refused, per reason (never applied).
-struct RefusalCounts {
-  std::uint64_t unknown_lease = 0;   // path not leased to that worker (late, foreign, forged)
-  std::uint64_t duplicate = 0;       // path already applied
-  std::uint64_t stale = 0;           // computed on a table too old (re-queued)
-  std::uint64_t bad_cell = 0;        // cell index out of range
-  std::uint64_t bad_value = 0;       // NaN, infinite or negative value
-  std::uint64_t bad_length = 0;      // cells/values lengths differ or absurd size
-  std::uint64_t future_version = 0;  // claims a table version the coordinator never had
-  std::uint64_t unknown_worker = 0;  // ids past the tracked number of workers
-  // Requests, heartbeats and results for a worker id from another participant than the
-  // one the id is bound to (Coordinator::WorkerInfo::sender).
-  std::uint64_t wrong_sender = 0;
+// Counters of what was refused, per reason (never applied); JSON keys: the reasons' names.
+class RefusalCounts {
+ public:
   std::uint64_t total() const;
-  std::uint64_t& count(Refusal why);
+  std::uint64_t& count(Refusal why) { return n_[static_cast<std::size_t>(why)]; }
+  std::uint64_t operator[](Refusal why) const { return n_[static_cast<std::size_t>(why)]; }
 
   template <class A>
   void Serialize(A* a) {
     std::uint64_t sum = total();
     a->Visit(MakeNameValue("total", &sum));
-    a->Visit(HHADP_NVP(unknown_lease));
-    a->Visit(HHADP_NVP(duplicate));
-    a->Visit(HHADP_NVP(stale));
-    a->Visit(HHADP_NVP(bad_cell));
-    a->Visit(HHADP_NVP(bad_value));
-    a->Visit(HHADP_NVP(bad_length));
-    a->Visit(HHADP_NVP(future_version));
-    a->Visit(HHADP_NVP(unknown_worker));
-    a->Visit(HHADP_NVP(wrong_sender));
+    for (const auto& [why, name] : kRefusalNames)
+      if (why != Refusal::kNone) a->Visit(MakeNameValue(name.data(), &count(why)));
   }
+
+ private:
+  static_assert(InValueOrder(kRefusalNames), "indexed by value");
+  std::array<std::uint64_t, kRefusalNames.size()> n_{};
 };
 
 struct CoordinatorSummary {
