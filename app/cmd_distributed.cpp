@@ -84,6 +84,7 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
     f->worker->ApplyTo(&w);
     f->dds->ApplyTo(&d);
     w.quiet = g.quiet;
+    w.faults = FaultInjectionFromEnvironment("worker");
     if (g.dry_run) {
       nlohmann::ordered_json j;
       j["command"] = "worker";

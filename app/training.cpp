@@ -479,7 +479,8 @@ int RunDistributed(const TrainingRequest& r) {
   } else {
     std::cout << s.Format();
   }
-  if (co.crash_after_paths && s.paths_applied >= co.crash_after_paths && !s.completed) {
+  if (co.faults.crash_after_paths && s.paths_applied >= co.faults.crash_after_paths &&
+      !s.completed) {
     // The crash hook emulates a kill: no products, only what the checkpoints hold.
     logging::Event("error", "coordinator", "crash_hook",
                    "crash hook fired: exiting without products");
@@ -662,7 +663,8 @@ TrainingRequest ResolveTrainingRequest(const TrainingFlags& f, Execution executi
     if (f.threads) throw InputError("--threads: needs --workers N with N >= 1");
     return r;
   }
-  // Distributed: defaults < local preset < flags.
+  // Distributed: defaults < local preset < flags; test faults from the environment only.
+  r.coordinator.faults = r.worker.faults = FaultInjectionFromEnvironment("coordinator");
   r.workers = f.workers;
   r.worker_threads = f.threads;
   r.worker_restarts = f.worker_restarts;

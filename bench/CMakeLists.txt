@@ -10,7 +10,7 @@ target_link_libraries(hhadp_bench_tables PRIVATE hhadp::learning hhadp_flags ben
 # Benchmarks of the distributed trainer (docs/PERFORMANCE.md, "Distributed trainer").
 if(HHADP_WITH_DDS)
   add_executable(hhadp_bench_distributed bench_distributed.cpp)
-  target_link_libraries(hhadp_bench_distributed PRIVATE hhadp::distributed hhadp::policies hhadp::transport
+  target_link_libraries(hhadp_bench_distributed PRIVATE hhadp::worker hhadp::distributed hhadp::policies hhadp::transport
                                                         nlohmann_json::nlohmann_json hhadp_flags)
   target_compile_definitions(hhadp_bench_distributed PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                              HHADP_BINARY_DIR="${PROJECT_BINARY_DIR}")

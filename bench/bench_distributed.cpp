@@ -3,9 +3,11 @@
 //
 //   scaling  [--vendor V] [--paths N] [--workers 1,2,4,8] [--delta-interval-s S]
 //            [--max-lease-paths P] [--local-apply 1|0] [--loop-period-s L]
-//       serial Case 1 sample paths/s (in process) against `hhadp coordinator --mode
-//       async` plus K `hhadp worker` processes over DDS, for each K. The coordinator
-//       and worker settings default to those of `hhadp train --workers K`.
+//       serial Case 1 sample paths/s (in process) against an async coordinator plus K
+//       worker processes over DDS, for each K: processes of this program running the
+//       Coordinator and Worker of `hhadp coordinator` and `hhadp worker`, with the
+//       tuning of these flags (no `hhadp` flag sets it), by default that of
+//       `hhadp train --workers K`.
 //   ingest   [--vendor V] [--workers K] [--paths N] [--obs-per-path M] [--batch-paths P]
 //       a coordinator (in this process) fed by K synthetic worker processes that
 //       answer every lease with a pre-made batch of M observations: the
@@ -25,6 +27,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -42,11 +45,13 @@
 #include <nlohmann/json.hpp>
 
 #include "common/child_process.h"
+#include "common/json_archive.h"
 #include "trainer/distributed/coordinator.h"
 #include "trainer/learning/learner.h"
 #include "trainer/learning/train_config.h"
 #include "trainer/learning/value_table.h"
 #include "transport/transport.h"
+#include "worker/worker.h"
 
 namespace hhadp::bench {
 namespace {
@@ -93,17 +98,6 @@ TransportOptions Loopback(const std::string& vendor, const std::string& run, int
   return o;
 }
 
-std::vector<std::string> DdsCli(const std::string& vendor, const std::string& run, int domain) {
-  std::vector<std::string> a = {"--dds",    vendor, "--domain", std::to_string(domain),
-                                "--run-id", run};
-  if (vendor == "fastdds")
-    a.insert(a.end(), {"--participant-profiles", kDds + "/fastdds-loopback.xml",
-                       "--participant-profile", "hhadp_loopback"});
-  else
-    a.insert(a.end(), {"--cyclone-config", "file://" + kDds + "/cyclone-loopback.xml"});
-  return a;
-}
-
 using Children = std::vector<std::unique_ptr<ChildProcess>>;
 
 std::unique_ptr<ChildProcess> Spawn(std::vector<std::string> argv, const std::string& log) {
@@ -144,16 +138,72 @@ int Domain() {
 
 // ---- scaling: serial vs 1..8 worker processes -----------------------------------------
 
-int Scaling(const Args& a, const std::string& self_dir) {
+// The coordinator of a scaling run, a process of its own (its CPU time is measured):
+// Case 1, async, with the tuning of the flags; writes OUT/coordinator_summary.json.
+int ScalingCoordinator(const Args& a) {
+  const Scenario sc = LoadScenario(kCase1);
+  TrainConfig tc = DefaultTrainConfig(sc);
+  tc.learner.iterations = std::stoull(a.get("--paths", "400"));
+  const LearningProblem probe(sc, tc);
+  ValueTable table(TableCells(probe, tc.learner.algorithm), tc.table);
+  const std::string run = a.get("--run-id", "");
+  auto transport =
+      MakeTransport(Loopback(a.get("--vendor", "fastdds"), run, std::stoi(a.get("--domain", "0")),
+                             TransportRole::kCoordinator, "coordinator"));
+  CoordinatorOptions co;
+  co.run_id = run;
+  co.mode = CoordinatorMode::kAsync;
+  co.quiet = true;
+  co.delta_interval_s = std::stod(a.get("--delta-interval-s", "0.002"));
+  co.max_lease_paths = static_cast<std::uint32_t>(std::stoul(a.get("--max-lease-paths", "4")));
+  co.loop_period_s = std::stod(a.get("--loop-period-s", "0.0005"));
+  Coordinator coord(sc, tc, table, *transport, co);
+  const CoordinatorSummary s = coord.Run();
+  const std::string out = a.get("--out", "");
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/coordinator_summary.json") << s.ToJson().dump(2) << "\n";
+  return s.completed ? 0 : 1;
+}
+
+std::atomic<Worker*> g_worker{nullptr};
+
+// A worker of a scaling run: stops on the coordinator's stop (or SIGTERM) and prints
+// its summary as one JSON line with "event": "finished".
+int ScalingWorker(const Args& a) {
+  WorkerOptions wo;
+  wo.worker_id = a.get("--id", "w");
+  wo.run_id = a.get("--run-id", "");
+  wo.quiet = true;
+  wo.coordinator_timeout_s = 60;
+  wo.credit = static_cast<std::uint32_t>(std::stoul(a.get("--credit", "8")));
+  wo.local_apply = a.get("--local-apply", "1") != "0";
+  auto transport = MakeTransport(Loopback(a.get("--vendor", "fastdds"), wo.run_id,
+                                          std::stoi(a.get("--domain", "0")), TransportRole::kWorker,
+                                          wo.worker_id));
+  Worker worker(*transport, wo);
+  g_worker.store(&worker);
+  struct sigaction sa {};
+  sa.sa_handler = [](int) {
+    if (Worker* w = g_worker.load()) w->Stop();
+  };
+  sigaction(SIGTERM, &sa, nullptr);
+  nlohmann::ordered_json j = FieldsToJson(worker.Run());
+  g_worker.store(nullptr);
+  j["event"] = "finished";
+  std::cout << j.dump() << std::endl;
+  return 0;
+}
+
+int Scaling(const Args& a, const std::string& self) {
   const std::string vendor = a.get("--vendor", "fastdds");
   const auto paths = std::stoull(a.get("--paths", "400"));
   std::vector<int> counts;
   std::stringstream ws(a.get("--workers", "1,2,4,8"));
   for (std::string t; std::getline(ws, t, ',');) counts.push_back(std::stoi(t));
-  // Defaults: the loopback settings of `hhadp train --workers N` (app/cmd_train.cpp).
+  // Defaults: the loopback settings of `hhadp train --workers N` (app/training.cpp).
   const std::string delta_s = a.get("--delta-interval-s", "0.002");
   const std::string lease_paths = a.get("--max-lease-paths", "4");
-  const bool local_apply = a.get("--local-apply", "1") != "0";
+  const std::string local_apply = a.get("--local-apply", "1");
   const std::string loop_s = a.get("--loop-period-s", "0.0005");
 
   const Scenario sc = LoadScenario(kCase1);
@@ -166,47 +216,38 @@ int Scaling(const Args& a, const std::string& self_dir) {
   fmt::print("serial            {:8.1f} paths/s  ({} paths, {:.0f} epochs/path)\n",
              serial.paths_per_s, paths, serial.epochs_per_s / serial.paths_per_s);
 
-  const std::string hhadp = self_dir + "/hhadp";
   const auto tmp = std::filesystem::temp_directory_path() / RunId("scaling");
   std::filesystem::create_directories(tmp);
   for (int k : counts) {
     const std::string run = RunId(fmt::format("s{}", k));
     const std::string out = (tmp / fmt::format("k{}", k)).string();
-    Children pids;
-    std::vector<std::string> c = {hhadp,
-                                  "--quiet",
-                                  "coordinator",
-                                  "--scenario",
-                                  kCase1,
+    const std::vector<std::string> transport = {"--vendor", vendor,     "--run-id",
+                                                run,        "--domain", std::to_string(Domain())};
+    std::vector<std::string> c = {self,
+                                  "scaling-coordinator",
                                   "--out",
                                   out,
-                                  "--mode",
-                                  "async",
-                                  "--iterations",
+                                  "--paths",
                                   std::to_string(paths),
-                                  "--checkpoint-every-s",
-                                  "3600",
                                   "--delta-interval-s",
                                   delta_s,
                                   "--max-lease-paths",
                                   lease_paths,
                                   "--loop-period-s",
                                   loop_s};
-    for (auto& s : DdsCli(vendor, run, Domain())) c.push_back(s);
+    c.insert(c.end(), transport.begin(), transport.end());
     const auto coord = Spawn(c, out + ".coordinator.log");
+    Children pids;
     for (int i = 0; i < k; ++i) {
-      std::vector<std::string> w = {hhadp,
-                                    "worker",
-                                    "--log-format",
-                                    "json",
-                                    "--worker-id",
+      std::vector<std::string> w = {self,
+                                    "scaling-worker",
+                                    "--id",
                                     fmt::format("w{}", i),
-                                    "--coordinator-timeout-s",
-                                    "60",
                                     "--credit",  // two leases, as train --workers N
                                     std::to_string(2 * std::stoi(lease_paths)),
-                                    local_apply ? "--local-apply" : "--no-local-apply"};
-      for (auto& s : DdsCli(vendor, run, Domain())) w.push_back(s);
+                                    "--local-apply",
+                                    local_apply};
+      w.insert(w.end(), transport.begin(), transport.end());
       pids.push_back(Spawn(w, fmt::format("{}.w{}.log", out, i)));
     }
     const double coord_cpu_s = WaitCpu_s(*coord);
@@ -532,7 +573,9 @@ int main(int argc, char** argv) {
   const Args a = Parse(argc, argv, 2);
   const std::string self = std::filesystem::canonical("/proc/self/exe").string();
   try {
-    if (cmd == "scaling") return Scaling(a, HHADP_BINARY_DIR);
+    if (cmd == "scaling") return Scaling(a, self);
+    if (cmd == "scaling-coordinator") return ScalingCoordinator(a);
+    if (cmd == "scaling-worker") return ScalingWorker(a);
     if (cmd == "ingest") return Ingest(a, self);
     if (cmd == "snapshot") return Snapshot(a, self);
     if (cmd == "synthetic-worker") return SyntheticWorker(a);

@@ -13,6 +13,7 @@ add_library(hhadp_common STATIC
   progress.cpp
   full_model.cpp
   rule_policies.cpp
+  fault_injection.cpp
 )
 add_library(hhadp::common ALIAS hhadp_common)
 target_include_directories(hhadp_common PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)

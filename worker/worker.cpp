@@ -163,6 +163,9 @@ struct Worker::JoinedRun {
   CellMerger merged;               // their observations, when merged (merge_observations)
   bool merge = false;              // async run and merge_observations
   bool awaiting_lease = false;     // a request was sent and no lease has come since
+  // FaultInjection::late_results_of_lease: that lease's id (0: none), and its results.
+  std::uint64_t late_lease_id = 0;
+  std::vector<wire::ObservationBatch> late;
 };
 
 Worker::Worker(Transport& transport, WorkerOptions options)
@@ -324,14 +327,28 @@ void Worker::HandleLeases() {
   transport_.take(leases);
   if (!run_) return;
   for (auto& l : leases) {
-    if (l.worker_id != opt_.worker_id || l.run_id != run_->run_id) continue;
+    if (l.run_id != run_->run_id) continue;
+    if (l.worker_id != opt_.worker_id) {  // another worker's, only read for the late results
+      if (l.sender == run_->coordinator) SendLateResults(l);
+      continue;
+    }
     if (!FromCoordinator(l.sender)) continue;
+    SendLateResults(l);
     ++sum_.leases_received;
     const std::uint64_t lease_id = l.lease_id;
     const std::size_t paths = l.path_ids.size();
     run_->work.Add(std::move(l), Now_s());
     run_->awaiting_lease = false;
-    if (opt_.hang_after_leases && sum_.leases_received == opt_.hang_after_leases) {
+    const FaultInjection& f = opt_.faults;
+    if (f.late_results_of_lease && sum_.leases_received == f.late_results_of_lease) {
+      run_->late_lease_id = lease_id;
+      logging::Event("info", "worker " + opt_.worker_id, "test_late_results",
+                     fmt::format("test hook: holding the results of lease {} ({} paths) until "
+                                 "its paths are leased again",
+                                 lease_id, paths),
+                     {{"lease_id", lease_id}});
+    }
+    if (f.hang_after_leases && sum_.leases_received == f.hang_after_leases) {
       logging::Event(
           "info", "worker " + opt_.worker_id, "test_hang",
           fmt::format("test hook: hanging with lease {} ({} paths) unworked", lease_id, paths),
@@ -340,6 +357,28 @@ void Worker::HandleLeases() {
       return;
     }
   }
+}
+
+void Worker::SendLateResults(const wire::Lease& lease) {
+  auto& r = *run_;
+  if (r.late.empty()) return;
+  const auto held = [&](std::uint64_t path) {
+    for (const auto& b : r.late)
+      for (const auto& p : b.paths)
+        if (p.path_id == path) return true;
+    return false;
+  };
+  if (std::none_of(lease.path_ids.begin(), lease.path_ids.end(), held)) return;
+  logging::Event("info", "worker " + opt_.worker_id, "test_late_results",
+                 fmt::format("test hook: sending the results of lease {} late, its paths being "
+                             "leased again (lease {} to '{}')",
+                             r.late_lease_id, lease.lease_id, lease.worker_id),
+                 {{"lease_id", r.late_lease_id}});
+  for (const auto& b : r.late) {
+    transport_.publish(b);
+    ++sum_.batches_sent;
+  }
+  r.late.clear();
 }
 
 void Worker::HandleControl() {
@@ -521,21 +560,25 @@ void Worker::FlushResults(bool force) {
     return;
   r.results.run_id = r.run_id;
   r.results.worker_id = opt_.worker_id;
-  // The next request rides on these results when one is due (see RequestWork).
   r.results.credit = 0;
-  const std::uint32_t want = Wanted();
-  if (r.have_table && want > 0 && !r.awaiting_lease) {
-    r.results.credit = want;
-    r.results.table_version = r.version;
-    r.awaiting_lease = true;
-    last_request_s_ = Now_s();
-  }
   if (r.merge) {
     r.merged.TakeInto(r.results);
     sum_.merged_cells_sent += r.results.merged_cells.size();
   }
-  transport_.publish(r.results);
-  ++sum_.batches_sent;
+  if (r.late_lease_id != 0 && r.results.lease_id == r.late_lease_id) {
+    r.late.push_back(r.results);  // FaultInjection::late_results_of_lease
+  } else {
+    // The next request rides on these results when one is due (see RequestWork).
+    const std::uint32_t want = Wanted();
+    if (r.have_table && want > 0 && !r.awaiting_lease) {
+      r.results.credit = want;
+      r.results.table_version = r.version;
+      r.awaiting_lease = true;
+      last_request_s_ = Now_s();
+    }
+    transport_.publish(r.results);
+    ++sum_.batches_sent;
+  }
   r.results.paths.clear();
   r.results.merged_cells.clear();
   r.results.merged_values.clear();

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "common/fault_injection.h"
 #include "common/name_value.h"
 #include "trainer/distributed/table_sync.h"
 #include "trainer/learning/learner.h"
@@ -30,6 +31,9 @@ struct WorkerOptions {
   double heartbeat_s = 1.0;
   double request_interval_s = 0.25;  // re-ask for work this often when idle
   double coordinator_timeout_s = 0;  // > 0: exit if no coordinator for this long
+
+  // Tuning, not user options (no flag): the benchmarks and tests set them
+  // (docs/PERFORMANCE.md).
   // Async runs: apply each path's own observations to the replica right after the path
   // (the learner's ApplyObservations), so this worker's consecutive paths see each other
   // as in serial training. Coordinator deltas still overwrite the cells they carry, and
@@ -44,13 +48,11 @@ struct WorkerOptions {
   // Results of one lease go out together, at most this many paths per sample (1: each
   // path at once). Fewer samples mean fewer wake-ups of the coordinator's core.
   std::uint32_t batch_paths = 64;
-  // Test hook: on receiving this many leases, log "test_hang" and stop working (no
-  // results, no heartbeats) until stopped, as a worker that hangs mid-lease. 0: never.
-  std::uint64_t hang_after_leases = 0;
 
   // Wiring, not options.
   std::string run_id;  // empty: join the first run announced
   bool quiet = false;
+  FaultInjection faults;  // tests only (hang_after_leases, late_results_of_lease)
 
   void Validate() const;
 
@@ -64,14 +66,6 @@ struct WorkerOptions {
     a->Visit(Doc(HHADP_NVP(request_interval_s), "Re-ask for work this often when idle"));
     a->Visit(Doc(HHADP_NVP(coordinator_timeout_s),
                  "Exit if no coordinator is heard for this long (0: wait forever)"));
-    a->Visit(Doc(HHADP_NVP(local_apply),
-                 "Async runs: apply each path's own observations to the replica at once"));
-    a->Visit(Doc(HHADP_NVP(merge_observations),
-                 "Async runs: send a lease's observations merged per cell (count and mean)"));
-    a->Visit(Doc(HHADP_NVP(batch_paths),
-                 "Send a lease's results in samples of at most N paths (1: each path at once)"));
-    a->Visit(Doc(HHADP_NVP(hang_after_leases),
-                 "Test hook: hang (no results, no heartbeats) on the N-th lease received"));
   }
 };
 
@@ -157,6 +151,9 @@ class Worker {
   void HandleChunks();
   void ApplyUpdate(TableUpdate& update);
   void HandleLeases();
+  // FaultInjection::late_results_of_lease: sends the held results once `lease` (to any
+  // worker) holds one of their paths.
+  void SendLateResults(const wire::Lease& lease);
   void HandleControl();
   void RequestWork(bool force);
   void Heartbeat();

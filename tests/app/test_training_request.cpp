@@ -2,7 +2,9 @@
 // `train` (serial or local workers) and `coordinator`.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "app/training.h"
@@ -79,18 +81,19 @@ TEST(TrainingRequest, LocalWorkersGetTheLoopbackPresetBelowTheFlags) {
   EXPECT_DOUBLE_EQ(preset.worker.credit_s, 0.002);
   EXPECT_NE(preset.dds.cyclone_config_uri.find("<CycloneDDS"), std::string::npos);
   EXPECT_NE(preset.dds.cyclone_config_uri.find("<MaxAutoParticipantIndex>99<"), std::string::npos);
-  // --dry-run prints the same request: the preset is in it.
+  // --dry-run prints the same request: the preset's user options are in it (its tuning,
+  // delta_interval_s and loop_period_s, is no user option).
   const auto j = preset.ToJson();
-  EXPECT_EQ(j["coordinator"]["delta_interval_s"], 0.002);
+  EXPECT_EQ(j["coordinator"]["max_staleness"], 256);
   EXPECT_EQ(j["worker"]["credit"], 8);
   // Flags win over the preset.
   const TrainingRequest flags = Resolve(
       Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d", "--mode", "sync",
-                                 "--max-lease-paths", "8", "--credit", "3", "--no-local-apply"});
+                                 "--max-lease-paths", "8", "--credit", "3", "--credit-s", "0.01"});
   EXPECT_EQ(flags.coordinator.mode, CoordinatorMode::kSync);
   EXPECT_EQ(flags.coordinator.max_lease_paths, 8u);
   EXPECT_EQ(flags.worker.credit, 3u);
-  EXPECT_FALSE(flags.worker.local_apply);
+  EXPECT_DOUBLE_EQ(flags.worker.credit_s, 0.01);
   EXPECT_DOUBLE_EQ(flags.coordinator.delta_interval_s, 0.002);  // still the preset's
 }
 
@@ -144,8 +147,50 @@ TEST(TrainingRequest, BadValuesAreInputErrors) {
                InputError);
   EXPECT_THROW(Resolve(Execution::kCoordinator, {"--scenario", kCase1, "--resume"}), InputError);
   EXPECT_THROW(
-      Resolve(Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d", "--batch-paths", "0"}),
+      Resolve(Execution::kLocalWorkers, {"--scenario", kCase1, "--out", "d", "--credit", "0"}),
       InputError);
+}
+
+// The help text of a training command.
+std::string Help(Execution execution) {
+  CLI::App app;
+  TrainingFlags flags;
+  AddTrainingFlags(&app, flags, execution);
+  return app.help();
+}
+
+// Test hooks (common/fault_injection.h) and the tuning of the benchmarks are no flags:
+// not in --help, not accepted, not in --dry-run.
+TEST(TrainingRequest, TestHooksAndTuningAreNoFlags) {
+  const std::vector<std::string> gone = {
+      "--crash-after-paths", "--hang-after-leases", "--local-apply",      "--merge-observations",
+      "--batch-paths",       "--loop-period-s",     "--delta-interval-s", "--stop-linger-s"};
+  for (const Execution e : {Execution::kLocalWorkers, Execution::kCoordinator}) {
+    const std::string help = Help(e);
+    EXPECT_NE(help.find("--max-lease-paths"), std::string::npos) << help;
+    for (const std::string& flag : gone) {
+      EXPECT_EQ(help.find(flag.substr(2)), std::string::npos) << flag << "\n" << help;
+      EXPECT_THROW(Resolve(e, {"--scenario", kCase1, "--out", "d", flag, "1"}), CLI::ParseError)
+          << flag;
+    }
+    const std::string dry = Resolve(e, {"--scenario", kCase1, "--out", "d"}).ToJson().dump();
+    for (const char* key :
+         {"crash_after_paths", "hang_after_leases", "local_apply", "merge_observations",
+          "batch_paths", "loop_period_s", "delta_interval_s", "stop_linger_s"})
+      EXPECT_EQ(dry.find(key), std::string::npos) << key << "\n" << dry;
+  }
+}
+
+// Process tests set the hooks through HHADP_FAULT_INJECTION; a malformed value is refused.
+TEST(TrainingRequest, FaultsComeFromTheEnvironmentOnly) {
+  ASSERT_EQ(setenv("HHADP_FAULT_INJECTION", "coordinator.crash_after_paths=7", 1), 0);
+  const TrainingRequest r = Resolve(Execution::kCoordinator, {"--scenario", kCase1});
+  EXPECT_EQ(r.coordinator.faults.crash_after_paths, 7u);
+  ASSERT_EQ(setenv("HHADP_FAULT_INJECTION", "coordinator.crash_after=7", 1), 0);
+  EXPECT_THROW(Resolve(Execution::kCoordinator, {"--scenario", kCase1}), InputError);
+  unsetenv("HHADP_FAULT_INJECTION");
+  EXPECT_EQ(Resolve(Execution::kCoordinator, {"--scenario", kCase1}).coordinator.faults.any(),
+            false);
 }
 
 }  // namespace

@@ -61,6 +61,15 @@ inline std::vector<std::string> DdsArgs(const std::string& vendor, const std::st
   return a;
 }
 
+// `argv` run with the test faults `faults` (common/fault_injection.h), e.g.
+// "worker.hang_after_leases=5": HHADP_FAULT_INJECTION in its environment.
+inline std::vector<std::string> WithFaults(const std::string& faults,
+                                           const std::vector<std::string>& argv) {
+  std::vector<std::string> a = {"/usr/bin/env", "HHADP_FAULT_INJECTION=" + faults};
+  a.insert(a.end(), argv.begin(), argv.end());
+  return a;
+}
+
 using test::ReadText;
 using test::TempDir;
 using test::WaitFor;

@@ -73,7 +73,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   co.announce_interval_s = 0.05;
   co.checkpoint_dir = interruption.checkpoint_dir;
   co.checkpoint_every_paths = interruption.checkpoint_every_paths;
-  co.crash_after_paths = interruption.crash_after_paths;
+  co.faults.crash_after_paths = interruption.crash_after_paths;
   co.max_lease_paths = leasing.max_lease_paths;
   co.max_staleness = leasing.max_staleness;
   co.delta_interval_s = leasing.delta_interval_s;

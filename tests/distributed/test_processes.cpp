@@ -155,9 +155,7 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
              dir / "coordinator.log");
   // w1 stops working on its 5th lease (the test hook): it holds that lease's paths
   // unworked when it is killed, whatever the timing.
-  std::vector<std::string> w1_argv = WorkerArgv(r, "w1");
-  w1_argv.insert(w1_argv.end(), {"--hang-after-leases", "5"});
-  Proc w1(w1_argv, dir / "w1.log");
+  Proc w1(WithFaults("worker.hang_after_leases=5", WorkerArgv(r, "w1")), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
   ASSERT_TRUE(
       WaitFor([&] { return w1.log().find("hanging with lease") != std::string::npos; }, 120000ms))
@@ -490,33 +488,21 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 }
 
 // The bound: async training's converged objective within 2 % of serial on Case 1 with
-// a fixed budget (40 000 paths, the settings of `hhadp train --workers 2`). With the
-// arrival look-ahead no path of either ends late after the first 10 %, the tails'
-// medians are within 2 %, and the exported (final) tables are legal and within 2 % of
-// each other.
+// a fixed budget (40 000 paths, `hhadp train --workers 2`: its loopback preset, async).
+// With the arrival look-ahead no path of either ends late after the first 10 %, the
+// tails' medians are within 2 %, and the exported (final) tables are legal and within
+// 2 % of each other.
 TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   TempDir dir("async");
   RunSpec r;
-  r.vendor = "cyclone";
-  r.mode = "async";
   r.iterations = 40000;
-  r.lease_timeout_ms = 15000;
-  r.worker_timeout_s = 6;
-  // The loopback settings of `hhadp train --workers N` (app/training.cpp ApplyLocalPreset):
+  // The loopback preset of `train --workers N` (app/training.cpp ApplyLocalPreset): Cyclone,
   // 2 ms deltas, leases of up to 16 paths asked for with a credit of at least 8 paths and
-  // of 2 ms of simulation, results up to 256 paths behind, a 0.5 ms coordinator loop;
-  // local apply is the worker's default.
-  Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--delta-interval-s", "0.002", "--max-lease-paths", "16",
-                              "--max-staleness", "256", "--loop-period-s", "0.0005", "--no-plots"}),
-             dir / "coordinator.log");
-  auto worker = [&](const std::string& id) {
-    auto a = WorkerArgv(r, id);
-    a.insert(a.end(), {"--credit", "8", "--credit-s", "0.002"});
-    return a;
-  };
-  Proc w1(worker("w1"), dir / "w1.log");
-  Proc w2(worker("w2"), dir / "w2.log");
+  // of 2 ms of simulation, results up to 256 paths behind, a 0.5 ms coordinator loop.
+  Proc coord({kHhadp, "--quiet", "train", "--scenario", kCase1, "--workers", "2", "--run-id", r.run,
+              "--domain", std::to_string(r.domain), "--iterations", std::to_string(r.iterations),
+              "--seed", std::to_string(r.seed), "--no-plots", "--out", dir / "out"},
+             dir / "train.log");
   ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
@@ -527,8 +513,9 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
-  EXPECT_GT(s["paths_by_worker"].value("w1", 0), 0);
-  EXPECT_GT(s["paths_by_worker"].value("w2", 0), 0);
+  EXPECT_EQ(s["mode"], "async");
+  ASSERT_EQ(s["paths_by_worker"].size(), 2u) << s.dump(2);
+  for (const auto& [id, paths] : s["paths_by_worker"].items()) EXPECT_GT(paths.get<int>(), 0) << id;
   const auto dist = ConvergenceObjectives(dir / "out");
   ASSERT_EQ(dist.size(), r.iterations);
   const std::size_t after_first_tenth = r.iterations - r.iterations / 10;

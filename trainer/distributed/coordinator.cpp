@@ -110,7 +110,7 @@ std::int64_t Coordinator::NowUnix_ms() const {
 }
 
 bool Coordinator::CrashHookFired() const {
-  return opt_.crash_after_paths && sum_.paths_applied >= opt_.crash_after_paths;
+  return opt_.faults.crash_after_paths && sum_.paths_applied >= opt_.faults.crash_after_paths;
 }
 
 void Coordinator::Announce() {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/enum_names.h"
+#include "common/fault_injection.h"
 #include "common/name_value.h"
 #include "common/progress.h"
 #include "trainer/distributed/checkpoint.h"
@@ -43,25 +44,26 @@ struct CoordinatorOptions {
   std::int64_t lease_timeout_ms = 15000;
   std::uint32_t max_lease_paths = 4;  // per grant, whatever credit is asked
   double worker_timeout_s = 6.0;      // no heartbeat for this long: worker lost
-  double delta_interval_s = 0.02;     // async: how often changed cells are broadcast
-                                      // (sooner once max_staleness / 2 versions behind)
-  // async: least time between two passes of the main loop. 0: a pass per arriving sample.
-  // > 0: the loop sleeps the rest of the period, so the samples that arrived meanwhile
-  // are handled in one pass (docs/PERFORMANCE.md, "Coordinator wake-ups").
-  double loop_period_s = 0.0;
   double announce_interval_s = 1.0;
   double checkpoint_every_s = 30.0;
   std::uint64_t checkpoint_every_paths = 0;  // 0: by time only
   double progress_every_s = 2.0;  // plain and JSON progress lines (a live line: 4 per second)
-  double stop_linger_s = 1.0;     // after completion: keep re-sending "stop" this long
   // > 0: give up (Run() returns, not completed) after this long without a live worker,
   // counted from the start or from the last worker lost. 0: wait for workers forever.
   double no_worker_timeout_s = 0.0;
   // Grant the first lease only once this many workers have joined (all hosts of a
   // multi-host run up, so that each gets work); later losses do not stop the run.
   int min_workers = 0;
-  // Test hook: stop (as if killed) after this many applied paths; 0 = never.
-  std::uint64_t crash_after_paths = 0;
+
+  // Tuning, not user options (no flag): the local preset (app/training.cpp) and the
+  // benchmarks set them (docs/PERFORMANCE.md).
+  double delta_interval_s = 0.02;  // async: how often changed cells are broadcast
+                                   // (sooner once max_staleness / 2 versions behind)
+  // async: least time between two passes of the main loop. 0: a pass per arriving sample.
+  // > 0: the loop sleeps the rest of the period, so the samples that arrived meanwhile
+  // are handled in one pass (docs/PERFORMANCE.md, "Coordinator wake-ups").
+  double loop_period_s = 0.0;
+  double stop_linger_s = 1.0;  // after completion: keep re-sending "stop" this long
 
   // Wiring, not options (set by the command that runs the coordinator).
   std::string run_id = "hhadp";
@@ -73,6 +75,7 @@ struct CoordinatorOptions {
   std::function<bool(const ValueTable&, std::uint64_t paths_applied)> on_applied;
   // Appended to the progress line (the convergence test's status); may be empty.
   std::function<std::string()> status;
+  FaultInjection faults;  // tests only (crash_after_paths)
 
   void Validate() const;  // throws InputError naming the field
 
@@ -85,21 +88,14 @@ struct CoordinatorOptions {
     a->Visit(Doc(HHADP_NVP(max_lease_paths), "Paths per lease at most, whatever credit is asked"));
     a->Visit(Doc(HHADP_NVP(worker_timeout_s),
                  "A worker unheard for this long is lost; its paths are re-issued"));
-    a->Visit(Doc(HHADP_NVP(delta_interval_s),
-                 "Async: period of table deltas to the workers (sooner past max_staleness/2)"));
-    a->Visit(Doc(HHADP_NVP(loop_period_s),
-                 "Async: least time between passes of the main loop (0: one per sample)"));
     a->Visit(Doc(HHADP_NVP(announce_interval_s), "Period of the run announcement"));
     a->Visit(Doc(HHADP_NVP(checkpoint_every_s), "Checkpoint period"));
     a->Visit(Doc(HHADP_NVP(checkpoint_every_paths), "Checkpoint period in paths (0: by time)"));
     a->Visit(Doc(HHADP_NVP(progress_every_s), "Period of the progress line"));
-    a->Visit(Doc(HHADP_NVP(stop_linger_s), "After the last path: re-send stop this long"));
     a->Visit(Doc(HHADP_NVP(no_worker_timeout_s),
                  "Give up after this long without a live worker (0: wait forever)"));
     a->Visit(Doc(HHADP_NVP(min_workers),
                  "Grant the first lease once this many workers have joined (0: at once)"));
-    a->Visit(Doc(HHADP_NVP(crash_after_paths),
-                 "Test hook: stop as if killed (no final checkpoint) after N applied paths"));
   }
 };
 
@@ -236,7 +232,7 @@ class Coordinator {
   // corrupt or foreign checkpoint (trainer/distributed/checkpoint.h).
   bool Resume();
   // Runs until every iteration is applied, Stop() is called, no worker is left for
-  // no_worker_timeout_s, or the crash hook fires.
+  // no_worker_timeout_s, or the crash fault (FaultInjection::crash_after_paths) fires.
   CoordinatorSummary Run();
   void Stop() { stop_.store(true); }  // async-signal-safe
 
