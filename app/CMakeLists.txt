@@ -11,7 +11,8 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 
 add_library(hhadp_app STATIC
   cmd_simulate.cpp cmd_steep.cpp cmd_plot.cpp cmd_report.cpp cmd_evaluate.cpp cmd_tune.cpp cmd_train.cpp
-  cmd_export.cpp cmd_drive.cpp cmd_dp.cpp cmd_distributed.cpp training.cpp)
+  cmd_export.cpp cmd_drive.cpp cmd_dp.cpp cmd_distributed.cpp training.cpp training_request.cpp
+  dds_args.cpp local_workers.cpp stop_signals.cpp)
 add_library(hhadp::app ALIAS hhadp_app)
 target_include_directories(hhadp_app PUBLIC ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(hhadp_app

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "app/cli.h"
+#include "app/stop_signals.h"
 #include "app/training.h"
 #include "common/progress.h"
 #include "worker/worker.h"
@@ -84,6 +85,7 @@ RunFn SetupWorker(CLI::App& app, GlobalOptions& g) {
     f->worker->ApplyTo(&w);
     f->dds->ApplyTo(&d);
     w.quiet = g.quiet;
+    d.Validate();
     w.faults = FaultInjectionFromEnvironment("worker");
     if (g.dry_run) {
       nlohmann::ordered_json j;

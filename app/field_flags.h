@@ -4,11 +4,13 @@
 // field becomes --name / --no-name; an enum takes its names. Values are kept as given
 // and applied after parsing (ApplyTo), so a preset applied first (e.g. the loopback
 // settings of `train --workers N`) stays below the flags: defaults < presets < flags.
+// AppendFlags turns a struct back into its flags.
 #include <charconv>
 #include <map>
 #include <memory>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -44,6 +46,12 @@ class FieldFlags {
     target->Serialize(&a);
   }
   bool given(const std::string& field) const { return given_->count(field) > 0; }
+  // The flags given on the command line, as typed (--round-paths), in field-name order.
+  std::vector<std::string> GivenFlags() const {
+    std::vector<std::string> out;
+    for (const auto& [field, value] : *given_) out.push_back(FlagName(field.c_str()));
+    return out;
+  }
 
  private:
   using Given = std::shared_ptr<std::map<std::string, std::string>>;
@@ -116,5 +124,33 @@ class FieldFlags {
 
   Given given_;
 };
+
+namespace field_flags_internal {
+struct ToArgv {
+  std::vector<std::string>* out;
+  template <class T>
+  void Visit(const NameValue<T>& nv) {
+    const std::string flag = FlagName(nv.name);
+    const T& v = *nv.value;
+    if constexpr (std::is_same_v<T, bool>) {
+      out->push_back(v ? flag : "--no-" + flag.substr(2));
+    } else if constexpr (NamedEnum<T>) {
+      out->insert(out->end(), {flag, std::string(ToString(v))});
+    } else if constexpr (std::is_arithmetic_v<T>) {
+      out->insert(out->end(), {flag, fmt::format("{}", v)});
+    } else if (!v.empty()) {
+      out->insert(out->end(), {flag, v});
+    }
+  }
+};
+}  // namespace field_flags_internal
+
+// Appends every field of `value` as the flags that set it, the inverse of FieldFlags
+// (the command line of a local worker process).
+template <class S>
+void AppendFlags(const S& value, std::vector<std::string>& argv) {
+  field_flags_internal::ToArgv a{&argv};
+  Mutable(value).Serialize(&a);
+}
 
 }  // namespace hhadp::cli

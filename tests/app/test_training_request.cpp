@@ -193,5 +193,64 @@ TEST(TrainingRequest, FaultsComeFromTheEnvironmentOnly) {
             false);
 }
 
+// The one line a refused request gives ("" when it is accepted).
+std::string RefusalOf(Execution e, std::vector<std::string> extra) {
+  std::vector<std::string> args = {"--scenario", kCase1};
+  args.insert(args.end(), extra.begin(), extra.end());
+  try {
+    Resolve(e, args);
+  } catch (const InputError& err) {
+    return err.what();
+  }
+  return "";
+}
+
+// A flag that does not apply to the execution or mode asked for would change nothing the
+// user believes it changes: it is refused in one line naming it.
+TEST(TrainingRequest, FlagsThatDoNotApplyAreRefused) {
+  const Execution kTrain = Execution::kLocalWorkers, kCoord = Execution::kCoordinator;
+  struct Case {
+    Execution execution;
+    std::vector<std::string> args;
+    std::string flag;  // the one the line names first
+  };
+  const std::vector<Case> refused = {
+      {kTrain, {"--out", "d", "--threads", "--dds", "fastdds"}, "--dds"},
+      {kTrain, {"--out", "d", "--threads", "--domain", "3"}, "--domain"},
+      {kTrain, {"--out", "d", "--threads", "--worker-restarts", "5"}, "--worker-restarts"},
+      {kTrain, {"--out", "d", "--workers", "0", "--mode", "async"}, "--mode"},
+      {kTrain, {"--out", "d", "--workers", "0", "--credit", "4"}, "--credit"},
+      {kTrain, {"--out", "d", "--workers", "0", "--domain", "3"}, "--domain"},
+      {kTrain, {"--out", "d", "--workers", "0", "--worker-restarts", "1"}, "--worker-restarts"},
+      {kTrain, {"--out", "d", "--worker-id", "w7"}, "--worker-id"},
+      {kTrain, {"--out", "d", "--round-paths", "8"}, "--round-paths"},  // the preset is async
+      {kCoord, {"--mode", "sync", "--max-staleness", "128"}, "--max-staleness"},
+      {kCoord, {"--mode", "async", "--round-paths", "8"}, "--round-paths"},
+      {kCoord, {"--csv"}, "--csv"},
+      {kCoord, {"--eval-trips", "3"}, "--eval-trips"},
+      {kCoord, {"--dds", "cyclone", "--participant-profile", "p"}, "--participant-profile"},
+      {kCoord, {"--dds", "fastdds", "--cyclone-config", "file:///x.xml"}, "--cyclone-config"},
+      {kCoord, {"--security-identity", "worker"}, "--security-identity"},
+  };
+  for (const Case& c : refused) {
+    const std::string why = RefusalOf(c.execution, c.args);
+    EXPECT_EQ(why.rfind(c.flag + ": ", 0), 0u) << ::testing::PrintToString(c.args) << ": " << why;
+    EXPECT_EQ(why.find('\n'), std::string::npos) << why;
+  }
+  EXPECT_NE(RefusalOf(kTrain, {"--out", "d", "--workers", "0", "--mode", "async"})
+                .find("does not apply to serial training"),
+            std::string::npos);
+  // What does apply passes.
+  const std::vector<Case> accepted = {
+      {kTrain, {"--out", "d", "--threads", "--run-id", "r1", "--credit", "4"}, ""},
+      {kTrain, {"--out", "d", "--workers", "0", "--iterations", "10", "--csv"}, ""},
+      {kTrain, {"--out", "d", "--mode", "sync", "--round-paths", "8"}, ""},
+      {kCoord, {"--mode", "async", "--max-staleness", "128"}, ""},
+      {kCoord, {"--out", "d", "--csv"}, ""},
+      {kCoord, {"--dds", "fastdds", "--participant-profile", "p"}, ""}};
+  for (const Case& c : accepted)
+    EXPECT_EQ(RefusalOf(c.execution, c.args), "") << ::testing::PrintToString(c.args);
+}
+
 }  // namespace
 }  // namespace hhadp::cli

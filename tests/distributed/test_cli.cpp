@@ -6,6 +6,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -268,11 +269,13 @@ std::string RenamedCase1(const TempDir& dir, const std::string& toml_name_value)
   return path;
 }
 
+// `train --workers 2` on a domain of its own (worker threads, with --threads: no DDS).
 std::vector<std::string> LocalTrain(const std::string& scenario, const std::string& out,
                                     std::vector<std::string> extra) {
-  std::vector<std::string> a = {kHhadp,       "train", "--scenario", scenario,
-                                "--workers",  "2",     "--domain",   std::to_string(UniqueDomain()),
-                                "--no-plots", "--out", out};
+  std::vector<std::string> a = {kHhadp, "train",      "--scenario", scenario, "--workers",
+                                "2",    "--no-plots", "--out",      out};
+  if (std::find(extra.begin(), extra.end(), "--threads") == extra.end())
+    a.insert(a.end(), {"--domain", std::to_string(UniqueDomain())});
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }

@@ -47,13 +47,12 @@ std::vector<std::string> CoordinatorArgv(const RunSpec& r, const std::string& ou
                                 std::to_string(r.iterations),
                                 "--seed",
                                 std::to_string(r.seed),
-                                "--round-paths",
-                                std::to_string(r.round_paths),
                                 "--lease-timeout-ms",
                                 std::to_string(r.lease_timeout_ms),
                                 "--worker-timeout-s",
                                 fmt::format("{}", r.worker_timeout_s),
                                 "--no-plots"};
+  if (r.mode == "sync") a.insert(a.end(), {"--round-paths", std::to_string(r.round_paths)});
   for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) a.push_back(s);
   for (auto& s : extra) a.push_back(s);
   return a;
