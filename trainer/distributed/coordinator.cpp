@@ -560,10 +560,7 @@ void Coordinator::UpdateProgress(bool final) {
     progress_->Update(static_cast<long>(sum_.paths_applied));
 }
 
-CoordinatorSummary Coordinator::Run() {
-  start_s_ = Now_s();
-  last_checkpoint_s_ = start_s_;
-  last_worker_s_ = start_s_;
+void Coordinator::StartProgress() {
   ProgressOptions po;
   po.label = "coordinator";
   po.total = static_cast<long>(config_.learner.iterations);
@@ -574,93 +571,103 @@ CoordinatorSummary Coordinator::Run() {
   progress_.emplace(po);
   // Paths applied before a resume count in the progress line from the start.
   for (double o : sum_.objective_N2) progress_->Update(0, o * 1e-6);
-  const bool sync = opt_.mode == CoordinatorMode::kSync;
-  while (!stop_.load()) {
-    const double now = Now_s();
-    if (now - last_announce_s_ >= opt_.announce_interval_s) {
-      Announce();
-      last_announce_s_ = now;
-      wire::Heartbeat hb;
-      hb.run_id = opt_.run_id;
-      hb.sender_id = "coordinator";
-      hb.role = "coordinator";
-      hb.state = "working";
-      hb.table_version = table_.version();
-      hb.paths_done = sum_.paths_applied;
-      hb.time_unix_ms = NowUnix_ms();
-      transport_.publish(hb);
-    }
-    HandleAnnouncements();
-    if (sum_.rival_coordinator) break;
-    HandleHeartbeats();
-    HandleControl();
-    HandleObservations();
-    if (CrashHookFired()) break;
-    if (schedule_->Advance(book_)) {  // a sync round is complete
-      BroadcastDelta(true);
-      MaybeCheckpoint(false);
-    }
-    if (CrashHookFired()) break;
-    if (!sync) {
-      BroadcastDelta(false);
-      MaybeCheckpoint(false);
-    }
-    if (opt_.on_applied && sum_.paths_applied != paths_offered_) {
-      paths_offered_ = sum_.paths_applied;
-      if (!opt_.on_applied(table_, sum_.paths_applied)) {
-        sum_.completed = true;
-        sum_.ended_early = true;
-        break;
-      }
-    }
-    SendSnapshot();
-    HandleRequests();
-    CheckLiveness();
-    UpdateProgress(false);
-    if (!sum_.stop_reason.empty()) break;  // a path no worker can deliver
-    if (sum_.paths_applied >= config_.learner.iterations || schedule_->Finished(book_)) {
-      sum_.completed = true;
-      break;
-    }
-    if (opt_.no_worker_timeout_s > 0 && now - last_worker_s_ > opt_.no_worker_timeout_s) {
-      sum_.stop_reason = fmt::format("no live worker for {:.0f} s (--no-worker-timeout-s)",
-                                     opt_.no_worker_timeout_s);
-      break;
-    }
-    if (!sync && opt_.loop_period_s > 0) {
-      // Let samples gather: one pass for all of them instead of a wake-up each (the
-      // doorbell stays rung, so the wait below returns at once if any came).
-      const double rest = opt_.loop_period_s - (Now_s() - now);
-      if (rest > 0) std::this_thread::sleep_for(std::chrono::duration<double>(rest));
-    }
-    transport_.wait(std::chrono::milliseconds(5));
+}
+
+void Coordinator::AnnounceAndBeat() {
+  Announce();
+  wire::Heartbeat hb;
+  hb.run_id = opt_.run_id;
+  hb.sender_id = "coordinator";
+  hb.role = "coordinator";
+  hb.state = "working";
+  hb.table_version = table_.version();
+  hb.paths_done = sum_.paths_applied;
+  hb.time_unix_ms = NowUnix_ms();
+  transport_.publish(hb);
+}
+
+bool Coordinator::OfferApplied() {
+  if (!opt_.on_applied || sum_.paths_applied == paths_offered_) return true;
+  paths_offered_ = sum_.paths_applied;
+  if (opt_.on_applied(table_, sum_.paths_applied)) return true;
+  sum_.completed = true;
+  sum_.ended_early = true;
+  return false;
+}
+
+bool Coordinator::Over(double pass_start_s) {
+  if (!sum_.stop_reason.empty()) return true;  // a path no worker can deliver
+  if (sum_.paths_applied >= config_.learner.iterations || schedule_->Finished(book_)) {
+    sum_.completed = true;
+    return true;
   }
-  if (stop_.load() && sum_.stop_reason.empty()) sum_.stop_reason = "stopped";
-  if (CrashHookFired() && !sum_.completed) sum_.stop_reason = "crash hook";
-  // A refused second coordinator leaves the run's checkpoints and workers alone.
-  if (!CrashHookFired() && !sum_.rival_coordinator) {
+  if (opt_.no_worker_timeout_s > 0 && pass_start_s - last_worker_s_ > opt_.no_worker_timeout_s) {
+    sum_.stop_reason = fmt::format("no live worker for {:.0f} s (--no-worker-timeout-s)",
+                                   opt_.no_worker_timeout_s);
+    return true;
+  }
+  return false;
+}
+
+bool Coordinator::Pass() {
+  const double now = Now_s();
+  if (now - last_announce_s_ >= opt_.announce_interval_s) {
+    AnnounceAndBeat();
+    last_announce_s_ = now;
+  }
+  HandleAnnouncements();
+  if (sum_.rival_coordinator) return false;
+  HandleHeartbeats();
+  HandleControl();
+  HandleObservations();
+  if (CrashHookFired()) return false;
+  if (schedule_->Advance(book_)) {  // a sync round is complete
     BroadcastDelta(true);
-    MaybeCheckpoint(true);
-    if (sum_.completed) {
-      // The transports do not wait for acknowledgements when the process ends, so a
-      // single stop published just before exit can be lost; a few copies over
-      // stop_linger_s reach every worker (it acts on the first, ignores the rest). A
-      // sleep, not transport_.wait: the coordinator reads its own Control samples, so a
-      // wait would return at once and the loop would flood the domain with stops.
-      wire::Control stop;
-      stop.run_id = opt_.run_id;
-      stop.command = "stop";
-      // It ends early once no participant is matched any more: the workers have gone.
-      const double linger_end = Now_s() + opt_.stop_linger_s;
-      do {
-        ++stop.sequence;
-        transport_.publish(stop);
-        ++sum_.stops_sent;
-        if (Now_s() >= linger_end) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      } while (Now_s() < linger_end && transport_.matched_peers() > 0);
-    }
+    MaybeCheckpoint(false);
   }
+  if (CrashHookFired()) return false;
+  const bool sync = opt_.mode == CoordinatorMode::kSync;
+  if (!sync) {
+    BroadcastDelta(false);
+    MaybeCheckpoint(false);
+  }
+  if (!OfferApplied()) return false;
+  SendSnapshot();
+  HandleRequests();
+  CheckLiveness();
+  UpdateProgress(false);
+  if (Over(now)) return false;
+  if (!sync && opt_.loop_period_s > 0) {
+    // Let samples gather: one pass for all of them instead of a wake-up each (the
+    // doorbell stays rung, so the wait below returns at once if any came).
+    const double rest = opt_.loop_period_s - (Now_s() - now);
+    if (rest > 0) std::this_thread::sleep_for(std::chrono::duration<double>(rest));
+  }
+  transport_.wait(std::chrono::milliseconds(5));
+  return true;
+}
+
+void Coordinator::LingerStop() {
+  // The transports do not wait for acknowledgements when the process ends, so a single
+  // stop published just before exit can be lost; a few copies over stop_linger_s reach
+  // every worker (it acts on the first, ignores the rest). A sleep, not
+  // transport_.wait: the coordinator reads its own Control samples, so a wait would
+  // return at once and the loop would flood the domain with stops.
+  wire::Control stop;
+  stop.run_id = opt_.run_id;
+  stop.command = "stop";
+  // It ends early once no participant is matched any more: the workers have gone.
+  const double linger_end = Now_s() + opt_.stop_linger_s;
+  do {
+    ++stop.sequence;
+    transport_.publish(stop);
+    ++sum_.stops_sent;
+    if (Now_s() >= linger_end) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  } while (Now_s() < linger_end && transport_.matched_peers() > 0);
+}
+
+void Coordinator::FinishSummary() {
   sum_.wall_time_s = Now_s() - start_s_;
   sum_.paths_per_s =
       sum_.wall_time_s > 0 ? static_cast<double>(sum_.paths_applied) / sum_.wall_time_s : 0;
@@ -678,6 +685,24 @@ CoordinatorSummary Coordinator::Run() {
   sum_.final_version = table_.version();
   sum_.paths_reissued = book_.stats().reissued_paths;
   sum_.transport = transport_.stats();
+}
+
+CoordinatorSummary Coordinator::Run() {
+  start_s_ = Now_s();
+  last_checkpoint_s_ = start_s_;
+  last_worker_s_ = start_s_;
+  StartProgress();
+  while (!stop_.load() && Pass()) {
+  }
+  if (stop_.load() && sum_.stop_reason.empty()) sum_.stop_reason = "stopped";
+  if (CrashHookFired() && !sum_.completed) sum_.stop_reason = "crash hook";
+  // A refused second coordinator leaves the run's checkpoints and workers alone.
+  if (!CrashHookFired() && !sum_.rival_coordinator) {
+    BroadcastDelta(true);
+    MaybeCheckpoint(true);
+    if (sum_.completed) LingerStop();
+  }
+  FinishSummary();
   UpdateProgress(true);
   return sum_;
 }

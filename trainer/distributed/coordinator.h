@@ -293,6 +293,17 @@ class Coordinator {
   CheckpointState CheckpointHeader() const;
   void UpdateProgress(bool final);
   int LiveWorkers() const;
+  // Run()'s parts: the progress line, the announcement with the coordinator's heartbeat,
+  // one pass of the main loop (false: the run is over), the on_applied callback (false:
+  // it ended the run), whether the run is over after a pass that began at
+  // `pass_start_s`, the repeated final stop, and the summary's closing figures.
+  void StartProgress();
+  void AnnounceAndBeat();
+  bool Pass();
+  bool OfferApplied();
+  bool Over(double pass_start_s);
+  void LingerStop();
+  void FinishSummary();
 
   Scenario scenario_;
   TrainConfig config_;
