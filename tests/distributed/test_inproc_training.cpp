@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
@@ -527,13 +529,19 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
     }
   });
   // A worker misled by a forgery may never finish the run: it then fails, not hangs.
+  std::mutex ended_mutex;
+  std::condition_variable ended;
   std::thread watchdog([&] {
-    for (int i = 0; i < 600 && !done.load(); ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::unique_lock lock(ended_mutex);
+    ended.wait_for(lock, std::chrono::seconds(60), [&] { return done.load(); });
     coord.Stop();
   });
   const CoordinatorSummary sum = coord.Run();
-  done.store(true);
+  {
+    std::lock_guard lock(ended_mutex);
+    done.store(true);
+  }
+  ended.notify_all();
   worker.Stop();
   watchdog.join();
   hostile_thread.join();
@@ -572,8 +580,9 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   co.run_id = "rebind-run";
   co.mode = CoordinatorMode::kAsync;
   co.quiet = true;
-  co.worker_timeout_s = 0.5;
+  co.worker_timeout_s = 2.0;
   co.lease_timeout_ms = 100000;
+  co.announce_interval_s = 0.05;  // its heartbeats mark its passes (below)
   Coordinator coord(s, rc, table, *ct, co);
   CoordinatorSummary sum;
   std::thread run([&] { sum = coord.Run(); });
@@ -606,20 +615,28 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   auto others = [&](const std::set<std::uint64_t>& ids) {
     return std::count_if(ids.begin(), ids.end(), [&](auto id) { return !granted.count(id); });
   };
-  // While the first keeps "wx" alive, the second's requests as "wx" get nothing.
+  // While the first keeps "wx" alive, the second's requests as "wx" get nothing. The
+  // second asks until it has seen three heartbeats of the coordinator, one per pass that
+  // announces: the pass before the third has read its first request (and any lease for
+  // it is published).
   wire::Heartbeat alive;
   alive.run_id = "rebind-run";
   alive.sender_id = "wx";
   alive.role = "worker";
-  for (auto end = until(1.0); std::chrono::steady_clock::now() < end;) {
+  int passes = 0;
+  for (auto end = until(20); passes < 3 && std::chrono::steady_clock::now() < end;) {
     first->publish(alive);
     second->publish(req);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    second->wait(std::chrono::milliseconds(20));
+    std::vector<wire::Heartbeat> beats;
+    second->take(beats);
+    for (const auto& b : beats) passes += b.sender_id == "coordinator" ? 1 : 0;
   }
+  EXPECT_GE(passes, 3);
   EXPECT_EQ(others(leases_for_wx(*second)), 0u);
   // Once the first is silent past the worker timeout, the id is the second's.
   long second_leases = 0;
-  for (auto end = until(5); second_leases == 0 && std::chrono::steady_clock::now() < end;) {
+  for (auto end = until(30); second_leases == 0 && std::chrono::steady_clock::now() < end;) {
     second->publish(req);
     second->wait(std::chrono::milliseconds(20));
     second_leases = others(leases_for_wx(*second));

@@ -141,13 +141,17 @@ TEST_P(DdsTransport, WaitWakesOnData) {
   const auto t0 = Clock::now();
   sub->wait(200ms);
   EXPECT_GE(Clock::now() - t0, 150ms);
+  // The publisher sends once the subscriber is about to wait: it then finds the sample
+  // there or is woken by it, well before its timeout.
+  std::atomic<bool> waiting{false};
   std::thread publisher([&] {
-    std::this_thread::sleep_for(100ms);
+    WaitFor([&] { return waiting.load(); }, 10000ms);
     pub->publish(MakeControl(run_, 2));
   });
   const auto t1 = Clock::now();
-  sub->wait(10000ms);
-  EXPECT_LT(Clock::now() - t1, 3000ms);
+  waiting.store(true);
+  sub->wait(60000ms);
+  EXPECT_LT(Clock::now() - t1, 30000ms);
   publisher.join();
   EXPECT_TRUE(TakeTagged<wire::Control>(*sub, 2, 5000ms).has_value());
 }

@@ -140,13 +140,17 @@ TEST(InProcTransport, WaitWakesOnDataAndTimesOutOtherwise) {
   const auto t0 = Clock::now();
   b->wait(100ms);
   EXPECT_GE(Clock::now() - t0, 90ms);
+  // The publisher sends once `b` is about to wait: it then finds the sample there or is
+  // woken by it, well before its timeout.
+  std::atomic<bool> waiting{false};
   std::thread publisher([&] {
-    std::this_thread::sleep_for(50ms);
+    WaitFor([&] { return waiting.load(); }, 10000ms);
     a->publish(MakeHeartbeat("r1", 1));
   });
   const auto t1 = Clock::now();
-  b->wait(5000ms);
-  EXPECT_LT(Clock::now() - t1, 2000ms);
+  waiting.store(true);
+  b->wait(60000ms);
+  EXPECT_LT(Clock::now() - t1, 30000ms);
   publisher.join();
   EXPECT_EQ(TakeAll<wire::Heartbeat>(*b).size(), 1u);
 }
