@@ -7,11 +7,13 @@ function(hhadp_test)
   cmake_parse_arguments(T "" "NAME;LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} hhadp_flags GTest::gtest_main GTest::gmock)
-  target_compile_definitions(${T_NAME} PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                               HHADP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
+  # HHADP_TEST_TIMEOUT_S: the CTest timeout, which every wait of a test stays below.
+  target_compile_definitions(${T_NAME} PRIVATE HHADP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                               HHADP_BINARY_DIR="${PROJECT_BINARY_DIR}"
+                                               HHADP_TEST_TIMEOUT_S=${T_TIMEOUT})
   gtest_discover_tests(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT}
                        DISCOVERY_TIMEOUT 60)
 endfunction()

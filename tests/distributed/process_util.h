@@ -1,14 +1,17 @@
 #pragma once
 // Helpers of the distributed tests that run real `hhadp` processes (ChildProcess,
-// tests/support/process.h): unique run ids and DDS domains, the loopback transport
-// arguments, reading the coordinator's summary and tables, and the sync-mode
-// reference table computed in the test process.
+// tests/support/process.h): the fixture that bounds their waits and prints their logs on
+// failure, unique run ids and DDS domains, the loopback transport arguments, test faults,
+// reading the coordinator's summary and tables, and the sync-mode reference table
+// computed in the test process.
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -18,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "trainer/learning/learner.h"
@@ -74,6 +78,46 @@ using test::ReadText;
 using test::TempDir;
 using test::WaitFor;
 using Proc = ChildProcess;
+
+// A test of real processes: a scratch directory for their logs and outputs (dir_), a
+// budget of time that ends well before the CTest timeout (HHADP_TEST_TIMEOUT_S), and,
+// when the test fails, the logs of every process it started (each *.log below dir_).
+class ProcessTest : public ::testing::Test {
+ protected:
+  ProcessTest()
+      : dir_(::testing::UnitTest::GetInstance()->current_test_info()->name()),
+        end_(Clock::now() + std::chrono::seconds(HHADP_TEST_TIMEOUT_S) - kMargin) {}
+
+  // The least of `at_most` and what is left of the budget: every wait takes it, so a
+  // slow failure ends the test (with its logs) before CTest would kill it silently.
+  std::chrono::milliseconds Left(std::chrono::milliseconds at_most) const {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end_ - Clock::now());
+    return std::max(std::chrono::milliseconds(0), std::min(at_most, left));
+  }
+  // Left() in seconds, for the --timeout-s of a helper process.
+  std::string LeftSeconds(std::chrono::milliseconds at_most) const {
+    return std::to_string(Left(at_most).count() / 1000);
+  }
+
+  void TearDown() override {
+    if (!HasFailure()) return;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir_.path(), ec)) {
+      if (e.path().extension() != ".log") continue;
+      std::string text = ReadText(e.path().string());
+      if (text.size() > kLogTail) text = "[...]\n" + text.substr(text.size() - kLogTail);
+      std::printf("---- %s ----\n%s\n", e.path().string().c_str(), text.c_str());
+    }
+  }
+
+  TempDir dir_;
+
+ private:
+  // Time kept for stopping the processes and printing the logs.
+  static constexpr std::chrono::seconds kMargin{45};
+  static constexpr std::size_t kLogTail = 16000;  // characters of each log printed
+  Clock::time_point end_;
+};
 
 inline nlohmann::json ReadSummary(const std::string& out_dir) {
   return nlohmann::json::parse(ReadText(out_dir + "/coordinator_summary.json"));

@@ -19,6 +19,8 @@
 namespace hhadp::dtest {
 namespace {
 
+class DistributedCli : public ProcessTest {};
+
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> out;
   std::istringstream in(text);
@@ -27,8 +29,8 @@ std::vector<std::string> Lines(const std::string& text) {
   return out;
 }
 
-TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressFields) {
-  TempDir dir("jsonlog");
+TEST_F(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressFields) {
+  const TempDir& dir = dir_;
   const std::string run = UniqueRun("jsonlog");
   const int domain = UniqueDomain();
   std::vector<std::string> c = {
@@ -42,8 +44,8 @@ TEST(DistributedCli, JsonLogsOfCoordinatorAndWorkerParseAndCarryTheProgressField
   for (auto& s : DdsArgs("cyclone", run, domain)) w.push_back(s);
   Proc coord(c, dir / "coordinator.log");
   Proc worker(w, dir / "worker.log");
-  ASSERT_EQ(coord.WaitOrKill(180s), 0) << coord.log();
-  ASSERT_EQ(worker.WaitOrKill(30s), 0) << worker.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(180s)), 0) << coord.log();
+  ASSERT_EQ(worker.WaitOrKill(Left(30s)), 0) << worker.log();
 
   // Every line the coordinator printed (stderr logs and the stdout summary) is one
   // JSON object.
@@ -148,11 +150,11 @@ std::vector<std::string> ProbeArgv(const std::string& vendor, const std::string&
 // reads and publishes every topic. The run completes with the sync reference table, no
 // worker exits early, the forged results are refused as from the wrong participant, and
 // the unsecured process sees no sample.
-class SecuredTraining : public ::testing::TestWithParam<std::string> {};
+class SecuredTraining : public ProcessTest, public ::testing::WithParamInterface<std::string> {};
 
 TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCertificate) {
   const std::string vendor = GetParam();
-  TempDir dir("sectrain");
+  const TempDir& dir = dir_;
   const std::string certs = dir / "certs";
   const std::string make = std::string(HHADP_SOURCE_DIR) + "/deploy/security/make-certs.sh";
   ASSERT_EQ(std::system(fmt::format("bash '{}' '{}' coordinator worker > '{}' 2>&1", make, certs,
@@ -163,9 +165,9 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
   // Domain <= 230 as the permissions require.
   const int domain = UniqueDomain();
   const std::string run = UniqueRun("sectrain");
-  // Long enough that both workers have joined, and are stopped below, before one of
-  // them alone could finish the run: a secured handshake can take seconds.
-  constexpr int kIterations = 20000;
+  // No path is leased before both workers have joined (--min-workers 2), and they are
+  // stopped below as soon as they have: the run is there for the hostile process.
+  constexpr int kIterations = 4000;
   std::vector<std::string> argv = {kHhadp,           "train",
                                    "--scenario",     kCase1,
                                    "--workers",      "2",
@@ -180,7 +182,7 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                                    dir / "out"};
   // The workers are stopped below; they must not be declared lost meanwhile, or the
   // hostile process could take over a lost worker's id (as a restarted worker may).
-  argv.insert(argv.end(), {"--worker-timeout-s", "300"});
+  argv.insert(argv.end(), {"--worker-timeout-s", "300", "--min-workers", "2"});
   // The probes' participant set-up: Fast DDS's default (SHM and multicast) does not reach
   // a UDP-loopback participant; `train` on Cyclone uses the loopback config already.
   if (vendor == "fastdds") {
@@ -204,7 +206,7 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
         workers = Children(train.pid());
         return workers.size() == 2 && !worker_id(1).empty() && !worker_id(2).empty();
       },
-      120s))
+      Left(120s)))
       << train.log();
   for (pid_t w : workers) ::kill(w, SIGSTOP);
   Proc hostile(ProbeArgv(vendor, run, domain,
@@ -216,13 +218,13 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                            {"--name", "intruder", "--role", "observer", "--publish", "all"}),
                  dir / "unsecured.log");
   const bool refused =
-      WaitFor([&] { return train.log().find("as wrong_sender") != std::string::npos; }, 120s);
+      WaitFor([&] { return train.log().find("as wrong_sender") != std::string::npos; }, Left(120s));
   for (pid_t w : workers) ::kill(w, SIGCONT);
   ASSERT_TRUE(refused) << train.log() << hostile.log();
-  ASSERT_EQ(train.WaitOrKill(300s), 0) << train.log();
+  ASSERT_EQ(train.WaitOrKill(Left(300s)), 0) << train.log();
   for (Proc* p : {&hostile, &unsecured}) {
     p->Signal(SIGINT);
-    EXPECT_EQ(p->WaitOrKill(20s), 0) << p->log();
+    EXPECT_EQ(p->WaitOrKill(Left(20s)), 0) << p->log();
   }
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
@@ -282,12 +284,12 @@ std::vector<std::string> LocalTrain(const std::string& scenario, const std::stri
 
 // One quote in the scenario name used to reach the workers unescaped: they could not
 // parse the announcement, exited, and the coordinator waited for them forever.
-TEST(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
-  TempDir dir("quote");
+TEST_F(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
+  const TempDir& dir = dir_;
   const std::string scenario = RenamedCase1(dir, "'c \"1\"'");
   Proc train(LocalTrain(scenario, dir / "out", {"--mode", "sync", "--iterations", "64"}),
              dir / "train.log");
-  ASSERT_EQ(train.WaitOrKill(120s), 0) << train.log();
+  ASSERT_EQ(train.WaitOrKill(Left(120s)), 0) << train.log();
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["scenario"], "c \"1\"");
@@ -299,11 +301,11 @@ TEST(DistributedCli, TrainWithQuotesInTheScenarioNameCompletes) {
 // `train --workers 2 --threads`: the workers are threads of the train process over the
 // in-process transport. No worker process starts, both threads take paths, the run
 // completes with the products, and the summaries name the transport "inproc".
-TEST(DistributedCli, TrainWithWorkerThreadsStartsNoProcessAndCompletes) {
-  TempDir dir("threads");
+TEST_F(DistributedCli, TrainWithWorkerThreadsStartsNoProcessAndCompletes) {
+  const TempDir& dir = dir_;
   Proc train(LocalTrain(kCase1, dir / "out", {"--threads", "--iterations", "3000"}),
              dir / "train.log");
-  ASSERT_EQ(train.WaitOrKill(120s), 0) << train.log();
+  ASSERT_EQ(train.WaitOrKill(Left(120s)), 0) << train.log();
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"], 3000);
@@ -320,29 +322,29 @@ TEST(DistributedCli, TrainWithWorkerThreadsStartsNoProcessAndCompletes) {
 // Worker threads that give up on the coordinator (here: no announcement within 0.5 s,
 // while it announces every second) leave nobody to work: the run stops with exit 1 and
 // says why, instead of the coordinator waiting for them forever.
-TEST(DistributedCli, TrainStopsWhenEveryWorkerThreadHasGivenUp) {
-  TempDir dir("threadsgone");
+TEST_F(DistributedCli, TrainStopsWhenEveryWorkerThreadHasGivenUp) {
+  const TempDir& dir = dir_;
   Proc train(LocalTrain(kCase1, dir / "out",
                         {"--threads", "--iterations", "200000", "--coordinator-timeout-s", "0.5"}),
              dir / "train.log");
-  EXPECT_EQ(train.WaitOrKill(120s), 1) << train.log();
+  EXPECT_EQ(train.WaitOrKill(Left(120s)), 1) << train.log();
   EXPECT_NE(train.log().find("no worker left"), std::string::npos) << train.log();
   EXPECT_NE(train.log().find("gave up on the coordinator"), std::string::npos) << train.log();
 }
 
 // A worker killed mid-run is restarted, and the run keeps its two workers.
-TEST(DistributedCli, TrainRestartsAKilledWorker) {
-  TempDir dir("restart");
+TEST_F(DistributedCli, TrainRestartsAKilledWorker) {
+  const TempDir& dir = dir_;
   Proc train(LocalTrain(kCase1, dir / "out", {"--iterations", "4000", "--seed", "2"}),
              dir / "train.log");
   ASSERT_TRUE(WaitFor(
       [&] { return ReadText(dir / "out/logs/worker-1.log").find("joined") != std::string::npos; },
-      60s))
+      Left(60s)))
       << train.log();
   std::vector<pid_t> workers = Children(train.pid());
   ASSERT_EQ(workers.size(), 2u) << train.log();
   ::kill(workers[0], SIGKILL);
-  ASSERT_EQ(train.WaitOrKill(240s), 0) << train.log();
+  ASSERT_EQ(train.WaitOrKill(Left(240s)), 0) << train.log();
   const nlohmann::json s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"], 4000);
@@ -353,21 +355,21 @@ TEST(DistributedCli, TrainRestartsAKilledWorker) {
 }
 
 // With no restart left and no worker alive, the run stops with exit 1 and the last error.
-TEST(DistributedCli, TrainStopsWhenNoWorkerIsLeft) {
-  TempDir dir("noworker");
+TEST_F(DistributedCli, TrainStopsWhenNoWorkerIsLeft) {
+  const TempDir& dir = dir_;
   Proc train(LocalTrain(kCase1, dir / "out", {"--iterations", "100000", "--worker-restarts", "0"}),
              dir / "train.log");
-  ASSERT_TRUE(WaitFor([&] { return Children(train.pid()).size() == 2; }, 60s)) << train.log();
+  ASSERT_TRUE(WaitFor([&] { return Children(train.pid()).size() == 2; }, Left(60s))) << train.log();
   for (pid_t w : Children(train.pid())) ::kill(w, SIGKILL);
-  EXPECT_EQ(train.WaitOrKill(60s), 1) << train.log();
+  EXPECT_EQ(train.WaitOrKill(Left(60s)), 1) << train.log();
   EXPECT_NE(train.log().find("no worker left"), std::string::npos) << train.log();
   EXPECT_NE(train.log().find("exited with code 137"), std::string::npos) << train.log();
 }
 
 // A standalone coordinator gives up after --no-worker-timeout-s without a live worker
 // and says in its progress line that it is waiting for them.
-TEST(DistributedCli, CoordinatorWithoutWorkersGivesUpAtItsLimit) {
-  TempDir dir("alone");
+TEST_F(DistributedCli, CoordinatorWithoutWorkersGivesUpAtItsLimit) {
+  const TempDir& dir = dir_;
   std::vector<std::string> c = {kHhadp,
                                 "coordinator",
                                 "--scenario",
@@ -381,7 +383,7 @@ TEST(DistributedCli, CoordinatorWithoutWorkersGivesUpAtItsLimit) {
                                 "--no-plots"};
   for (auto& s : DdsArgs("cyclone", UniqueRun("alone"), UniqueDomain())) c.push_back(s);
   Proc coord(c, dir / "coordinator.log");
-  EXPECT_EQ(coord.WaitOrKill(60s), 1) << coord.log();
+  EXPECT_EQ(coord.WaitOrKill(Left(60s)), 1) << coord.log();
   EXPECT_NE(coord.log().find("waiting for workers"), std::string::npos) << coord.log();
   EXPECT_NE(coord.log().find("no live worker for 2 s"), std::string::npos) << coord.log();
 }

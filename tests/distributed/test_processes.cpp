@@ -1,9 +1,11 @@
 // The distributed trainer with real processes of the built `hhadp` binary over DDS:
-// a worker killed (SIGKILL) or stopped (SIGSTOP) mid-lease, a worker started late,
-// the coordinator killed and resumed, bad samples from a separate injector process,
-// and async training against serial training. Sync-mode runs are checked bit for
-// bit against the sync reference computed in this process: a path lost, applied
-// twice, applied out of order or a bad sample applied would change the table.
+// a worker killed (SIGKILL) mid-lease, results sent past their lease's deadline, a
+// worker started late, the coordinator killed and resumed, bad samples from a separate
+// injector process, and async training against serial training. Faults come from the
+// test hooks (HHADP_FAULT_INJECTION, common/fault_injection.h) and signals, never from
+// timing; every wait is bounded by the test's budget (ProcessTest). Sync-mode runs are checked bit
+// for bit against the sync reference computed in this process: a path lost, applied twice, applied
+// out of order or a bad sample applied would change the table.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -68,16 +70,6 @@ std::vector<std::string> WorkerArgv(const RunSpec& r, const std::string& id,
   return a;
 }
 
-// A training file that turns the decision memo off. Its reuse of Case 1's repeating
-// paths makes them far shorter, and the tests that stop a worker mid-path or start one
-// while a run goes on need them as long as the simulation makes them (the memo changes
-// no result).
-std::string WithoutMemo(const TempDir& dir) {
-  const std::string path = dir / "without_memo.toml";
-  std::ofstream(path) << "[learner]\ndecision_memo_mb = 0\n";
-  return path;
-}
-
 TrainConfig Config(const RunSpec& r) {
   TrainConfig tc = DefaultTrainConfig(LoadScenario(kCase1));
   tc.learner.iterations = r.iterations;
@@ -115,27 +107,6 @@ std::uint64_t CheckpointPaths(const std::string& dir) {
   return nlohmann::json::parse(header).value("paths_applied", std::uint64_t{0});
 }
 
-// True once the main thread of process `pid` is on a CPU (simulating a path rather
-// than waiting for messages): a signal sent now lands mid-path with high probability.
-bool MainThreadRunning(pid_t pid) {
-  const std::string stat = ReadText("/proc/" + std::to_string(pid) + "/stat");
-  const auto close = stat.rfind(')');
-  return close != std::string::npos && close + 2 < stat.size() && stat[close + 2] == 'R';
-}
-
-// Waits for the worker's main thread to be simulating (not waiting for a message).
-// 'R' also means runnable-but-waiting-for-a-CPU on a loaded machine, so ask for it on
-// two reads in a row.
-bool WaitMidPath(Proc& p) {
-  return WaitFor(
-      [&] {
-        if (!MainThreadRunning(p.pid())) return false;
-        std::this_thread::sleep_for(3ms);
-        return MainThreadRunning(p.pid());
-      },
-      60000ms);
-}
-
 void ExpectSameTable(const std::vector<CellEntry>& got, const std::vector<CellEntry>& want) {
   ASSERT_EQ(got.size(), want.size());
   std::size_t differ = 0;
@@ -145,8 +116,10 @@ void ExpectSameTable(const std::vector<CellEntry>& got, const std::vector<CellEn
 
 constexpr auto kRunTimeout = 240000ms;
 
-TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
-  TempDir dir("kill");
+class DistributedProcesses : public ProcessTest {};
+
+TEST_F(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.iterations = 400;
   r.round_paths = 64;
@@ -156,11 +129,11 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
   // unworked when it is killed, whatever the timing.
   Proc w1(WithFaults("worker.hang_after_leases=5", WorkerArgv(r, "w1")), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  ASSERT_TRUE(
-      WaitFor([&] { return w1.log().find("hanging with lease") != std::string::npos; }, 120000ms))
+  ASSERT_TRUE(WaitFor([&] { return w1.log().find("hanging with lease") != std::string::npos; },
+                      Left(120000ms)))
       << w1.log();
   w1.Signal(SIGKILL);
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
@@ -171,46 +144,35 @@ TEST(DistributedProcesses, WorkerKilledMidLeaseLosesNoPathAndRepeatsNone) {
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
-TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
-  TempDir dir("stop");
+// A result that arrives past its lease's deadline is refused, and the run still applies
+// every path once, with the right result: w1 holds the results of its first lease (the
+// test hook) until it sees those paths leased again, which the coordinator does only
+// once that lease has expired, and sends them then. w1 is the only worker, so the late
+// results reach the coordinator before those of the paths' new lease (one writer, in
+// order) and so before the run can end.
+TEST_F(DistributedProcesses, AResultPastItsLeaseDeadlineIsRefusedAndThePathAppliedOnce) {
+  const TempDir& dir = dir_;
   RunSpec r;
-  // Long enough that w2 alone cannot finish during the three 3 s stops below, with a
-  // margin: a late result must reach the coordinator before the last path is applied.
-  // One worker applies up to ≈ 1500 Case 1 paths/s, so the stops (≥ 10 s in all) can
-  // take ≈ 15,000 paths; 9000 were too few once the group step got faster.
-  r.iterations = 30000;
+  r.iterations = 200;
   r.round_paths = 64;
   r.lease_timeout_ms = 1500;
-  r.worker_timeout_s = 1.0;
-  Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--checkpoint-every-paths", "8", "--config", WithoutMemo(dir)}),
-             dir / "coordinator.log");
-  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
-  Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 16; }, 120000ms))
-      << coord.log();
-  // A worker stopped between two paths drops its expired leases on resume and sends
-  // nothing stale; stopped inside a path it sends one stale result. "Inside" is seen
-  // from outside only approximately, so stop and resume w1 three times.
-  std::uint64_t at_resume = 0;
-  for (int cycle = 0; cycle < 3; ++cycle) {
-    ASSERT_TRUE(WaitMidPath(w1));
-    w1.Signal(SIGSTOP);
-    // Well past the lease deadline and the worker timeout: w1's paths go to w2.
-    std::this_thread::sleep_for(3000ms);
-    at_resume = CheckpointPaths(dir / "out/checkpoint");
-    w1.Signal(SIGCONT);
-    std::this_thread::sleep_for(300ms);
-  }
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
+  Proc w1(WithFaults("worker.late_results_of_lease=1", WorkerArgv(r, "w1")), dir / "w1.log");
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0);
+  // "holding the results of lease 1 (2 paths) until ..."
+  static const std::regex held(R"(holding the results of lease \d+ \((\d+) paths\))");
+  std::smatch m;
+  const std::string log = w1.log();
+  ASSERT_TRUE(std::regex_search(log, m, held));
+  const int late = std::stoi(m[1]);
+  EXPECT_NE(log.find("sending the results of lease"), std::string::npos);
   const auto s = ReadSummary(dir / "out");
-  ASSERT_LT(at_resume, r.iterations) << "the run ended while w1 was stopped; nothing to refuse";
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
-  EXPECT_GT(s["refused"]["total"].get<std::uint64_t>(), 0u)
-      << "the stopped worker's late result was not refused\n"
-      << s.dump(2);
-  EXPECT_GT(s["paths_reissued"].get<std::uint64_t>(), 0u);
+  // Each late result is for a path its lease no longer holds: refused, nothing else is.
+  EXPECT_EQ(s["refused"]["unknown_lease"].get<int>(), late) << s.dump(2);
+  EXPECT_EQ(s["refused"]["total"].get<int>(), late) << s.dump(2);
+  EXPECT_GE(s["paths_reissued"].get<int>(), late);
   ExpectSameTable(ReadTable(dir / "out"),
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
@@ -218,9 +180,9 @@ TEST(DistributedProcesses, StoppedWorkerPastDeadlineHasItsResultsRefused) {
 // Workers on hosts whose clocks are ten minutes ahead and behind the coordinator's:
 // lease deadlines are durations counted from receipt on each host's monotonic clock,
 // so no lease is dropped or kept past its time and no path is re-issued.
-TEST(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
+TEST_F(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
   if (!std::filesystem::exists("/usr/bin/faketime")) GTEST_SKIP() << "faketime not installed";
-  TempDir dir("skew");
+  const TempDir& dir = dir_;
   RunSpec r;
   r.vendor = "cyclone";
   r.iterations = 160;
@@ -233,7 +195,7 @@ TEST(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
   };
   Proc ahead(skewed("+10m", "ahead"), dir / "ahead.log");
   Proc behind(skewed("-10m", "behind"), dir / "behind.log");
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_reissued"].get<std::uint64_t>(), 0u) << s.dump(2);
@@ -244,33 +206,34 @@ TEST(DistributedProcesses, WorkersWithSkewedClocksLoseNoLease) {
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
-TEST(DistributedProcesses, LateWorkerJoinsBySnapshotAndContributes) {
-  TempDir dir("late");
+// A worker that joins a running async run takes a snapshot of the table and works: w1
+// hangs on its 40th lease (the test hook, after its first paths were applied), so the
+// late worker, a Fast DDS process on a Cyclone run (interop), does the rest.
+TEST_F(DistributedProcesses, LateWorkerJoinsBySnapshotAndContributes) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.vendor = "cyclone";
   r.mode = "async";
-  r.iterations = 3000;  // w1 alone needs several seconds for what is left when `late` starts
-  Proc coord(CoordinatorArgv(r, dir / "out",
-                             {"--checkpoint-every-paths", "200", "--config", WithoutMemo(dir)}),
-             dir / "coordinator.log");
-  Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
-  ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 200; }, 120000ms))
-      << coord.log();
-  // The late worker is a Fast DDS process: joining a Cyclone run also checks interop.
+  r.iterations = 1000;
+  Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
+  Proc w1(WithFaults("worker.hang_after_leases=40", WorkerArgv(r, "w1")), dir / "w1.log");
+  ASSERT_TRUE(WaitFor([&] { return w1.log().find("hanging with lease") != std::string::npos; },
+                      Left(120000ms)));
   Proc late(WorkerArgv(r, "late", "fastdds"), dir / "late.log");
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
-  ASSERT_EQ(late.WaitOrKill(30000ms), 0) << late.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0);
+  ASSERT_EQ(late.WaitOrKill(Left(30000ms)), 0);
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
+  EXPECT_GT(s["paths_by_worker"].value("w1", 0), 0) << s.dump(2);
   EXPECT_GT(s["paths_by_worker"].value("late", 0), 0) << s.dump(2);
   const WorkerLine wl = ParseWorkerLine(late.log());
-  EXPECT_GE(wl.snapshots, 1) << late.log();
+  EXPECT_GE(wl.snapshots, 1);
   EXPECT_GT(wl.paths, 0);
 }
 
-TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
-  TempDir dir("resume");
+TEST_F(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.iterations = 600;
   const std::vector<std::string> every_round = {"--checkpoint-every-paths", "8"};
@@ -278,24 +241,25 @@ TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
   {
     Proc first(CoordinatorArgv(r, dir / "out", every_round), dir / "coordinator1.log");
-    ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 200; }, 120000ms))
+    ASSERT_TRUE(
+        WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 200; }, Left(120000ms)))
         << first.log();
     first.Signal(SIGKILL);
-    EXPECT_EQ(first.WaitOrKill(10000ms), 128 + SIGKILL);
+    EXPECT_EQ(first.WaitOrKill(Left(10000ms)), 128 + SIGKILL);
   }
   const std::uint64_t checkpointed = CheckpointPaths(dir / "out/checkpoint");
   ASSERT_LT(checkpointed, r.iterations);
   std::vector<std::string> resume = every_round;
   resume.push_back("--resume");
   Proc second(CoordinatorArgv(r, dir / "out", resume), dir / "coordinator2.log");
-  ASSERT_EQ(second.WaitOrKill(kRunTimeout), 0) << second.log();
+  ASSERT_EQ(second.WaitOrKill(Left(kRunTimeout)), 0) << second.log();
   const auto s = ReadSummary(dir / "out");
   EXPECT_TRUE(s["resumed"].get<bool>());
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_EQ(s["paths_applied"].get<std::uint64_t>(), r.iterations);
   // The workers found the resumed coordinator by themselves and did its work.
   EXPECT_GT(s["paths_by_worker"].value("w1", 0) + s["paths_by_worker"].value("w2", 0), 0);
-  ASSERT_EQ(w1.WaitOrKill(30000ms), 0);
+  ASSERT_EQ(w1.WaitOrKill(Left(30000ms)), 0);
   EXPECT_GE(ParseWorkerLine(w1.log()).reconnects, 1) << w1.log();
   // The exported table of the resumed run against the uninterrupted sync run,
   // exported and read back the same way.
@@ -311,22 +275,22 @@ TEST(DistributedProcesses, CoordinatorKilledAndResumedReachesTheSameTable) {
 
 // A second coordinator started on a run that has one refuses (exit 2, one line, no
 // checkpoint); the first goes on and ends with the sync reference table.
-TEST(DistributedProcesses, ASecondCoordinatorOnARunRefusesAndTheFirstFinishes) {
-  TempDir dir("rival");
+TEST_F(DistributedProcesses, ASecondCoordinatorOnARunRefusesAndTheFirstFinishes) {
+  const TempDir& dir = dir_;
   RunSpec r;
   Proc first(CoordinatorArgv(r, dir / "out1"), dir / "coordinator1.log");
   std::vector<std::string> probe = {HHADP_INJECT, "--until-announced"};
   for (auto& a : DdsArgs(r.vendor, r.run, r.domain)) probe.push_back(a);
   Proc announced(probe, dir / "probe.log");
-  ASSERT_EQ(announced.WaitOrKill(60000ms), 0) << announced.log();
+  ASSERT_EQ(announced.WaitOrKill(Left(60000ms)), 0) << announced.log();
   Proc second(CoordinatorArgv(r, dir / "out2"), dir / "coordinator2.log");
-  EXPECT_EQ(second.WaitOrKill(60000ms), 2) << second.log();
+  EXPECT_EQ(second.WaitOrKill(Left(60000ms)), 2) << second.log();
   EXPECT_NE(second.log().find("already has a coordinator"), std::string::npos) << second.log();
   EXPECT_EQ(CheckpointPaths(dir / "out2/checkpoint"), 0u);
   EXPECT_FALSE(std::filesystem::exists(dir / "out2/value_table.h5"));
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  ASSERT_EQ(first.WaitOrKill(kRunTimeout), 0) << first.log();
+  ASSERT_EQ(first.WaitOrKill(Left(kRunTimeout)), 0) << first.log();
   const auto s = ReadSummary(dir / "out1");
   EXPECT_TRUE(s["completed"].get<bool>());
   EXPECT_FALSE(s["rival_coordinator"].get<bool>());
@@ -334,26 +298,26 @@ TEST(DistributedProcesses, ASecondCoordinatorOnARunRefusesAndTheFirstFinishes) {
                   SyncReference(LoadScenario(kCase1), Config(r), r.round_paths));
 }
 
-TEST(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied) {
-  TempDir dir("inject");
+TEST_F(DistributedProcesses, BadSamplesFromAnotherProcessAreRefusedAndNeverApplied) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.iterations = 2000;
   r.lease_timeout_ms = 60000;  // no expiry: every refusal below comes from the injector
-  r.worker_timeout_s = 4;      // the injector's held lease is re-issued this long after it left
   Proc coord(CoordinatorArgv(r, dir / "out"), dir / "coordinator.log");
   // The injector listens before any worker starts, and holds a lease of the round it
-  // injects in, so the run cannot end before the bad samples have arrived.
-  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "3", "--hold"};
+  // injects in until the coordinator has read every sample it sent (hhadp_inject).
+  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "3", "--timeout-s",
+                                     LeftSeconds(200000ms)};
   for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
   Proc injector(inject, dir / "inject.log");
   ASSERT_TRUE(
-      WaitFor([&] { return injector.log().find("listening") != std::string::npos; }, 60000ms))
+      WaitFor([&] { return injector.log().find("listening") != std::string::npos; }, Left(60000ms)))
       << injector.log();
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  ASSERT_EQ(injector.WaitOrKill(120000ms), 0) << injector.log();
+  ASSERT_EQ(injector.WaitOrKill(Left(200000ms)), 0) << injector.log();
   EXPECT_NE(injector.log().find("holding a lease"), std::string::npos) << injector.log();
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0) << coord.log();
   const auto s = ReadSummary(dir / "out");
   const auto& ref = s["refused"];
   EXPECT_TRUE(s["completed"].get<bool>());
@@ -402,37 +366,52 @@ double RssMiB(pid_t pid) {
 // A hostile process floods the run (new worker ids, garbage results, checkpoint
 // requests, chunks of updates that never complete): the coordinator's and the workers'
 // memory stays within a bound, and training ends with the right table.
-TEST(DistributedProcesses, AFloodFromAHostileProcessLeavesMemoryFlatAndTheTableRight) {
-  TempDir dir("flood");
+TEST_F(DistributedProcesses, AFloodFromAHostileProcessLeavesMemoryFlatAndTheTableRight) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.vendor = "cyclone";
   r.iterations = 4000;
+  r.lease_timeout_ms = 60000;  // the injector holds its lease until it has flooded
   Proc coord(CoordinatorArgv(r, dir / "out", {"--checkpoint-every-paths", "8"}),
              dir / "coordinator.log");
+  // The injector listens before the workers start, and holds a lease (of a round past the
+  // first) until the coordinator has read its flood: the run lasts as long as the flood.
+  constexpr int kFloodRounds = 3000;
+  std::vector<std::string> inject = {HHADP_INJECT,
+                                     "--repeat",
+                                     "1",
+                                     "--flood",
+                                     std::to_string(kFloodRounds),
+                                     "--timeout-s",
+                                     LeftSeconds(kRunTimeout)};
+  for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
+  Proc injector(inject, dir / "inject.log");
+  ASSERT_TRUE(WaitFor([&] { return injector.log().find("listening") != std::string::npos; },
+                      Left(60000ms)));
   Proc w1(WorkerArgv(r, "w1"), dir / "w1.log");
   Proc w2(WorkerArgv(r, "w2"), dir / "w2.log");
-  ASSERT_TRUE(WaitFor([&] { return CheckpointPaths(dir / "out/checkpoint") >= 16; }, 120000ms))
-      << coord.log();
+  ASSERT_TRUE(WaitFor([&] { return injector.log().find("holding a lease") != std::string::npos; },
+                      Left(120000ms)));
   const std::vector<Proc*> procs = {&coord, &w1, &w2};
   std::vector<double> base, peak;
   for (Proc* p : procs) base.push_back(RssMiB(p->pid()));
   peak = base;
-  std::vector<std::string> inject = {HHADP_INJECT, "--repeat", "1", "--flood", "8"};
-  for (auto& s : DdsArgs(r.vendor, r.run, r.domain)) inject.push_back(s);
-  Proc injector(inject, dir / "inject.log");
-  while (coord.running()) {
-    for (std::size_t i = 0; i < procs.size(); ++i)
-      peak[i] = std::max(peak[i], RssMiB(procs[i]->pid()));
-    std::this_thread::sleep_for(100ms);
-  }
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
-  ASSERT_EQ(injector.WaitOrKill(60000ms), 0) << injector.log();
+  // The run lasts as long as the flood: the injector holds a lease until its end.
+  WaitFor(
+      [&] {
+        for (std::size_t i = 0; i < procs.size(); ++i)
+          peak[i] = std::max(peak[i], RssMiB(procs[i]->pid()));
+        return !coord.running();
+      },
+      Left(kRunTimeout));
+  ASSERT_EQ(coord.WaitOrKill(Left(10000ms)), 0) << coord.log();
+  ASSERT_EQ(injector.WaitOrKill(Left(60000ms)), 0) << injector.log();
   // Its report is the one JSON line; progress lines go to the same log.
   const std::string log = injector.log();
   const std::size_t report = log.rfind("\n{", log.size() - 2);
   const nlohmann::json sent =
       nlohmann::json::parse(log.substr(report == std::string::npos ? 0 : report + 1));
-  EXPECT_GT(sent["sent"]["flood_rounds"].get<int>(), 1000) << injector.log();
+  EXPECT_EQ(sent["sent"]["flood_rounds"].get<int>(), kFloodRounds) << injector.log();
   for (std::size_t i = 0; i < procs.size(); ++i) {
     std::printf("flood: process %zu RSS %.1f MiB before, peak %.1f MiB\n", i, base[i], peak[i]);
     EXPECT_LT(peak[i] - base[i], 128.0) << "process " << i;
@@ -491,8 +470,8 @@ std::vector<double> ConvergenceObjectives(const std::string& out_dir) {
 // With the arrival look-ahead no path of either ends late after the first 10 %, the
 // tails' medians are within 2 %, and the exported (final) tables are legal and within
 // 2 % of each other.
-TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
-  TempDir dir("async");
+TEST_F(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
+  const TempDir& dir = dir_;
   RunSpec r;
   r.iterations = 40000;
   // The loopback preset of `train --workers N` (app/training.cpp ApplyLocalPreset): Cyclone,
@@ -502,7 +481,7 @@ TEST(DistributedProcesses, AsyncTwoWorkersConvergeWithinTwoPercentOfSerial) {
               "--domain", std::to_string(r.domain), "--iterations", std::to_string(r.iterations),
               "--seed", std::to_string(r.seed), "--no-plots", "--out", dir / "out"},
              dir / "train.log");
-  ASSERT_EQ(coord.WaitOrKill(kRunTimeout), 0) << coord.log();
+  ASSERT_EQ(coord.WaitOrKill(Left(kRunTimeout)), 0) << coord.log();
   // Serial training with the same budget, after the distributed run (2 cores).
   const Scenario sc = LoadScenario(kCase1);
   const TrainConfig tc = Config(r);
