@@ -5,8 +5,8 @@ hhadp_test(NAME distributed_tests LABEL unit SOURCES test_lease_book.cpp test_pa
 hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_training.cpp
            LIBS hhadp::worker hhadp::distributed hhadp::policies TIMEOUT 600)
 
-# Real `hhadp coordinator` / `hhadp worker` processes over DDS: faults (SIGKILL,
-# SIGSTOP, late join, coordinator kill + --resume), bad input from hhadp_inject,
+# Real `hhadp coordinator` / `hhadp worker` processes over DDS: faults (SIGKILL, test
+# hooks: late results, a hung worker; coordinator kill + --resume), bad input from hhadp_inject,
 # async convergence against serial training. Each test uses its own run id and
 # DDS domain, so ctest -j2 can run them side by side.
 if(HHADP_WITH_DDS)
