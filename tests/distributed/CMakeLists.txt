@@ -6,9 +6,9 @@ hhadp_test(NAME distributed_inproc_tests LABEL integration SOURCES test_inproc_t
            LIBS hhadp::worker hhadp::distributed hhadp::policies TIMEOUT 600)
 
 # Real `hhadp coordinator` / `hhadp worker` processes over DDS: faults (SIGKILL, test
-# hooks: late results, a hung worker; coordinator kill + --resume), bad input from hhadp_inject,
-# async convergence against serial training. Each test uses its own run id and
-# DDS domain, so ctest -j2 can run them side by side.
+# hooks: late results, a hung worker; coordinator kill + --resume), bad input from
+# hhadp_inject, async convergence against serial training. Each test uses its own run
+# id and DDS domain, so ctest -j2 can run them side by side.
 if(HHADP_WITH_DDS)
   add_executable(hhadp_inject inject_main.cpp)
   target_link_libraries(hhadp_inject PRIVATE hhadp::transport nlohmann_json::nlohmann_json
