@@ -1,3 +1,6 @@
+// A training run (app/training.h): serial in this process, or a coordinator with its local
+// workers (app/local_workers.h) or with workers anywhere; then its products. How a run is
+// asked for: app/training_request.cpp.
 #include "app/training.h"
 
 #include <filesystem>
