@@ -127,6 +127,18 @@ inline std::vector<CellEntry> ReadTable(const std::string& out_dir) {
   return ReadTableFile(out_dir + "/value_table.h5").entries;
 }
 
+// paths_applied recorded in the checkpoint header (0 when there is none yet).
+inline std::uint64_t CheckpointPaths(const std::string& dir) {
+  std::ifstream in(dir + "/checkpoint.bin", std::ios::binary);
+  char magic[8];
+  std::uint64_t len = 0;
+  if (!in.read(magic, 8) || !in.read(reinterpret_cast<char*>(&len), sizeof len) || len > (1u << 30))
+    return 0;
+  std::string header(len, '\0');
+  if (!in.read(header.data(), static_cast<std::streamsize>(len))) return 0;
+  return nlohmann::json::parse(header).value("paths_applied", std::uint64_t{0});
+}
+
 // The table sync mode must produce: rounds of `round_paths` paths, each simulated on
 // the table after the previous round, applied in path-id order. Computed here without
 // any messaging, so a distributed run that loses, repeats or reorders a path differs.

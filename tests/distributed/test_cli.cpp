@@ -166,7 +166,7 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
   const int domain = UniqueDomain();
   const std::string run = UniqueRun("sectrain");
   // No path is leased before both workers have joined (--min-workers 2), and they are
-  // stopped below as soon as they have: the run is there for the hostile process.
+  // stopped below after the first round: the rest of the run is there for the hostile.
   constexpr int kIterations = 4000;
   std::vector<std::string> argv = {kHhadp,           "train",
                                    "--scenario",     kCase1,
@@ -181,8 +181,11 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
                                    "--no-plots",     "--out",
                                    dir / "out"};
   // The workers are stopped below; they must not be declared lost meanwhile, or the
-  // hostile process could take over a lost worker's id (as a restarted worker may).
-  argv.insert(argv.end(), {"--worker-timeout-s", "300", "--min-workers", "2"});
+  // hostile process could take over a lost worker's id (as a restarted worker may). A
+  // checkpoint per round tells when the first round is done: both workers have joined
+  // (--min-workers 2), so their ids are bound to them before the hostile starts.
+  argv.insert(argv.end(), {"--worker-timeout-s", "300", "--min-workers", "2",
+                           "--checkpoint-every-paths", "32"});
   // The probes' participant set-up: Fast DDS's default (SHM and multicast) does not reach
   // a UDP-loopback participant; `train` on Cyclone uses the loopback config already.
   if (vendor == "fastdds") {
@@ -204,7 +207,8 @@ TEST_P(SecuredTraining, CompletesWithTheReferenceTableDespiteAHostileWorkerCerti
   ASSERT_TRUE(WaitFor(
       [&] {
         workers = Children(train.pid());
-        return workers.size() == 2 && !worker_id(1).empty() && !worker_id(2).empty();
+        return workers.size() == 2 && !worker_id(1).empty() && !worker_id(2).empty() &&
+               CheckpointPaths(dir / "out/checkpoint") >= 32;
       },
       Left(120s)))
       << train.log();

@@ -95,18 +95,6 @@ WorkerLine ParseWorkerLine(const std::string& log) {
   return w;
 }
 
-// paths_applied recorded in the checkpoint header (0 when there is none yet).
-std::uint64_t CheckpointPaths(const std::string& dir) {
-  std::ifstream in(dir + "/checkpoint.bin", std::ios::binary);
-  char magic[8];
-  std::uint64_t len = 0;
-  if (!in.read(magic, 8) || !in.read(reinterpret_cast<char*>(&len), sizeof len) || len > (1u << 30))
-    return 0;
-  std::string header(len, '\0');
-  if (!in.read(header.data(), static_cast<std::streamsize>(len))) return 0;
-  return nlohmann::json::parse(header).value("paths_applied", std::uint64_t{0});
-}
-
 void ExpectSameTable(const std::vector<CellEntry>& got, const std::vector<CellEntry>& want) {
   ASSERT_EQ(got.size(), want.size());
   std::size_t differ = 0;
