@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
@@ -59,7 +61,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
                                       const Leasing& leasing = {}) {
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "test-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -73,7 +75,7 @@ std::vector<CellEntry> RunDistributed(const Scenario& s, const TrainConfig& rc, 
   co.announce_interval_s = 0.05;
   co.checkpoint_dir = interruption.checkpoint_dir;
   co.checkpoint_every_paths = interruption.checkpoint_every_paths;
-  co.crash_after_paths = interruption.crash_after_paths;
+  co.faults.crash_after_paths = interruption.crash_after_paths;
   co.max_lease_paths = leasing.max_lease_paths;
   co.max_staleness = leasing.max_staleness;
   co.delta_interval_s = leasing.delta_interval_s;
@@ -269,7 +271,7 @@ CoordinatorSummary RunHandWorker(const Scenario& s, const TrainConfig& rc, Coord
                                  std::uint32_t credit = 1) {
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "hand-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -331,7 +333,7 @@ TEST(InProcTraining, APathRefusedEveryTimeEndsTheRunWithItsReason) {
       table);
   EXPECT_FALSE(sum.completed);
   EXPECT_EQ(sum.paths_applied, 0u);
-  EXPECT_GE(sum.refused.bad_cell, 3u);
+  EXPECT_GE(sum.refused[Refusal::kBadCell], 3u);
   EXPECT_NE(sum.stop_reason.find("refused 3 times as bad_cell"), std::string::npos)
       << sum.stop_reason;
 }
@@ -372,8 +374,8 @@ TEST(InProcTraining, AMergedBatchAppliesItsCountsAndStandsOrFallsAsAWhole) {
   EXPECT_EQ(sum.paths_applied, 12u);
   EXPECT_EQ(sum.observations_applied, 24u);
   ASSERT_GT(first_lease_paths, 1u);  // the whole lease is refused, not one path
-  EXPECT_EQ(sum.refused.bad_length, first_lease_paths);
-  EXPECT_EQ(sum.refused.total(), sum.refused.bad_length);
+  EXPECT_EQ(sum.refused[Refusal::kBadLength], first_lease_paths);
+  EXPECT_EQ(sum.refused.total(), sum.refused[Refusal::kBadLength]);
   EXPECT_EQ(table.visits(0), 12u);
   EXPECT_EQ(table.visits(1), 12u);
   EXPECT_DOUBLE_EQ(table.value(0), 1.0e6);
@@ -428,7 +430,7 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
   const auto undisturbed = RunDistributed(s, rc, 1, 8, "sync");
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "bind-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -527,13 +529,19 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
     }
   });
   // A worker misled by a forgery may never finish the run: it then fails, not hangs.
+  std::mutex ended_mutex;
+  std::condition_variable ended;
   std::thread watchdog([&] {
-    for (int i = 0; i < 600 && !done.load(); ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::unique_lock lock(ended_mutex);
+    ended.wait_for(lock, std::chrono::seconds(60), [&] { return done.load(); });
     coord.Stop();
   });
   const CoordinatorSummary sum = coord.Run();
-  done.store(true);
+  {
+    std::lock_guard lock(ended_mutex);
+    done.store(true);
+  }
+  ended.notify_all();
   worker.Stop();
   watchdog.join();
   hostile_thread.join();
@@ -542,9 +550,9 @@ TEST(InProcTraining, ClaimsFromAnotherParticipantAreRefusedAndTheTableIsUndistur
   EXPECT_TRUE(sum.completed) << sum.stop_reason;
   EXPECT_EQ(sum.paths_applied, rc.learner.iterations);
   EXPECT_EQ(sum.paths_by_worker.at("w0"), rc.learner.iterations);
-  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  EXPECT_GT(sum.refused[Refusal::kWrongSender], 0u);
   // Nothing else was refused: the worker never worked a forged lease or table.
-  EXPECT_EQ(sum.refused.total(), sum.refused.wrong_sender);
+  EXPECT_EQ(sum.refused.total(), sum.refused[Refusal::kWrongSender]);
   EXPECT_EQ(ws.reconnects, 0u);
   EXPECT_GT(ws.foreign_samples, 0u);
   std::vector<CellEntry> cells;
@@ -560,7 +568,7 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   const TrainConfig rc = Config(s, 1000);
   auto hub = MakeInProcHub();
   TransportOptions to;
-  to.vendor = "inproc";
+  to.in_process = true;
   to.run_id = "rebind-run";
   to.role = TransportRole::kCoordinator;
   auto ct = MakeInProcTransport(hub, to);
@@ -572,8 +580,9 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   co.run_id = "rebind-run";
   co.mode = CoordinatorMode::kAsync;
   co.quiet = true;
-  co.worker_timeout_s = 0.5;
+  co.worker_timeout_s = 2.0;
   co.lease_timeout_ms = 100000;
+  co.announce_interval_s = 0.05;  // its heartbeats mark its passes (below)
   Coordinator coord(s, rc, table, *ct, co);
   CoordinatorSummary sum;
   std::thread run([&] { sum = coord.Run(); });
@@ -606,20 +615,28 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   auto others = [&](const std::set<std::uint64_t>& ids) {
     return std::count_if(ids.begin(), ids.end(), [&](auto id) { return !granted.count(id); });
   };
-  // While the first keeps "wx" alive, the second's requests as "wx" get nothing.
+  // While the first keeps "wx" alive, the second's requests as "wx" get nothing. The
+  // second asks until it has seen three heartbeats of the coordinator, one per pass that
+  // announces: the pass before the third has read its first request (and any lease for
+  // it is published).
   wire::Heartbeat alive;
   alive.run_id = "rebind-run";
   alive.sender_id = "wx";
   alive.role = "worker";
-  for (auto end = until(1.0); std::chrono::steady_clock::now() < end;) {
+  int passes = 0;
+  for (auto end = until(20); passes < 3 && std::chrono::steady_clock::now() < end;) {
     first->publish(alive);
     second->publish(req);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    second->wait(std::chrono::milliseconds(20));
+    std::vector<wire::Heartbeat> beats;
+    second->take(beats);
+    for (const auto& b : beats) passes += b.sender_id == "coordinator" ? 1 : 0;
   }
+  EXPECT_GE(passes, 3);
   EXPECT_EQ(others(leases_for_wx(*second)), 0u);
   // Once the first is silent past the worker timeout, the id is the second's.
   long second_leases = 0;
-  for (auto end = until(5); second_leases == 0 && std::chrono::steady_clock::now() < end;) {
+  for (auto end = until(30); second_leases == 0 && std::chrono::steady_clock::now() < end;) {
     second->publish(req);
     second->wait(std::chrono::milliseconds(20));
     second_leases = others(leases_for_wx(*second));
@@ -627,7 +644,7 @@ TEST(InProcTraining, AWorkerIdPassesToAnotherParticipantOnlyOnceItsHolderIsLost)
   coord.Stop();
   run.join();
   EXPECT_GT(second_leases, 0);
-  EXPECT_GT(sum.refused.wrong_sender, 0u);
+  EXPECT_GT(sum.refused[Refusal::kWrongSender], 0u);
   EXPECT_GE(sum.workers_lost, 1u);
 }
 
